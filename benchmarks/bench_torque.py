@@ -1,0 +1,60 @@
+"""Cost of one PVFC torque() call on the 7-DoF Panda, against the unavoidable work in the same run.
+
+The unavoidable work is what the law cannot skip: Pinocchio's crba (M), computeCoriolisMatrix (C),
+computeGeneralizedGravity (g, for gravity compensation) and the field's own value and rate.
+Reports the best-of-repeats time per call and the ratio; target ratio ≤ 3.
+
+    python benchmarks/bench_torque.py
+"""
+
+from __future__ import annotations
+
+import timeit
+
+import numpy as np
+import pinocchio as pin
+from pvfc.fields import FunctionField, JointCircleField
+
+import pvfc
+
+NUMBER = 5000
+REPEAT = 7
+
+
+def best(fn) -> float:
+    return min(timeit.repeat(fn, number=NUMBER, repeat=REPEAT)) / NUMBER
+
+
+def main() -> None:
+    robot = pvfc.Robot.from_example_robot_data(
+        "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
+    )
+    rest = np.array([0.0, 0.0, 1.5, 0.7, 0.0])
+    fields = {
+        "analytic JointCircleField": JointCircleField(
+            dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.4, rest=rest
+        ),
+        "FunctionField (central difference)": FunctionField(lambda q: np.tanh(q[::-1] - q)),
+    }
+    rng = np.random.default_rng(0)
+    q = robot.random_configuration(rng)
+    v = rng.normal(size=7)
+    model, data = robot.model, robot.data
+    print(f"{'field':38s} {'torque() [us]':>14s} {'raw calls [us]':>15s} {'ratio':>6s}")
+    for name, field in fields.items():
+        controller = pvfc.PVFC(robot, field, energy=50.0, gamma=1.0)  # gravity compensation on
+
+        def raw(field=field):
+            field.value(q, 0.0)
+            field.rate(q, v, 0.0)
+            pin.crba(model, data, q)
+            pin.computeCoriolisMatrix(model, data, q, v)
+            pin.computeGeneralizedGravity(model, data, q)
+
+        t_torque = best(lambda controller=controller: controller.torque(q, v, 0.3, 0.0))
+        t_raw = best(raw)
+        print(f"{name:38s} {t_torque * 1e6:14.2f} {t_raw * 1e6:15.2f} {t_torque / t_raw:6.2f}")
+
+
+if __name__ == "__main__":
+    main()

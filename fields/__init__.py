@@ -1,0 +1,22 @@
+"""Velocity fields: the contract (:class:`VelocityField`) and concrete fields.
+
+Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + ∂V/∂t``.
+"""
+
+from .circle import JointCircleField
+from .field import FunctionField, VelocityField
+from .regulation import RegulationField
+from .trajectory import CircleTrajectory, FunctionTrajectory, Trajectory, TrajectoryField
+from .two_task import TwoTaskField
+
+__all__ = [
+    "CircleTrajectory",
+    "FunctionField",
+    "FunctionTrajectory",
+    "JointCircleField",
+    "RegulationField",
+    "Trajectory",
+    "TrajectoryField",
+    "TwoTaskField",
+    "VelocityField",
+]

@@ -1,0 +1,117 @@
+"""Joint-space circle contour (Section VI): follow a circle in the plane of two joints."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .field import VelocityField
+
+__all__ = ["JointCircleField"]
+
+_SQRT2 = math.sqrt(2.0)
+
+
+class JointCircleField(VelocityField):
+    """A bounded, smooth field whose integral curves wind onto a circle in (q_i, q_j).
+
+    With ``x = (q_ij − c)/r`` and ``u = σ[−x₂, x₁] + k(1 − |x|²)x`` (σ = sign of the speed),
+    ``V_ij = |ω| r √2 · u / √(1 + |u|²)``. On the circle |u| = 1, so ``q̇ = V`` goes round at the
+    angular contouring speed |ω| [rad/s]; off it the normal term k(1 − |x|²)x pulls toward it;
+    everywhere |V| ≤ √2 |ω| r, so a finite Ē suffices after any push (DESIGN.md: a circle field
+    whose normal term grows with the distance makes every finite Ē fail).
+
+    Other joints, if any, are regulated to ``rest`` by the bounded field of
+    :class:`~pvfc.fields.RegulationField`.
+
+    Args:
+        dimension: number of coordinates n (≥ 2).
+        joints: the two coordinates (i, j) spanning the circle's plane.
+        centre: circle centre c in (q_i, q_j) [rad].
+        radius: r [rad].
+        speed: ω, angular contouring speed on the circle [rad/s]; > 0 anticlockwise in (q_i, q_j).
+        normal_gain: k, rate of convergence onto the circle per unit contouring speed.
+        rest: posture of the other coordinates (default 0).
+        rest_gain: speed gain of the other coordinates' regulation [1/s].
+    """
+
+    def __init__(
+        self,
+        dimension: int = 2,
+        joints: tuple[int, int] = (0, 1),
+        centre=(0.0, 0.0),
+        radius: float = 1.0,
+        speed: float = 1.0,
+        normal_gain: float = 1.0,
+        rest=None,
+        rest_gain: float = 1.0,
+    ):
+        if dimension < 2 or len(set(joints)) != 2 or not all(0 <= j < dimension for j in joints):
+            raise ValueError(f"joints {joints} must be two distinct coordinates of 0..{dimension - 1}")
+        if radius <= 0.0 or speed == 0.0:
+            raise ValueError(f"radius = {radius} and speed = {speed}: expected radius > 0 and speed != 0")
+        self.dimension = self._n = int(dimension)
+        self.joints = (int(joints[0]), int(joints[1]))
+        self.centre = np.array(centre, dtype=float)
+        self.radius = float(radius)
+        self.speed = float(speed)
+        self.normal_gain = float(normal_gain)
+        self._sense = math.copysign(1.0, speed)
+        self._scale = abs(speed) * self.radius * _SQRT2
+        self._others = [k for k in range(dimension) if k not in self.joints]
+        self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
+        self.rest_gain = float(rest_gain)
+
+    def _u(self, x0: float, x1: float) -> tuple[float, float, float]:
+        radial = self.normal_gain * (1.0 - x0 * x0 - x1 * x1)
+        return -self._sense * x1 + radial * x0, self._sense * x0 + radial * x1, radial
+
+    def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V(q): the normalized circle field on (q_i, q_j), regulation on the other coordinates."""
+        i, j = self.joints
+        r = self.radius
+        x0, x1 = (q[i] - self.centre[0]) / r, (q[j] - self.centre[1]) / r
+        u0, u1, _ = self._u(x0, x1)
+        factor = self._scale / math.sqrt(1.0 + u0 * u0 + u1 * u1)
+        V = np.zeros(self._n)
+        V[i], V[j] = factor * u0, factor * u1
+        if self._others:
+            V[self._others] = -self.rest_gain * (q[self._others] - self.rest)
+        return V
+
+    def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V̇ = s[u̇ − u(u·u̇)/(1 + |u|²)]/√(1 + |u|²), u̇ = σΩẋ + k(1 − |x|²)ẋ − 2k(x·ẋ)x."""
+        i, j = self.joints
+        r = self.radius
+        x0, x1 = (q[i] - self.centre[0]) / r, (q[j] - self.centre[1]) / r
+        xd0, xd1 = v[i] / r, v[j] / r
+        u0, u1, radial = self._u(x0, x1)
+        k2xxd = 2.0 * self.normal_gain * (x0 * xd0 + x1 * xd1)
+        ud0 = -self._sense * xd1 + radial * xd0 - k2xxd * x0
+        ud1 = self._sense * xd0 + radial * xd1 - k2xxd * x1
+        norm2 = 1.0 + u0 * u0 + u1 * u1
+        factor = self._scale / math.sqrt(norm2)
+        along = (u0 * ud0 + u1 * ud1) / norm2
+        V_dot = np.zeros(self._n)
+        V_dot[i], V_dot[j] = factor * (ud0 - u0 * along), factor * (ud1 - u1 * along)
+        if self._others:
+            V_dot[self._others] = -self.rest_gain * v[self._others]
+        return V_dot
+
+    # ---- contour quantities (Section VI, Figs. 10–13)
+    def contour_radius(self, q: np.ndarray) -> np.ndarray:
+        """Distance |q_ij − c| from the centre [rad]; q may be one configuration or time-major (T, n)."""
+        q = np.asarray(q, dtype=float)
+        d = q[..., list(self.joints)] - self.centre
+        return np.sqrt(np.sum(d * d, axis=-1))
+
+    def contour_error(self, q: np.ndarray) -> np.ndarray:
+        """Contour (radial) error |q_ij − c| − r [rad], Fig. 1's contouring error."""
+        return self.contour_radius(q) - self.radius
+
+    def contouring_speed(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """ω = |q̇_ij| / |q_ij − c| [rad/s]; the paper's √(q̇ᵀq̇ / qᵀq) for a circle at the origin."""
+        v = np.asarray(v, dtype=float)
+        vij = v[..., list(self.joints)]
+        return np.sqrt(np.sum(vij * vij, axis=-1)) / self.contour_radius(q)

@@ -1,0 +1,104 @@
+"""The velocity-field contract, and fields built from a plain Python function.
+
+A field gives the desired velocity V(q[, t]) ∈ Rⁿ and its rate along the motion,
+``rate(q, v, t) = (∂V/∂q) v + ∂V/∂t`` — the V̇ of eq. (15), with the ∂V/∂t of eq. (43) for
+time-varying fields. PVFC needs both: V̇ enters the inverse-dynamics term w̄ of eq. (14).
+"""
+
+from __future__ import annotations
+
+import abc
+import inspect
+from collections.abc import Callable
+
+import numpy as np
+
+__all__ = ["FunctionField", "VelocityField"]
+
+_CENTRAL_STEP = np.finfo(float).eps ** (1.0 / 3.0)
+_COMPLEX_STEP = 1e-30
+
+
+class VelocityField(abc.ABC):
+    """A desired velocity field V: configuration (and time) → velocity.
+
+    Attributes:
+        dimension: number of coordinates n the field is written for, or None if any.
+        time_varying: True when V depends on t (eq. 1–2, rate includes ∂V/∂t of eq. 43).
+    """
+
+    dimension: int | None = None
+    time_varying: bool = False
+
+    @abc.abstractmethod
+    def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """Desired velocity V(q, t) ∈ Rⁿ [rad/s or m/s]."""
+
+    @abc.abstractmethod
+    def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V̇ = (∂V/∂q) v + ∂V/∂t ∈ Rⁿ along a motion with velocity v, eqs. (15), (43) [rad/s²]."""
+
+
+class FunctionField(VelocityField):
+    """A field from any function ``fn(q) -> V`` or ``fn(q, t) -> V``, with a numerical rate.
+
+    The rate is the directional derivative of V along (v, 1) in (q, t): by a central difference
+    (``method="central"``, error O(h²), about 1e-10 relative), or by a complex step
+    (``method="complex"``: exact to rounding, but ``fn`` must accept complex arrays and be
+    analytic, e.g. built from ``np.cos``, ``np.exp``, not ``abs`` or ``np.linalg.norm``).
+
+    Args:
+        fn: the field; a second positional parameter makes it time-varying.
+        method: ``"central"`` or ``"complex"``.
+        dimension: n, if the function is written for a fixed number of coordinates.
+    """
+
+    def __init__(
+        self, fn: Callable[..., np.ndarray], *, method: str = "central", dimension: int | None = None
+    ):
+        if method not in ("central", "complex"):
+            raise ValueError(f"FunctionField method {method!r}; expected 'central' or 'complex'")
+        self.fn = fn
+        self.method = method
+        self.dimension = dimension
+        self.time_varying = _takes_time(fn)
+
+    def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """Desired velocity V(q, t) = fn(q[, t])."""
+        return np.asarray(self.fn(q, t) if self.time_varying else self.fn(q), dtype=float)
+
+    def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V̇ = (∂V/∂q) v + ∂V/∂t by a central difference or a complex step along (v, 1)."""
+        fn = self.fn
+        if self.method == "complex":
+            h = _COMPLEX_STEP
+            if self.time_varying:
+                return np.imag(np.asarray(fn(q + 1j * h * v, t + 1j * h))) / h
+            return np.imag(np.asarray(fn(q + 1j * h * v))) / h
+        # Step along the direction (v, 1): big enough to beat rounding, small against q's scale.
+        reach = float(np.max(np.abs(v))) if np.size(v) else 0.0
+        scale = max(1.0, float(np.max(np.abs(q))) if np.size(q) else 1.0)
+        if self.time_varying:
+            reach, scale = max(reach, 1.0), max(scale, abs(t))
+        if reach == 0.0:
+            return np.zeros(np.shape(q))
+        h = _CENTRAL_STEP * scale / reach
+        if self.time_varying:
+            return (np.asarray(fn(q + h * v, t + h)) - np.asarray(fn(q - h * v, t - h))) / (2.0 * h)
+        return (np.asarray(fn(q + h * v)) - np.asarray(fn(q - h * v))) / (2.0 * h)
+
+    def __repr__(self) -> str:
+        return f"FunctionField({getattr(self.fn, '__name__', self.fn)!r}, method={self.method!r})"
+
+
+def _takes_time(fn: Callable[..., np.ndarray]) -> bool:
+    try:
+        parameters = inspect.signature(fn).parameters.values()
+    except (TypeError, ValueError):
+        return False
+    positional = [
+        p
+        for p in parameters
+        if p.kind in (p.POSITIONAL_ONLY, p.POSITIONAL_OR_KEYWORD) and p.default is inspect.Parameter.empty
+    ]
+    return len(positional) >= 2

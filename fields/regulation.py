@@ -1,0 +1,47 @@
+"""Regulation: go to a posture and stay there."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .field import VelocityField
+
+__all__ = ["RegulationField"]
+
+
+class RegulationField(VelocityField):
+    """``V(q) = −k e / √(1 + (k|e| / v_max)²)`` with ``e = q − q*``: toward the target posture q*.
+
+    Near q* it is the linear field −k e (speed gain k); far from it the speed saturates at
+    v_max, so the field stays bounded, as PVFC's energy budget Ē needs (eq. 11).
+    With ``max_speed=None`` the field is the plain linear −k e.
+
+    Args:
+        target: the posture q* ∈ Rⁿ.
+        gain: k [1/s].
+        max_speed: v_max [rad/s or m/s], or None.
+    """
+
+    def __init__(self, target, gain: float = 1.0, max_speed: float | None = 1.0):
+        self.target = np.array(target, dtype=float)
+        self.dimension = self.target.size
+        self.gain = float(gain)
+        self.max_speed = None if max_speed is None else float(max_speed)
+
+    def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V(q) = −k e s(e), s = (1 + k²|e|²/v_max²)^(−½)."""
+        y = self.gain * (q - self.target)
+        if self.max_speed is None:
+            return -y
+        return -y / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
+
+    def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V̇ = −ẏ s + y s³ (y·ẏ)/v_max², with y = k e and ẏ = k v."""
+        y_dot = self.gain * v
+        if self.max_speed is None:
+            return -y_dot
+        y = self.gain * (q - self.target)
+        s = 1.0 / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
+        return -s * y_dot + (s**3 * (y @ y_dot) / self.max_speed**2) * y

@@ -1,0 +1,297 @@
+"""The passive velocity field controller (PVFC), Sections III–IV and VI of Li & Horowitz (1999).
+
+Augmented system (6)–(8): the robot's n coordinates plus a fictitious flywheel of inertia M_F,
+``M̄ = diag(M, M_F)``, ``C̄ = diag(C, 0)``. Augmented field (10)–(11): ``V̄ = [V; V_F]`` with
+``V_F = √((2/M_F)(Ē − ½VᵀMV))`` so that ``½V̄ᵀM̄V̄ = Ē`` (9). With ``P̄ = M̄V̄``, ``p̄ = M̄q̄̇`` and
+``w̄ = M̄ dV̄/dt + C̄V̄`` (12)–(15), the coupling law (16) is
+
+    τ̄ = (1/2Ē)(w̄P̄ᵀ − P̄w̄ᵀ) q̄̇ + γ (P̄p̄ᵀ − p̄P̄ᵀ) q̄̇,
+
+with the skew-symmetric ``R = P̄p̄ᵀ − p̄P̄ᵀ`` of eq. (22) in the second term. (Eq. (18) as printed
+reads ``P̄P̄ᵀ − p̄P̄ᵀ``, which is not skew symmetric: (23), (32) and Theorem 1 rest on (22).)
+Both terms do zero power, ``q̄̇ᵀτ̄ = 0``: the controller stores and releases energy, never makes it.
+
+Optional terms, each doing work on purpose: speed regulation (Section VI, sign derived from
+(46), not the printed (45); see :meth:`PVFC.terms`), friction compensation (44), gravity
+compensation ``τ += g(q)``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import DimensionError, EnergyTooLowError
+from .robot import Robot
+from .schedule import PiecewiseConstant, as_schedule
+
+__all__ = ["PVFC", "AugmentedQuantities", "TorqueTerms"]
+
+
+@dataclass(frozen=True)
+class AugmentedQuantities:
+    """The augmented system's quantities at one state, eqs. (9)–(15); vectors in Rⁿ⁺¹.
+
+    Attributes:
+        V_bar: augmented desired velocity [V; V_F], eqs. (10)–(11).
+        P_bar: desired momentum M̄V̄, eq. (13).
+        p_bar: momentum M̄q̄̇, eq. (12).
+        w_bar: M̄ dV̄/dt + C̄V̄, eq. (14); its flywheel entry is M_F dV_F/dt = −Vᵀw / V_F.
+        q_bar_dot: augmented velocity [q̇; flywheel velocity].
+        M_bar: augmented inertia diag(M, M_F).
+        kinetic_energy: k̄ = ½q̄̇ᵀM̄q̄̇, eq. (8) [J].
+        field_energy: ½VᵀMV, the robot's share of Ē on the field [J].
+    """
+
+    V_bar: np.ndarray
+    P_bar: np.ndarray
+    p_bar: np.ndarray
+    w_bar: np.ndarray
+    q_bar_dot: np.ndarray
+    M_bar: np.ndarray
+    kinetic_energy: float
+    field_energy: float
+
+
+@dataclass(frozen=True)
+class TorqueTerms:
+    """The parts of τ̄ ∈ Rⁿ⁺¹, so the energy each one puts in can be accounted for [N·m].
+
+    Attributes:
+        inverse_dynamics: τ̄_c = (1/2Ē)(w̄P̄ᵀ − P̄w̄ᵀ)q̄̇, eq. (17); zero power.
+        feedback: τ̄_f = γ(P̄p̄ᵀ − p̄P̄ᵀ)q̄̇, eqs. (18), (22); zero power.
+        regulation: δP̄[ω_d − P̄ᵀq̄̇/(2Ē)], Section VI; power δ(P̄ᵀq̄̇)(ω_d − P̄ᵀq̄̇/2Ē).
+        friction: c sgn(q̇), eq. (44), on the robot's coordinates; power Σcᵢ|q̇ᵢ| ≥ 0.
+        gravity: g(q) on the robot's coordinates (cancels the plant's gravity).
+    """
+
+    inverse_dynamics: np.ndarray
+    feedback: np.ndarray
+    regulation: np.ndarray
+    friction: np.ndarray
+    gravity: np.ndarray
+
+    @property
+    def coupling(self) -> np.ndarray:
+        """τ̄_c + τ̄_f, the coupling law (16)."""
+        return self.inverse_dynamics + self.feedback
+
+    @property
+    def total(self) -> np.ndarray:
+        """Everything the controller applies."""
+        return self.inverse_dynamics + self.feedback + self.regulation + self.friction + self.gravity
+
+
+class PVFC:
+    """Passive velocity field controller for a robot and a velocity field.
+
+    Args:
+        robot: the controller's model of the robot.
+        field: the desired velocity field V(q[, t]) (see :mod:`pvfc.fields`).
+        flywheel_inertia: M_F > 0 of the fictitious flywheel, eq. (6) [kg·m²]. It only scales the
+            flywheel's coordinate: the robot's closed-loop motion does not depend on it.
+        energy: Ē > 0, the augmented kinetic energy on the field, eq. (9) [J]; must exceed
+            ½VᵀM(q)V wherever the robot goes (:func:`pvfc.suggest_energy` proposes one).
+        gamma: γ, feedback gain of eq. (18) [1/(J·s)]; a float or a
+            :class:`~pvfc.schedule.PiecewiseConstant` of time. Its sign picks the sense in which
+            the field is followed; near the equilibrium ē_β decays at 2γβĒ (Theorem 1).
+        speed_gain: δ ≥ 0 of the speed regulation term (Section VI); 0 turns it off.
+        desired_speed: ω_d, the multiple of V̄ the regulation drives q̄̇ to (eq. 46).
+        friction_compensation: c ∈ Rⁿ, estimates of the joints' Coulomb friction for eq. (44)
+            [N·m], or None.
+        friction_smoothing: ε > 0 replaces sgn(q̇) by tanh(q̇/ε) [rad/s]; 0 keeps the sign.
+        gravity_compensation: add g(q) to τ; default on when gravity does work on the robot.
+        flywheel_velocity: initial flywheel velocity for :meth:`step` [rad/s].
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        field,
+        *,
+        flywheel_inertia: float = 1.0,
+        energy: float,
+        gamma: float | PiecewiseConstant = 1.0,
+        speed_gain: float = 0.0,
+        desired_speed: float = 1.0,
+        friction_compensation=None,
+        friction_smoothing: float = 0.0,
+        gravity_compensation: bool | None = None,
+        flywheel_velocity: float = 0.0,
+    ):
+        if not flywheel_inertia > 0.0:
+            raise ValueError(f"flywheel_inertia = {flywheel_inertia}; expected M_F > 0 (eq. 6)")
+        if not energy > 0.0:
+            raise ValueError(f"energy = {energy}; expected Ē > 0 (eq. 9)")
+        if not speed_gain >= 0.0:
+            raise ValueError(f"speed_gain = {speed_gain}; expected δ >= 0 (a damping coefficient)")
+        if not friction_smoothing >= 0.0:
+            raise ValueError(f"friction_smoothing = {friction_smoothing}; expected ε >= 0")
+        dimension = getattr(field, "dimension", None)
+        if dimension is not None and dimension != robot.nv:
+            raise DimensionError(
+                f"field {type(field).__name__} is written for {dimension} coordinates; robot '{robot.name}' "
+                f"has {robot.nv}"
+            )
+        self.robot = robot
+        self.field = field
+        self.flywheel_inertia = float(flywheel_inertia)
+        self.energy = float(energy)
+        self.gamma = as_schedule(gamma)
+        self.speed_gain = float(speed_gain)
+        self.desired_speed = float(desired_speed)
+        self.friction_compensation = (
+            None
+            if friction_compensation is None
+            else robot.check_vector(friction_compensation, "friction_compensation")
+        )
+        self.friction_smoothing = float(friction_smoothing)
+        self.gravity_compensation = (
+            robot.gravity_does_work if gravity_compensation is None else bool(gravity_compensation)
+        )
+        self.flywheel_velocity = float(flywheel_velocity)
+
+    # ------------------------------------------------------------------ the law
+    def _evaluate(self, q, v, flywheel_velocity, t):
+        """Shared core of :meth:`torque`, :meth:`terms` and :meth:`augmented` (robot and flywheel parts)."""
+        robot = self.robot
+        q = robot.check_vector(q, "q")
+        v = robot.check_vector(v, "v")
+        vF = float(flywheel_velocity)
+        if not math.isfinite(vF):
+            raise DimensionError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number")
+        model, data = robot.model, robot.data
+        q_pin = robot.to_pinocchio(q)
+        V = self.field.value(q, t)
+        V_dot = self.field.rate(q, v, t)
+        M = pin.crba(model, data, q_pin)
+        C = pin.computeCoriolisMatrix(model, data, q_pin, v)
+        MV = M @ V
+        field_energy = 0.5 * float(V @ MV)
+        slack = self.energy - field_energy
+        if not slack > 0.0:
+            if not math.isfinite(field_energy):
+                raise DimensionError(
+                    f"field {type(self.field).__name__} returned {V.tolist()} at q = {q.tolist()}"
+                )
+            raise EnergyTooLowError(q, field_energy, self.energy, t)
+        M_F = self.flywheel_inertia
+        VF = math.sqrt(2.0 * slack / M_F)  # eq. (11)
+        w = M @ V_dot + C @ V  # eq. (14), robot part
+        wF = -float(V @ w) / VF  # M_F dV_F/dt: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
+        Mv = M @ v
+        return q, v, vF, M, V, VF, MV, w, wF, Mv, field_energy
+
+    def torque(self, q, v, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
+        """Control torque τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m].
+
+        The first n entries go to the robot's joints (with friction and gravity compensation
+        when enabled), the last one to the flywheel: ``M_F ẍ_F = τ̄[-1]`` (eq. 6). A pure
+        function of (q, q̇, flywheel velocity, t).
+        """
+        q, v, vF, M, V, VF, MV, w, wF, Mv, _ = self._evaluate(q, v, flywheel_velocity, t)
+        M_F, two_E = self.flywheel_inertia, 2.0 * self.energy
+        PF, pF = M_F * VF, M_F * vF
+        a = float(MV @ v) + PF * vF  # P̄ᵀq̄̇
+        b = float(w @ v) + wF * vF  # w̄ᵀq̄̇
+        c = float(Mv @ v) + pF * vF  # p̄ᵀq̄̇ = 2k̄
+        gamma = self.gamma(t)
+        # τ̄ = (a/2Ē) w̄ + (γc − b/2Ē + δ(ω_d − a/2Ē)) P̄ − γa p̄
+        k_w = a / two_E
+        k_P = gamma * c - b / two_E + self.speed_gain * (self.desired_speed - k_w)
+        k_p = -gamma * a
+        tau_bar = np.empty(self.robot.nv + 1)
+        tau_bar[:-1] = k_w * w + k_P * MV + k_p * Mv
+        tau_bar[-1] = k_w * wF + k_P * PF + k_p * pF
+        if self.friction_compensation is not None:
+            tau_bar[:-1] += self._friction(v)
+        if self.gravity_compensation:
+            tau_bar[:-1] += self.robot.gravity(q)
+        return tau_bar
+
+    def terms(self, q, v, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
+        """The parts of :meth:`torque`, each in Rⁿ⁺¹.
+
+        Speed regulation: ``τ̄_reg = δP̄[ω_d − P̄ᵀq̄̇/(2Ē)]``. Eq. (45) prints a leading minus; with
+        it the term adds energy when the robot is too fast, and (46) — whose last term
+        −(δ/2Ē)(ē_{ω_d}ᵀP̄)² needs exactly this sign — does not hold. The sign here is derived
+        from (46): ē_{ω_d}ᵀτ̄_reg = δ(P̄ᵀq̄̇ − 2Ēω_d)(ω_d − P̄ᵀq̄̇/2Ē) = −(δ/2Ē)(ē_{ω_d}ᵀP̄)².
+        """
+        aug = self.augmented(q, v, flywheel_velocity, t)
+        P, p, w, qd = aug.P_bar, aug.p_bar, aug.w_bar, aug.q_bar_dot
+        two_E = 2.0 * self.energy
+        a, b, c = P @ qd, w @ qd, p @ qd
+        n = self.robot.nv
+        friction = np.zeros(n + 1)
+        gravity = np.zeros(n + 1)
+        if self.friction_compensation is not None:
+            friction[:n] = self._friction(qd[:n])
+        if self.gravity_compensation:
+            gravity[:n] = self.robot.gravity(q)
+        return TorqueTerms(
+            inverse_dynamics=(a * w - b * P) / two_E,
+            feedback=self.gamma(t) * (c * P - a * p),
+            regulation=self.speed_gain * (self.desired_speed - a / two_E) * P,
+            friction=friction,
+            gravity=gravity,
+        )
+
+    def augmented(self, q, v, flywheel_velocity: float, t: float = 0.0) -> AugmentedQuantities:
+        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15)."""
+        q, v, vF, M, V, VF, MV, w, wF, Mv, field_energy = self._evaluate(q, v, flywheel_velocity, t)
+        M_F = self.flywheel_inertia
+        n = self.robot.nv
+        M_bar = np.zeros((n + 1, n + 1))
+        M_bar[:n, :n] = M
+        M_bar[n, n] = M_F
+        return AugmentedQuantities(
+            V_bar=np.append(V, VF),
+            P_bar=np.append(MV, M_F * VF),
+            p_bar=np.append(Mv, M_F * vF),
+            w_bar=np.append(w, wF),
+            q_bar_dot=np.append(v, vF),
+            M_bar=M_bar,
+            kinetic_energy=0.5 * float(v @ Mv) + 0.5 * M_F * vF * vF,
+            field_energy=field_energy,
+        )
+
+    def _friction(self, v: np.ndarray) -> np.ndarray:
+        if self.friction_smoothing > 0.0:
+            return self.friction_compensation * np.tanh(v / self.friction_smoothing)
+        return self.friction_compensation * np.sign(v)
+
+    # ------------------------------------------------------------------ energy, eqs. (8), (34)
+    def kinetic_energy(self, q, v, flywheel_velocity: float) -> float:
+        """Augmented kinetic energy k̄ = ½q̇ᵀMq̇ + ½M_F ẋ_F², eq. (8) [J]."""
+        return self.robot.kinetic_energy(q, v) + 0.5 * self.flywheel_inertia * flywheel_velocity**2
+
+    def beta(self, q, v, flywheel_velocity: float) -> float:
+        """|β| = √(k̄/Ē), eq. (34): the multiple of V̄ the closed loop converges to."""
+        return math.sqrt(self.kinetic_energy(q, v, flywheel_velocity) / self.energy)
+
+    def flywheel_velocity_on_field(self, q, t: float = 0.0) -> float:
+        """V_F(q), eq. (11): the flywheel's share of the augmented field [rad/s]."""
+        q = self.robot.check_vector(q, "q")
+        V = self.field.value(q, t)
+        field_energy = 0.5 * float(V @ self.robot.mass_matrix(q) @ V)
+        if not field_energy < self.energy:
+            raise EnergyTooLowError(q, field_energy, self.energy, t)
+        return math.sqrt(2.0 * (self.energy - field_energy) / self.flywheel_inertia)
+
+    # ------------------------------------------------------------------ fixed-rate loop
+    def reset(self, flywheel_velocity: float = 0.0) -> None:
+        """Set the flywheel state of :meth:`step`."""
+        self.flywheel_velocity = float(flywheel_velocity)
+
+    def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
+        """One sample of a fixed-rate loop: the robot torque τ ∈ Rⁿ to hold for dt [N·m].
+
+        Computes τ̄ at the measured (q, q̇) and the flywheel state, then advances the flywheel
+        by explicit Euler, ``ẋ_F += dt τ̄[-1] / M_F`` (what a 1 kHz loop on a real robot runs).
+        """
+        tau_bar = self.torque(q, v, self.flywheel_velocity, t)
+        self.flywheel_velocity += dt * tau_bar[-1] / self.flywheel_inertia
+        return tau_bar[:-1]

@@ -1,0 +1,99 @@
+"""Choosing Ē: the energy the augmented field needs, eq. (11).
+
+``V_F = √((2/M_F)(Ē − ½VᵀM(q)V))`` is real only where Ē > ½VᵀM(q)V, so Ē must exceed the peak
+of ½VᵀMV over every configuration the robot may be pushed or coast to.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from .errors import DimensionError
+from .robot import Robot
+
+__all__ = ["EnergySuggestion", "field_energy", "suggest_energy"]
+
+
+def field_energy(robot: Robot, field, q, t: float = 0.0) -> float:
+    """½V(q, t)ᵀM(q)V(q, t), the robot's kinetic energy on the field [J]."""
+    q = robot.check_vector(q, "q")
+    V = field.value(q, t)
+    return 0.5 * float(V @ robot.mass_matrix(q) @ V)
+
+
+@dataclass(frozen=True)
+class EnergySuggestion:
+    """A safe Ē for a region, and where the field needs the most.
+
+    Attributes:
+        energy: the suggested Ē = margin × peak [J].
+        peak: the largest ½VᵀMV found in the region [J].
+        peak_configuration: where it was found.
+        margin: the factor applied.
+    """
+
+    energy: float
+    peak: float
+    peak_configuration: np.ndarray
+    margin: float
+
+
+def suggest_energy(
+    robot: Robot,
+    field,
+    lower=None,
+    upper=None,
+    *,
+    margin: float = 1.5,
+    samples: int = 2000,
+    times=(0.0,),
+    rng: np.random.Generator | None = None,
+) -> EnergySuggestion:
+    """Propose Ē for the box ``lower ≤ q ≤ upper``: margin × the peak of ½VᵀMV there.
+
+    The peak is searched by uniform sampling, then refined by bounded local maximisation
+    (L-BFGS-B) from the five best samples, at each of ``times`` for a time-varying field.
+
+    Args:
+        robot, field: as for :class:`~pvfc.PVFC`.
+        lower, upper: the region [rad or m]; default the robot's position limits, with [−π, π] for
+            continuous joints.
+        margin: factor > 1 on the peak, to leave room for pushes and model error.
+        samples: number of random configurations.
+        times: instants at which a time-varying field is evaluated [s].
+        rng: random generator (default seeded, so the answer is reproducible).
+    """
+    if not margin > 1.0:
+        raise ValueError(f"margin = {margin}; expected > 1 so that Ē exceeds the peak strictly (eq. 11)")
+    n = robot.nv
+    lower = (
+        np.where(np.isfinite(robot.lower), robot.lower, -np.pi) if lower is None else np.asarray(lower, float)
+    )
+    upper = (
+        np.where(np.isfinite(robot.upper), robot.upper, np.pi) if upper is None else np.asarray(upper, float)
+    )
+    if lower.shape != (n,) or upper.shape != (n,) or np.any(lower > upper):
+        raise DimensionError(
+            f"region lower = {lower.tolist()}, upper = {upper.tolist()}: expected two ({n},) vectors, lower <= upper"
+        )
+    rng = np.random.default_rng(0) if rng is None else rng
+    best_value, best_q = -np.inf, lower.copy()
+    for t in times:
+        points = rng.uniform(lower, upper, size=(samples, n))
+        values = np.array([field_energy(robot, field, q, t) for q in points])
+        for start in points[np.argsort(values)[-5:]]:
+            result = minimize(
+                lambda q, t=t: -field_energy(robot, field, q, t),
+                start,
+                method="L-BFGS-B",
+                bounds=list(zip(lower, upper, strict=True)),
+            )
+            value, q = -float(result.fun), result.x
+            if value > best_value:
+                best_value, best_q = value, q
+    return EnergySuggestion(
+        energy=margin * best_value, peak=best_value, peak_configuration=best_q, margin=margin
+    )
