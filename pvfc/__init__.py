@@ -21,3 +21,5 @@ __all__ = [
     "suggest_energy",
 ]
 __version__ = "0.1.0"
+
+from . import fields, robots  # noqa: E402, F401  (the shipped fields and robots: pvfc.fields, pvfc.robots)

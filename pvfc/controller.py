@@ -156,7 +156,13 @@ class PVFC:
 
     # ------------------------------------------------------------------ the law
     def _evaluate(self, q, v, flywheel_velocity, t):
-        """Shared core of :meth:`torque`, :meth:`terms` and :meth:`augmented` (robot and flywheel parts)."""
+        """Shared core of :meth:`torque`, :meth:`terms` and :meth:`augmented`.
+
+        Returns the checked q (and Pinocchio's q), v, ẋ_F, M, V, V_F, the rows ``MX = [MV; w; Mv]`` (w of eq. 14,
+        robot part), w_F = M_F dV_F/dt, the inner products (Vᵀw, vᵀMV, vᵀw, vᵀMv) and ½VᵀMV.
+        The products are batched into a few matrix calls: at n ≤ 7 each numpy call costs about as
+        much as a Pinocchio algorithm.
+        """
         robot = self.robot
         q = robot.check_vector(q, "q")
         v = robot.check_vector(v, "v")
@@ -166,11 +172,13 @@ class PVFC:
         model, data = robot.model, robot.data
         q_pin = robot.to_pinocchio(q)
         V = self.field.value(q, t)
-        V_dot = self.field.rate(q, v, t)
+        X = np.array((V, self.field.rate(q, v, t), v))  # rows V, V̇, v
         M = pin.crba(model, data, q_pin)
         C = pin.computeCoriolisMatrix(model, data, q_pin, v)
-        MV = M @ V
-        field_energy = 0.5 * float(V @ MV)
+        MX = X @ M  # rows MV, MV̇, Mv (M is symmetric)
+        MX[1] += C @ V  # w = MV̇ + C(q, q̇)V, eq. (14)
+        (VMV, Vw, _), _, (vMV, vw, vMv) = (X @ MX.T).tolist()
+        field_energy = 0.5 * VMV
         slack = self.energy - field_energy
         if not slack > 0.0:
             if not math.isfinite(field_energy):
@@ -178,12 +186,9 @@ class PVFC:
                     f"field {type(self.field).__name__} returned {V.tolist()} at q = {q.tolist()}"
                 )
             raise EnergyTooLowError(q, field_energy, self.energy, t)
-        M_F = self.flywheel_inertia
-        VF = math.sqrt(2.0 * slack / M_F)  # eq. (11)
-        w = M @ V_dot + C @ V  # eq. (14), robot part
-        wF = -float(V @ w) / VF  # M_F dV_F/dt: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
-        Mv = M @ v
-        return q, v, vF, M, V, VF, MV, w, wF, Mv, field_energy
+        VF = math.sqrt(2.0 * slack / self.flywheel_inertia)  # eq. (11)
+        wF = -Vw / VF  # M_F dV_F/dt: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
+        return q, q_pin, v, vF, M, V, VF, MX, wF, (vMV, vw, vMv), field_energy
 
     def torque(self, q, v, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
         """Control torque τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m].
@@ -192,25 +197,23 @@ class PVFC:
         when enabled), the last one to the flywheel: ``M_F ẍ_F = τ̄[-1]`` (eq. 6). A pure
         function of (q, q̇, flywheel velocity, t).
         """
-        q, v, vF, M, V, VF, MV, w, wF, Mv, _ = self._evaluate(q, v, flywheel_velocity, t)
+        q, q_pin, v, vF, _, _, VF, MX, wF, (vMV, vw, vMv), _ = self._evaluate(q, v, flywheel_velocity, t)
         M_F, two_E = self.flywheel_inertia, 2.0 * self.energy
         PF, pF = M_F * VF, M_F * vF
-        a = float(MV @ v) + PF * vF  # P̄ᵀq̄̇
-        b = float(w @ v) + wF * vF  # w̄ᵀq̄̇
-        c = float(Mv @ v) + pF * vF  # p̄ᵀq̄̇ = 2k̄
+        a = vMV + PF * vF  # P̄ᵀq̄̇
+        b = vw + wF * vF  # w̄ᵀq̄̇
+        c = vMv + pF * vF  # p̄ᵀq̄̇ = 2k̄
         gamma = self.gamma(t)
         # τ̄ = (a/2Ē) w̄ + (γc − b/2Ē + δ(ω_d − a/2Ē)) P̄ − γa p̄
         k_w = a / two_E
         k_P = gamma * c - b / two_E + self.speed_gain * (self.desired_speed - k_w)
         k_p = -gamma * a
-        tau_bar = np.empty(self.robot.nv + 1)
-        tau_bar[:-1] = k_w * w + k_P * MV + k_p * Mv
-        tau_bar[-1] = k_w * wF + k_P * PF + k_p * pF
+        tau = np.array((k_P, k_w, k_p)) @ MX
         if self.friction_compensation is not None:
-            tau_bar[:-1] += self._friction(v)
+            tau += self._friction(v)
         if self.gravity_compensation:
-            tau_bar[:-1] += self.robot.gravity(q)
-        return tau_bar
+            tau += pin.computeGeneralizedGravity(self.robot.model, self.robot.data, q_pin)
+        return np.concatenate((tau, (k_w * wF + k_P * PF + k_p * pF,)))
 
     def terms(self, q, v, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
         """The parts of :meth:`torque`, each in Rⁿ⁺¹.
@@ -241,7 +244,8 @@ class PVFC:
 
     def augmented(self, q, v, flywheel_velocity: float, t: float = 0.0) -> AugmentedQuantities:
         """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15)."""
-        q, v, vF, M, V, VF, MV, w, wF, Mv, field_energy = self._evaluate(q, v, flywheel_velocity, t)
+        q, _, v, vF, M, V, VF, MX, wF, _, field_energy = self._evaluate(q, v, flywheel_velocity, t)
+        MV, w, Mv = MX
         M_F = self.flywheel_inertia
         n = self.robot.nv
         M_bar = np.zeros((n + 1, n + 1))

@@ -191,6 +191,9 @@ class Robot:
         self.continuous = np.zeros(self.model.nv, dtype=bool)
         self.continuous[self._wrapped_v] = True
         self._identity_map = not wrapped_q and np.array_equal(self._direct_q, np.arange(self.model.nv))
+        self._pair_q = np.stack([self._wrapped_q, self._wrapped_q + 1], axis=1).ravel()
+        self._all_wrapped = not direct_q and np.array_equal(self._wrapped_v, np.arange(self.model.nv))
+        self._all_wrapped &= np.array_equal(self._pair_q, np.arange(self.model.nq))
 
     def _position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         lower = np.full(self.nv, -np.inf)
@@ -219,16 +222,43 @@ class Robot:
         samples = [np.zeros(self.nv)] + [rng.uniform(-math.pi, math.pi, self.nv) for _ in range(3)]
         return any(np.abs(self.gravity(q)).max() > GRAVITY_WORKLESS_TOL for q in samples)
 
+    def with_scaled_inertia(self, scale) -> Robot:
+        """A copy whose links' masses and inertias are multiplied by ``scale`` (a float, or one per joint).
+
+        For plant/model mismatch: the per-joint factor scales every link that joint moves directly
+        (the joint's own body in Pinocchio's model).
+        """
+        model = self.model.copy()
+        factors = np.broadcast_to(np.asarray(scale, dtype=float), (model.njoints - 1,))
+        if np.any(factors <= 0):
+            raise ValueError(f"inertia scale {np.asarray(scale).tolist()}: expected factors > 0")
+        for joint_id in range(1, model.njoints):
+            inertia = model.inertias[joint_id]
+            factor = float(factors[joint_id - 1])
+            model.inertias[joint_id] = pin.Inertia(
+                inertia.mass * factor, inertia.lever.copy(), inertia.inertia * factor
+            )
+        return Robot(
+            model,
+            name=f"{self.name} (inertia ×{np.asarray(scale).tolist()})",
+            source=self.source,
+            package_dirs=self.package_dirs,
+            full_model=self.full_model,
+            locked_configuration=self.locked_configuration,
+        )
+
     # ------------------------------------------------------------------ coordinates
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
         """Pinocchio's configuration vector for local coordinates q (cos/sin for continuous joints)."""
         if self._identity_map:
             return q
+        # exp(iθ) viewed as floats is the interleaved (cos θ, sin θ) pair Pinocchio stores
+        if self._all_wrapped:
+            return np.exp(1j * q).view(np.float64)
+        pairs = np.exp(1j * q[self._wrapped_v]).view(np.float64)
         q_pin = np.empty(self.model.nq)
         q_pin[self._direct_q] = q[self._direct_v]
-        angles = q[self._wrapped_v]
-        q_pin[self._wrapped_q] = np.cos(angles)
-        q_pin[self._wrapped_q + 1] = np.sin(angles)
+        q_pin[self._pair_q] = pairs
         return q_pin
 
     def from_pinocchio(self, q_pin: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
@@ -308,6 +338,20 @@ class Robot:
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ = M(q)a + C(q, v)v + g(q) by Pinocchio's RNEA [N·m / N]."""
         return pin.rnea(self.model, self.data, self.to_pinocchio(q), v, a)
+
+    def joint_origins(self, q: np.ndarray) -> np.ndarray:
+        """World positions of the joint frames at q, shape (n_joints + 1, 3), the base first [m]."""
+        pin.forwardKinematics(self.model, self.data, self.to_pinocchio(q))
+        return np.array([placement.translation for placement in self.data.oMi])
+
+    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """World position of a URDF link or frame at q [m]."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            raise ValueError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
+        frame_id = self.model.getFrameId(frame)
+        pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
+        return self.data.oMf[frame_id].translation.copy()
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the position limits (continuous joints in [-π, π])."""

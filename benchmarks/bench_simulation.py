@@ -1,0 +1,59 @@
+"""Simulated seconds per wall second: two-task (both modes) and the 7-DoF Panda arm.
+
+Target: ≥ 20× real time in sampled mode at 1 kHz on the SCARA. Each figure is the best of three
+runs, measured in this one process, so the ratios between them are meaningful on a noisy machine.
+
+    python benchmarks/bench_simulation.py
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from pvfc.fields import JointCircleField
+
+import pvfc
+from pvfc.scenarios import two_task
+from pvfc.simulation import simulate
+
+
+def best_of(runs: int, fn) -> float:
+    times = []
+    for _ in range(runs):
+        started = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - started)
+    return min(times)
+
+
+def main() -> None:
+    duration = 10.0
+    rows = []
+    for mode in ("adaptive", "sampled"):
+        wall = best_of(3, lambda mode=mode: two_task(duration=duration, mode=mode, progress=False))
+        rows.append((f"SCARA two-task, {mode}" + (" 1 kHz" if mode == "sampled" else ""), duration / wall))
+    panda = pvfc.Robot.from_example_robot_data(
+        "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
+    )
+    field = JointCircleField(
+        dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.4, rest=[0.0, 0.0, 1.5, 0.7, 0.0]
+    )
+    q0 = np.array([0.0, 0.4, 0.0, -1.5, 0.0, 1.5, 0.7])
+    controller = pvfc.PVFC(panda, field, energy=20.0, gamma=0.5)
+    short = 2.0
+    for mode in ("adaptive", "sampled"):
+        wall = best_of(
+            3,
+            lambda mode=mode: simulate(
+                controller, q0, np.zeros(7), short, flywheel_velocity=1.0, mode=mode, progress=False
+            ),
+        )
+        rows.append((f"Panda 7-DoF circle, {mode}" + (" 1 kHz" if mode == "sampled" else ""), short / wall))
+    print(f"{'run':40s} {'simulated s / wall s':>22s}")
+    for name, speed in rows:
+        print(f"{name:40s} {speed:22.1f}")
+
+
+if __name__ == "__main__":
+    main()

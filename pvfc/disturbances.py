@@ -1,0 +1,112 @@
+"""What the environment and the hardware do to a run: forces, outages, plant friction, the plant itself."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .robot import Robot
+
+__all__ = ["ForceWindow", "JointFriction", "Outage", "Plant", "push"]
+
+
+@dataclass(frozen=True)
+class ForceWindow:
+    """A constant external joint torque τ_e on ``start ≤ t < end`` [s, N·m]."""
+
+    start: float
+    end: float
+    torque: tuple[float, ...]
+
+    def __post_init__(self):
+        object.__setattr__(self, "torque", tuple(float(x) for x in self.torque))
+        if not self.end > self.start:
+            raise ValueError(f"ForceWindow end = {self.end} s must be after start = {self.start} s")
+
+    def active(self, t: float) -> bool:
+        """True while the force acts."""
+        return self.start <= t < self.end
+
+
+def push(time: float, impulse: Sequence[float], duration: float = 0.1) -> ForceWindow:
+    """A manual push: a force pulse of the given joint impulse ∫τ_e dt [N·m·s] spread over ``duration``."""
+    if not duration > 0.0:
+        raise ValueError(f"push duration = {duration} s; expected > 0")
+    return ForceWindow(time, time + duration, tuple(float(x) / duration for x in impulse))
+
+
+@dataclass(frozen=True)
+class Outage:
+    """Controller torques are zero on ``start ≤ t < end`` (a power outage) [s].
+
+    The whole controller is off: its flywheel is frozen, so the outage itself neither puts energy
+    into nor takes it out of the augmented system; the arm coasts under friction and external forces.
+    """
+
+    start: float
+    end: float
+
+    def __post_init__(self):
+        if not self.end > self.start:
+            raise ValueError(f"Outage end = {self.end} s must be after start = {self.start} s")
+
+    def active(self, t: float) -> bool:
+        """True while the torques are cut."""
+        return self.start <= t < self.end
+
+
+@dataclass(frozen=True)
+class JointFriction:
+    """Plant friction ``τ_friction = −(c tanh(q̇/ε) + b q̇)``: Coulomb c and viscous b per joint.
+
+    The Coulomb term is regularized over ε [rad/s] so the plant's ODE stays smooth for the adaptive
+    integrator (a sign function would make it stiff at every velocity reversal).
+    """
+
+    coulomb: tuple[float, ...]
+    viscous: tuple[float, ...]
+    smoothing: float = 0.01
+
+    def __post_init__(self):
+        object.__setattr__(self, "coulomb", tuple(float(x) for x in self.coulomb))
+        object.__setattr__(self, "viscous", tuple(float(x) for x in self.viscous))
+        if any(c < 0 for c in self.coulomb) or any(b < 0 for b in self.viscous):
+            raise ValueError(
+                f"friction coefficients must be >= 0; got coulomb={self.coulomb}, viscous={self.viscous}"
+            )
+        if not self.smoothing > 0:
+            raise ValueError(f"friction smoothing ε = {self.smoothing}; expected > 0")
+
+    def torque(self, v: np.ndarray) -> np.ndarray:
+        """The friction torque at joint velocity v [N·m]."""
+        return -(np.asarray(self.coulomb) * np.tanh(v / self.smoothing) + np.asarray(self.viscous) * v)
+
+
+@dataclass(frozen=True)
+class Plant:
+    """The robot being driven, which may differ from the controller's model.
+
+    Attributes:
+        robot: the true dynamics (its gravity included).
+        friction: joint friction, or None.
+        torque_limit: per-joint actuator saturation |τᵢ| ≤ limitᵢ [N·m], or None. An actuator clips
+            each joint's torque on its own.
+    """
+
+    robot: Robot
+    friction: JointFriction | None = None
+    torque_limit: tuple[float, ...] | None = field(default=None)
+
+    def __post_init__(self):
+        n = self.robot.nv
+        if self.friction is not None and (len(self.friction.coulomb) != n or len(self.friction.viscous) != n):
+            raise ValueError(
+                f"plant friction needs {n} coefficients per kind, one per joint of '{self.robot.name}'"
+            )
+        if self.torque_limit is not None:
+            limit = tuple(float(x) for x in self.torque_limit)
+            if len(limit) != n or any(not x > 0 for x in limit):
+                raise ValueError(f"torque_limit {limit}: expected {n} positive limits")
+            object.__setattr__(self, "torque_limit", limit)

@@ -1,0 +1,138 @@
+"""The ``pvfc`` command, run as a user would: files written, keys and shapes, figures, errors."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pvfc.robots
+import pytest
+
+KEYS = ["t", "q", "v", "flywheel_velocity", "tau", "tau_e", "energy", "external_work", "beta"]
+
+
+def pvfc_command(*args, cwd=None):
+    exe = shutil.which("pvfc") or str(Path(sys.executable).with_name("pvfc"))
+    return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
+
+
+def assert_png(path: Path):
+    image = matplotlib.image.imread(path)
+    assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
+    assert image.std() > 0.01  # not a blank canvas
+
+
+def test_run_two_task_writes_the_documented_arrays_and_figures(tmp_path):
+    out, figures = tmp_path / "two_task.npz", tmp_path / "figs"
+    result = pvfc_command(
+        "run", "two-task", "--duration", "4", "--out", str(out), "--plot", str(figures), "--no-progress"
+    )
+    assert result.returncode == 0, result.stderr
+    assert "link 1 before the force" in result.stdout and "energy balance residual" in result.stdout
+    with np.load(out) as data:
+        assert set(KEYS) <= set(data.files)
+        n = len(data["t"])
+        assert data["q"].shape == (n, 2) and data["tau"].shape == (n, 2) and data["energy"].shape == (n,)
+        assert data["t"][-1] == pytest.approx(4.0)
+    names = sorted(p.name for p in figures.glob("*.png"))
+    assert names == [
+        "fig5_field_and_path.png",
+        "fig6_stick_figures.png",
+        "fig7_energy.png",
+        "fig8_normalized_velocity.png",
+    ]
+    for path in figures.glob("*.png"):
+        assert_png(path)
+
+
+def test_run_defaults_to_two_task_in_sampled_mode(tmp_path):
+    result = pvfc_command(
+        "run", "--mode", "sampled", "--duration", "1", "--no-plot", "--no-progress", cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    assert "two-task (Section V), sampled mode" in result.stdout
+    assert (tmp_path / "pvfc-out" / "two-task.npz").is_file()
+
+
+def test_run_custom_on_a_users_urdf(tmp_path):
+    urdf = tmp_path / "my_arm.urdf"
+    urdf.write_text(pvfc.robots.urdf_path("rrpc_arm").read_text())
+    out = tmp_path / "custom.npz"
+    result = pvfc_command(
+        "run",
+        "custom",
+        "--urdf",
+        str(urdf),
+        "--duration",
+        "2",
+        "--out",
+        str(out),
+        "--plot",
+        str(tmp_path / "figs"),
+        "--no-progress",
+    )
+    assert result.returncode == 0, result.stderr
+    assert "PVFC on 'rrpc_arm'" in result.stdout
+    with np.load(out) as data:
+        assert data["q"].shape[1] == 4
+        residual = data["energy"] - data["energy"][0] - data["external_work"] - data["control_work"]
+        assert np.abs(residual).max() < 1e-7 * data["energy"].max()
+    assert_png(tmp_path / "figs" / "run.png")
+
+
+def test_run_custom_from_a_scenario_file(tmp_path):
+    config = tmp_path / "scenario.toml"
+    config.write_text(
+        f"""
+[robot]
+urdf = "{pvfc.robots.urdf_path("scara")}"
+
+[field]
+kind = "circle"
+radius = 1.0
+speed = 1.0
+
+[controller]
+energy = 10.0
+gamma = 0.5
+
+[initial]
+q = [1.0, 0.0]
+v = [0.0, 1.0]
+flywheel_velocity = 3.0
+
+[[force]]
+start = 1.0
+end = 1.2
+torque = [5.0, 0.0]
+
+[simulation]
+duration = 3.0
+"""
+    )
+    result = pvfc_command(
+        "run", "custom", "--config", str(config), "--no-plot", "--no-progress", cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    assert "Ē = 10 J" in result.stdout and "contour error" in result.stdout
+
+
+def test_bad_urdf_gives_a_clear_error_and_exit_code(tmp_path):
+    urdf = tmp_path / "bad.urdf"
+    urdf.write_text(
+        pvfc.robots.urdf_path("scara").read_text().replace('<mass value="12.0"/>', '<mass value="-2"/>')
+    )
+    result = pvfc_command("run", "custom", "--urdf", str(urdf), "--no-progress")
+    assert result.returncode == 2
+    assert f"pvfc: error: {urdf}: link 'link1': mass = -2.0 kg" in result.stderr
+
+
+def test_list_and_usage_errors():
+    listing = pvfc_command("list")
+    assert listing.returncode == 0 and "two-task" in listing.stdout and "custom" in listing.stdout
+    assert pvfc_command("run", "custom").returncode == 2
+    assert pvfc_command("run", "no-such-scenario").returncode == 2
