@@ -9,7 +9,7 @@ import numpy as np
 
 from .robot import Robot
 
-__all__ = ["ForceWindow", "JointFriction", "Outage", "Plant", "push"]
+__all__ = ["ForceWindow", "JointFriction", "MotionPush", "Outage", "Plant", "push"]
 
 
 @dataclass(frozen=True)
@@ -28,6 +28,27 @@ class ForceWindow:
     def active(self, t: float) -> bool:
         """True while the force acts."""
         return self.start <= t < self.end
+
+    def torque_at(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """τ_e while active [N·m]; constant here."""
+        return np.asarray(self.torque)
+
+
+@dataclass(frozen=True)
+class MotionPush(ForceWindow):
+    """A push along the current motion: ``τ_e = magnitude · q̇/|q̇|`` on ``start ≤ t < end`` [N·m].
+
+    How a person speeds an arm up by hand: the push always does positive work, ``magnitude·|q̇|``.
+    ``torque`` is unused (empty).
+    """
+
+    torque: tuple[float, ...] = ()
+    magnitude: float = 1.0
+
+    def torque_at(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The push ``magnitude · q̇/|q̇|`` (zero at rest) [N·m]."""
+        speed = float(np.sqrt(v @ v))
+        return (self.magnitude / speed) * v if speed > 0.0 else np.zeros_like(v)
 
 
 def push(time: float, impulse: Sequence[float], duration: float = 0.1) -> ForceWindow:

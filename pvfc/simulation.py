@@ -239,11 +239,11 @@ class _Loop:
         self._zero_torque = np.zeros(self.n)
 
     # ---- the pieces at one instant
-    def external(self, t: float) -> np.ndarray:
+    def external(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         tau_e = np.zeros(self.n)
         for window in self.forces:
             if window.active(t):
-                tau_e += window.torque
+                tau_e += window.torque_at(q, v)
         return tau_e
 
     def powered(self, t: float) -> bool:
@@ -284,11 +284,12 @@ class _Loop:
         ts, ys = [], []
         for start, end in zip(times[:-1], times[1:], strict=True):
             middle = 0.5 * (start + end)
-            tau_e = self.external(middle)
+            pushing = [window for window in self.forces if window.active(middle)]
             powered = self.powered(middle)
 
-            def rhs(t, y, start=start, end=end, tau_e=tau_e, powered=powered):
+            def rhs(t, y, start=start, end=end, pushing=pushing, powered=powered):
                 q, v, vF = y[:n], y[n : 2 * n], y[2 * n]
+                tau_e = sum((window.torque_at(q, v) for window in pushing), self._zero_torque)
                 if powered:
                     tau_bar = self.controller.torque(q, v, vF, _clamp(t, start, end))
                     tau, tau_F = self.saturate(tau_bar[:n]), tau_bar[n]
@@ -371,7 +372,7 @@ class _Loop:
                 q = q_next
             else:
                 for start, end in _pieces(t, t + dt, edges):
-                    tau_e = self.external(0.5 * (start + end))
+                    tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
                     pieces = max(1, int(round(substeps * (end - start) / dt)))
                     q_next, v, friction_work = self._rk4(q, v, tau + tau_e, end - start, pieces)
                     dq = q_next - q
@@ -436,7 +437,7 @@ class _Loop:
         controller = self.controller
         E = getattr(controller, "energy", None)
         beta = np.sqrt(energy / E) if E else np.full(t.size, np.nan)
-        field = getattr(controller, "field", None)
+        field = getattr(controller, "contour", None) or getattr(controller, "field", None)
         contour_error = contouring_speed = None
         if field is not None and hasattr(field, "contour_error"):
             contour_error = field.contour_error(q)
@@ -448,7 +449,7 @@ class _Loop:
             flywheel_velocity=vF,
             tau=tau,
             flywheel_torque=tau_F,
-            tau_e=np.array([self.external(_clamp(tk, tk, tk + 1e-9)) for tk in t]),
+            tau_e=np.array([self.external(_clamp(tk, tk, tk + 1e-9), q[k], v[k]) for k, tk in enumerate(t)]),
             energy=energy,
             external_work=works[:, 0],
             friction_work=works[:, 1],
