@@ -2,6 +2,8 @@
 
 pvfc run                      # Section V's two-task example, the default
 pvfc run two-task --mode sampled --rate 500 --out run.npz --plot figs/
+pvfc run contour-speed --plant exact   # Section VI, PVFC vs DCCL at 1, 2, 3 rad/s
+pvfc run outage --speed 2
 pvfc run custom --urdf my_robot.urdf
 pvfc run custom --config scenario.toml
 pvfc list
@@ -41,6 +43,12 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--mode", choices=("adaptive", "sampled"), help="integration mode (default adaptive)")
     run.add_argument("--rate", type=float, dest="control_rate", help="sampled mode's controller rate [Hz]")
     run.add_argument("--energy", type=float, help="Ē [J]")
+    run.add_argument(
+        "--plant",
+        choices=("arm", "exact"),
+        help="Section VI: the plant (default arm: friction, mismatch, limits)",
+    )
+    run.add_argument("--speed", type=float, help="outage: the commanded contouring speed ω_d [rad/s]")
     run.add_argument("--config", type=Path, help="custom: a TOML scenario file")
     run.add_argument("--urdf", help="custom: a URDF file to drive")
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -61,6 +69,8 @@ def main(argv: list[str] | None = None) -> int:
             "mode": args.mode,
             "control_rate": args.control_rate,
             "energy": args.energy,
+            "plant": args.plant,
+            "speed": args.speed,
             "config": args.config,
             "urdf": args.urdf,
         }.items()
@@ -87,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     print("\n".join(output.summary))
     print(f"  wall time {elapsed:.2f} s ({output.result.t[-1] / elapsed:.1f}× real time)")
     print(f"  arrays: {out}")
+    for path in output.save_text(out.parent):
+        print(f"  table: {path}")
     if not args.no_plot:
         for path in output.plot(args.plot or DEFAULT_FOLDER / args.scenario):
             print(f"  figure: {path}")

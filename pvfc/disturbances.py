@@ -36,19 +36,25 @@ class ForceWindow:
 
 @dataclass(frozen=True)
 class MotionPush(ForceWindow):
-    """A push along the current motion: ``τ_e = magnitude · q̇/|q̇|`` on ``start ≤ t < end`` [N·m].
+    """A push along the current motion on ``start ≤ t < end``: it always does positive work.
 
-    How a person speeds an arm up by hand: the push always does positive work, ``magnitude·|q̇|``.
-    ``torque`` is unused (empty).
+    How a person speeds an arm up by hand. Without ``robot``, ``τ_e = magnitude · q̇/|q̇|``
+    (``magnitude`` in N·m). With ``robot``, ``τ_e = magnitude · M(q) q̇/|q̇|``: the push
+    accelerates the arm along its own motion at ``magnitude`` [rad/s²] whatever the posture, so
+    a push along a contour stays along it. ``torque`` is unused (empty).
     """
 
     torque: tuple[float, ...] = ()
     magnitude: float = 1.0
+    robot: Robot | None = None
 
     def torque_at(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The push ``magnitude · q̇/|q̇|`` (zero at rest) [N·m]."""
+        """The push ``magnitude · q̇/|q̇|`` or ``magnitude · M q̇/|q̇|`` (zero at rest) [N·m]."""
         speed = float(np.sqrt(v @ v))
-        return (self.magnitude / speed) * v if speed > 0.0 else np.zeros_like(v)
+        if speed == 0.0:
+            return np.zeros_like(v)
+        direction = v / speed
+        return self.magnitude * (self.robot.mass_matrix(q) @ direction if self.robot else direction)
 
 
 def push(time: float, impulse: Sequence[float], duration: float = 0.1) -> ForceWindow:

@@ -11,12 +11,13 @@ matplotlib.use("Agg")  # headless: figures are files
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-__all__ = ["run_figures", "two_task_figures"]
+__all__ = ["run_figures", "save_figure", "two_task_figures"]
 
 TWO_PI = 2.0 * math.pi
 
 
-def _save(fig, folder: Path, name: str) -> Path:
+def save_figure(fig, folder: Path, name: str) -> Path:
+    """Write a figure as PNG into folder (created if missing) and close it."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / name
     fig.savefig(path, dpi=110, bbox_inches="tight")
@@ -59,7 +60,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.set(xlim=(0, TWO_PI), ylim=(0, TWO_PI), xlabel="q₁ [rad] (mod 2π)", ylabel="q₂ [rad] (mod 2π)")
     ax.set_title("Fig. 5: two-task velocity field and q₂ vs q₁")
     ax.legend(loc="upper left", fontsize=8)
-    paths.append(_save(fig, folder, "fig5_field_and_path.png"))
+    paths.append(save_figure(fig, folder, "fig5_field_and_path.png"))
 
     # Fig. 6: stick figures in three intervals
     fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
@@ -81,7 +82,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
             aspect="equal", xlim=(-0.8, 0.8), ylim=(-0.8, 0.8), title=title, xlabel="x [m]", ylabel="y [m]"
         )
     fig.suptitle("Fig. 6: stick figures (colour: time within the interval)")
-    paths.append(_save(fig, folder, "fig6_stick_figures.png"))
+    paths.append(save_figure(fig, folder, "fig6_stick_figures.png"))
 
     # Fig. 7: total energy and external energy input + initial energy
     fig, ax = plt.subplots(figsize=(7, 3.5))
@@ -90,7 +91,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.axvspan(*force, color="tab:red", alpha=0.1, label="external force")
     ax.set(xlabel="t [s]", ylabel="energy [J]", title="Fig. 7: total energy and external energy input")
     ax.legend(fontsize=8)
-    paths.append(_save(fig, folder, "fig7_energy.png"))
+    paths.append(save_figure(fig, folder, "fig7_energy.png"))
 
     # Fig. 8: normalized link-2 velocity vs q2, with ±V2
     fig, ax = plt.subplots(figsize=(7, 4))
@@ -102,7 +103,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.scatter(q2, normalized, s=2, c=t, cmap="viridis", label="q̇₂/|β| (colour: time)")
     ax.set(xlabel="q₂ [rad] (mod 2π)", ylabel="q̇₂ / |β|  [rad/s]", title="Fig. 8: normalized link 2 velocity")
     ax.legend(fontsize=8)
-    paths.append(_save(fig, folder, "fig8_normalized_velocity.png"))
+    paths.append(save_figure(fig, folder, "fig8_normalized_velocity.png"))
     return paths
 
 
@@ -125,4 +126,4 @@ def run_figures(result, folder: str | Path, title: str = "PVFC run") -> list[Pat
         axes[3].plot(t, result.contouring_speed, label="contouring speed [rad/s]")
         axes[3].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
-    return [_save(fig, folder, "run.png")]
+    return [save_figure(fig, folder, "run.png")]

@@ -353,6 +353,17 @@ class Robot:
         pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
         return self.data.oMf[frame_id].translation.copy()
 
+    def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """Translational Jacobian ∂x/∂q of a frame's origin, world-aligned (3 × n) [m/rad or m/m]."""
+        if not self.model.existFrame(frame):
+            names = [f.name for f in self.model.frames]
+            raise ValueError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
+        frame_id = self.model.getFrameId(frame)
+        J = pin.computeFrameJacobian(
+            self.model, self.data, self.to_pinocchio(q), frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
+        return J[:3].copy()
+
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the position limits (continuous joints in [-π, π])."""
         lower = np.where(np.isfinite(self.lower), self.lower, -math.pi)

@@ -1,54 +1,29 @@
 """The paper's experiments as named scenarios, each giving its runs, its numbers and its figures.
 
-``two-task`` is Section V. ``custom`` runs PVFC on any robot from a small TOML scenario file.
+``two-task`` is Section V; ``contour-push``, ``contour-speed`` and ``outage`` are Section VI
+(:mod:`pvfc.contour_experiments`). ``custom`` runs PVFC on any robot from a small TOML scenario file.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 import tomllib
 
 from . import plotting
+from .contour_experiments import contour_push, contour_speed, outage
 from .controller import PVFC
 from .disturbances import ForceWindow, Outage, push
 from .energy import suggest_energy
 from .robot import Robot
+from .scenario_output import ScenarioOutput
 from .schedule import PiecewiseConstant
 from .simulation import SimulationResult, simulate
 
 __all__ = ["SCENARIOS", "ScenarioOutput", "custom", "two_task"]
-
-
-@dataclass
-class ScenarioOutput:
-    """What a scenario produced.
-
-    Attributes:
-        name: the scenario's name.
-        result: the main run (what ``--out`` writes under the documented names).
-        extras: further arrays for the ``.npz`` (other runs, prefixed by their label).
-        metrics: the numbers the scenario is judged by, by name.
-        summary: lines for the one-screen summary.
-        plot: writes the scenario's figures as PNG into a folder, returning their paths.
-    """
-
-    name: str
-    result: SimulationResult
-    metrics: dict[str, float]
-    summary: list[str]
-    plot: Callable[[Path], list[Path]]
-    extras: dict[str, np.ndarray] = field(default_factory=dict)
-
-    def save(self, path: str | Path) -> Path:
-        """Write the main run's arrays, the extras and the metrics to one ``.npz`` file."""
-        self.result.meta["metrics"] = self.metrics
-        self.result.meta["scenario"] = self.name
-        return self.result.save(path, extras=self.extras)
 
 
 # ---------------------------------------------------------------------------- Section V
@@ -290,4 +265,10 @@ def _circle_offset(field_, robot: Robot) -> np.ndarray:
 
 
 #: Scenario name → function; each takes keyword options and returns a ScenarioOutput.
-SCENARIOS: dict[str, Callable[..., ScenarioOutput]] = {"two-task": two_task, "custom": custom}
+SCENARIOS: dict[str, Callable[..., ScenarioOutput]] = {
+    "two-task": two_task,
+    "contour-push": contour_push,
+    "contour-speed": contour_speed,
+    "outage": outage,
+    "custom": custom,
+}

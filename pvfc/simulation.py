@@ -182,7 +182,12 @@ def simulate(
         raise ValueError(f"mode {mode!r}; expected 'adaptive' or 'sampled'")
     loop = _Loop(controller, plant, list(forces), list(outages))
     bar = tqdm(
-        total=duration, unit="s", desc=f"simulating ({mode})", delay=1.0, disable=not progress, leave=False
+        total=duration,
+        desc=f"simulating ({mode})",
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
+        delay=1.0,
+        disable=not progress,
+        leave=False,
     )
     try:
         if mode == "adaptive":

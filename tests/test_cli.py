@@ -136,3 +136,50 @@ def test_list_and_usage_errors():
     assert listing.returncode == 0 and "two-task" in listing.stdout and "custom" in listing.stdout
     assert pvfc_command("run", "custom").returncode == 2
     assert pvfc_command("run", "no-such-scenario").returncode == 2
+
+
+def test_run_contour_speed_writes_both_controllers_runs_and_the_table(tmp_path):
+    out, figures = tmp_path / "cs.npz", tmp_path / "figs"
+    result = pvfc_command(
+        "run",
+        "contour-speed",
+        "--plant",
+        "exact",
+        "--duration",
+        "2",
+        "--out",
+        str(out),
+        "--plot",
+        str(figures),
+        "--no-progress",
+    )
+    assert result.returncode == 0, result.stderr
+    assert "PVFC" in result.stdout and "DCCL" in result.stdout and "mean ω" in result.stdout
+    with np.load(out) as data:
+        assert set(KEYS) <= set(data.files)
+        for label in ("pvfc_w1", "dccl_w1", "pvfc_w2", "dccl_w3"):
+            assert data[f"{label}_q"].shape == (len(data[f"{label}_t"]), 2)
+            assert f"{label}_contour_error" in data.files
+    assert (tmp_path / "contour-speed_table.txt").read_text().count("\n") == 7
+    names = sorted(p.name for p in figures.glob("*.png"))
+    assert names == ["fig11_speed_1.png", "fig12_speed_2.png", "fig13_speed_3.png", "table_speed.png"]
+    for path in figures.glob("*.png"):
+        assert_png(path)
+
+
+@pytest.mark.parametrize(
+    "scenario, figure_names",
+    [
+        ("contour-push", ["fig10_speed.png", "fig9_contour.png"]),
+        ("outage", ["fig14_outage_dccl.png", "fig15_outage_pvfc.png", "outage_deviation.png"]),
+    ],
+)
+def test_run_section_vi_scenarios_write_their_figures(tmp_path, scenario, figure_names):
+    out, figures = tmp_path / "run.npz", tmp_path / "figs"
+    result = pvfc_command("run", scenario, "--out", str(out), "--plot", str(figures), "--no-progress")
+    assert result.returncode == 0, result.stderr
+    assert sorted(p.name for p in figures.glob("*.png")) == figure_names
+    with np.load(out) as data:
+        assert set(KEYS) <= set(data.files)
+        if scenario == "outage":
+            assert "dccl_q" in data.files

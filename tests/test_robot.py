@@ -168,3 +168,16 @@ def test_bad_state_vectors_raise(bad):
     robot = load_robot("scara")
     with pytest.raises(pvfc.DimensionError, match="q has"):
         robot.check_vector(bad, "q")
+
+
+@pytest.mark.parametrize("robot_name, frame", [("scara", "tool"), ("panda", "panda_hand"), ("ur5", "tool0")])
+def test_frame_jacobian_equals_finite_differences_of_the_frame_position(robot_name, frame, rng):
+    robot = load_robot(robot_name)
+    q = robot.random_configuration(rng)
+    J = robot.frame_jacobian(q, frame)
+    h = 1e-6
+    columns = [
+        (robot.frame_position(q + h * e, frame) - robot.frame_position(q - h * e, frame)) / (2 * h)
+        for e in np.eye(robot.nv)
+    ]
+    np.testing.assert_allclose(J, np.array(columns).T, atol=1e-8)

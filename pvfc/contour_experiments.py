@@ -1,0 +1,438 @@
+"""Section VI in simulation: the SCARA following the unit circle in joint space, PVFC vs DCCL.
+
+Three scenarios, all with the same gains, the same plant and the same friction compensation:
+
+- ``contour-push`` (Figs. 9–10): PVFC alone, the flywheel given a small speed, two pushes by hand.
+- ``contour-speed`` (Figs. 11–13): PVFC with speed regulation vs DCCL at ω_d = 1, 2, 3 rad/s.
+- ``outage`` (Figs. 14–15): both with the torques cut for 1 s mid-run.
+
+The paper's arm (Berkeley/NSK direct drive) is not available; the plant here is the shipped SCARA
+with its link inertias off by +10 % / −10 % from the controllers' model, Coulomb + viscous joint
+friction of a direct-drive arm's size, and the URDF's effort limits. Friction compensation (44)
+uses estimates at 70 % of the true Coulomb friction, for both controllers, as in the paper
+("not set to a sufficiently high value to overcome the actual joint friction").
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from . import contour_figures
+from .baselines import DCCL
+from .controller import PVFC
+from .disturbances import JointFriction, MotionPush, Outage, Plant
+from .robot import Robot
+from .scenario_output import ScenarioOutput, prefixed
+from .simulation import SimulationResult, simulate
+
+__all__ = [
+    "SECTION_VI",
+    "SectionVISetting",
+    "contour_arrays",
+    "contour_metrics",
+    "contour_push",
+    "contour_speed",
+    "dccl",
+    "outage",
+    "outage_metrics",
+    "plant",
+    "pvfc",
+    "speed_table",
+]
+
+
+@dataclass(frozen=True)
+class SectionVISetting:
+    """Every number of the Section VI experiments, in one place.
+
+    The paper gives δ = 0.5, the unit circle at the origin and ω on it of 1 rad/s for q̇ = V; the
+    rest is not printed and is chosen here (and stated): Ē so that V̄ needs a flywheel share on the
+    whole disc |q| ≤ 1.5, γ for a convergence rate 2γβĒ = 10/s at β = 1, DCCL gains of a stiff
+    direct-drive servo.
+    """
+
+    energy: float = 5.0  # Ē [J]; field energy ½VᵀMV ≤ 4.6 J on |q| ≤ 1.5 for |V| ≤ √2
+    flywheel_inertia: float = 1.0  # M_F [kg·m²]
+    gamma: float = 1.0  # γ [1/(J·s)]
+    speed_gain: float = 0.5  # δ of eq. (45), as in the paper
+    normal_gain: float = 3.0  # k of the circle field: pull onto the contour
+    coulomb: tuple[float, float] = (3.0, 1.0)  # plant Coulomb friction [N·m]
+    viscous: tuple[float, float] = (0.5, 0.2)  # plant viscous friction [N·m·s/rad]
+    friction_smoothing: float = 0.02  # ε of tanh(q̇/ε), plant and compensation [rad/s]
+    compensation_fraction: float = 0.7  # c of eq. (44) = 0.7 × the true Coulomb friction
+    inertia_scale: tuple[float, float] = (1.1, 0.9)  # plant link inertias / model's
+    control_rate: float = 1000.0  # [Hz], sampled-data loop as on the arm
+    duration: float = 12.0  # [s]
+    settle: float = 6.0  # metrics are taken on t > settle [s]
+    position_gain: float = 100.0  # DCCL K_p [N·m/rad]
+    velocity_gain: float = 20.0  # DCCL K_v [N·m·s/rad]
+    sliding_gain: float = 5.0  # DCCL λ [1/s]
+    nonlinear_gain: float = 10.0  # DCCL σ [N·m·s/rad³]
+
+    @property
+    def compensation(self) -> tuple[float, float]:
+        """C of eq. (44) [N·m]."""
+        return tuple(self.compensation_fraction * c for c in self.coulomb)  # type: ignore[return-value]
+
+
+SECTION_VI = SectionVISetting()
+START = (1.0, 0.0)  # on the contour, at rest
+
+
+def _contour():
+    from pvfc.fields import JointCircleField
+
+    return JointCircleField(normal_gain=SECTION_VI.normal_gain)
+
+
+def plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
+    """The robot driven: ``"arm"`` (mismatched inertia, friction, effort limits) or ``"exact"`` (the model)."""
+    if kind == "exact":
+        return Plant(model)
+    if kind != "arm":
+        raise ValueError(f"plant {kind!r}; expected 'arm' or 'exact'")
+    friction = JointFriction(setting.coulomb, setting.viscous, setting.friction_smoothing)
+    return Plant(
+        model.with_scaled_inertia(setting.inertia_scale), friction, torque_limit=tuple(model.effort_limit)
+    )
+
+
+def pvfc(
+    model: Robot, desired_speed: float | None, plant_kind: str = "arm", setting: SectionVISetting = SECTION_VI
+) -> PVFC:
+    """PVFC on the unit circle; ``desired_speed`` None leaves the speed to the energy (no regulation)."""
+    compensate = plant_kind == "arm"
+    return PVFC(
+        model,
+        _contour(),
+        energy=setting.energy,
+        flywheel_inertia=setting.flywheel_inertia,
+        gamma=setting.gamma,
+        speed_gain=0.0 if desired_speed is None else setting.speed_gain,
+        desired_speed=1.0 if desired_speed is None else desired_speed,
+        friction_compensation=setting.compensation if compensate else None,
+        friction_smoothing=setting.friction_smoothing,
+    )
+
+
+def dccl(model: Robot, speed: float, plant_kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> DCCL:
+    """DCCL on the timed circle ``q_d = [cos ωt, sin ωt]``."""
+    from pvfc.fields import CircleTrajectory
+
+    compensate = plant_kind == "arm"
+    return DCCL(
+        model,
+        CircleTrajectory(speed=speed),
+        position_gain=setting.position_gain,
+        velocity_gain=setting.velocity_gain,
+        sliding_gain=setting.sliding_gain,
+        nonlinear_gain=setting.nonlinear_gain,
+        friction_compensation=setting.compensation if compensate else None,
+        friction_smoothing=setting.friction_smoothing,
+        contour=_contour(),
+    )
+
+
+def run(
+    controller,
+    plant_: Plant,
+    *,
+    duration: float,
+    flywheel_velocity: float = 0.0,
+    mode: str = "sampled",
+    setting: SectionVISetting = SECTION_VI,
+    **options,
+) -> SimulationResult:
+    """One Section VI run from rest on the contour at q = (1, 0)."""
+    return simulate(
+        controller,
+        START,
+        (0.0, 0.0),
+        duration,
+        flywheel_velocity=flywheel_velocity,
+        plant=plant_,
+        mode=mode,
+        control_rate=setting.control_rate,
+        **options,
+    )
+
+
+def contour_arrays(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
+    """A run's contour error [rad] and contouring speed [rad/s]; an error if it has none."""
+    if result.contour_error is None or result.contouring_speed is None:
+        raise ValueError("this run recorded no contour: its controller has no contour field")
+    return result.contour_error, result.contouring_speed
+
+
+def contour_metrics(result: SimulationResult, since: float, until: float = math.inf) -> dict[str, float]:
+    """RMS and maximum radial (contour) error [rad] and mean contouring speed [rad/s] on since < t ≤ until."""
+    window = (result.t > since) & (result.t <= until)
+    error, speed = contour_arrays(result)
+    return {
+        "rms_contour_error": float(np.sqrt(np.mean(error[window] ** 2))),
+        "max_contour_error": float(np.abs(error[window]).max()),
+        "mean_speed": float(np.mean(speed[window])),
+    }
+
+
+def _on_field_flywheel(controller: PVFC, speed: float) -> float:
+    """The flywheel velocity that puts the augmented system on ``speed · V̄`` at the start."""
+    return speed * controller.flywheel_velocity_on_field(np.array(START))
+
+
+def _mean_speed(result: SimulationResult, start: float, end: float) -> float:
+    window = (result.t >= start) & (result.t < end)
+    return float(np.mean(contour_arrays(result)[1][window]))
+
+
+# ---------------------------------------------------------------------------- the scenarios
+#: contour-push: the flywheel's small start (2 J of Ē = 5 J) and the two pushes (start [s], rad/s²).
+PUSHES = ((2.0, 12.0), (6.0, 12.0))
+PUSH_LENGTH = 0.5  # [s]
+PUSH_FLYWHEEL_VELOCITY = 2.0  # [rad/s]
+
+
+def contour_push(
+    *,
+    duration: float = SECTION_VI.duration,
+    plant: str = "arm",
+    mode: str = "sampled",
+    control_rate: float | None = None,
+    progress: bool = True,
+) -> ScenarioOutput:
+    """Section VI, Figs. 9–10: PVFC without speed regulation, pushed twice by hand; ω steps up."""
+    from pvfc.robots import scara
+
+    last = PUSHES[-1][0] + PUSH_LENGTH + 1.0
+    if duration < last:
+        raise ValueError(f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s")
+    setting = _with_rate(control_rate)
+    model = scara()
+    controller = pvfc(model, None, plant, setting)
+    pushes = [MotionPush(t, t + PUSH_LENGTH, magnitude=a, robot=model) for t, a in PUSHES]
+    result = run(
+        controller,
+        _plant(model, plant, setting),
+        duration=duration,
+        flywheel_velocity=PUSH_FLYWHEEL_VELOCITY,
+        mode=mode,
+        setting=setting,
+        forces=pushes,
+        progress=progress,
+        meta={"scenario": "contour-push", "plant": plant, "pushes": PUSHES, "setting": _as_dict(setting)},
+    )
+    metrics: dict[str, float] = {}
+    lines = [
+        f"contour-push (Section VI, Figs. 9–10): PVFC, no speed regulation, {plant} plant, {mode} mode",
+        f"  flywheel starts at {PUSH_FLYWHEEL_VELOCITY:g} rad/s (k̄ = {result.energy[0]:.2f} J, Ē = "
+        f"{setting.energy:g} J); pushes of {PUSH_LENGTH:g} s along the motion",
+    ]
+    for k, (t_push, accel) in enumerate(PUSHES, start=1):
+        before = _mean_speed(result, t_push - 1.0, t_push)
+        after = _mean_speed(result, t_push + PUSH_LENGTH, t_push + PUSH_LENGTH + 1.0)
+        metrics[f"speed_before_push{k}"], metrics[f"speed_after_push{k}"] = before, after
+        lines.append(
+            f"  push {k} at t = {t_push:g} s ({accel:g} rad/s²): mean ω {before:.3f} → {after:.3f} rad/s"
+        )
+    metrics["external_work"] = float(result.external_work[-1])
+    metrics["friction_work"] = float(result.friction_work[-1])
+    lines.append(
+        f"  work of the pushes {metrics['external_work']:.3f} J, of friction {metrics['friction_work']:.3f} J; "
+        f"k̄ {result.energy[0]:.3f} → {result.energy[-1]:.3f} J"
+    )
+    return ScenarioOutput(
+        name="contour-push",
+        result=result,
+        metrics=metrics,
+        summary=lines,
+        plot=lambda folder: contour_figures.push_figures(result, PUSHES, PUSH_LENGTH, folder),
+    )
+
+
+SPEEDS = (1.0, 2.0, 3.0)
+
+
+def contour_speed(
+    *,
+    speeds=SPEEDS,
+    duration: float = SECTION_VI.duration,
+    plant: str = "arm",
+    mode: str = "sampled",
+    control_rate: float | None = None,
+    progress: bool = True,
+) -> ScenarioOutput:
+    """Section VI, Figs. 11–13: PVFC with speed regulation vs DCCL at ω_d = 1, 2, 3 rad/s."""
+    from pvfc.robots import scara
+
+    setting = _with_rate(control_rate)
+    since = min(setting.settle, 0.5 * duration)  # short runs: the second half
+    model = scara()
+    runs: dict[str, SimulationResult] = {}
+    metrics: dict[str, float] = {}
+    rows = []
+    bar = tqdm(total=2 * len(speeds), desc="contour-speed runs", disable=not progress, leave=False)
+    for speed in speeds:
+        for name in ("pvfc", "dccl"):
+            label = f"{name}_w{speed:g}"
+            controller: PVFC | DCCL
+            if name == "pvfc":
+                controller = pvfc(model, speed, plant, setting)
+                flywheel = _on_field_flywheel(controller, speed)
+            else:
+                controller, flywheel = dccl(model, speed, plant, setting), 0.0
+            runs[label] = run(
+                controller,
+                _plant(model, plant, setting),
+                duration=duration,
+                flywheel_velocity=flywheel,
+                mode=mode,
+                setting=setting,
+                progress=False,
+                meta={"scenario": "contour-speed", "run": label, "plant": plant},
+            )
+            bar.update()
+            numbers = contour_metrics(runs[label], since)
+            metrics.update({f"{label}_{key}": value for key, value in numbers.items()})
+            rows.append((name.upper(), speed, numbers))
+    bar.close()
+    table = speed_table(rows, since)
+    main = runs[f"pvfc_w{speeds[0]:g}"]
+    main.meta.update({"speeds": list(speeds), "plant": plant, "setting": _as_dict(setting), "table": table})
+    lines = [
+        f"contour-speed (Section VI, Figs. 11–13): PVFC (δ = {setting.speed_gain:g}) vs DCCL, {plant} plant, "
+        f"{mode} mode at {setting.control_rate:g} Hz",
+        *table.splitlines(),
+    ]
+    extras = {key: value for label, r in runs.items() for key, value in prefixed(label, r).items()}
+    return ScenarioOutput(
+        name="contour-speed",
+        result=main,
+        metrics=metrics,
+        summary=lines,
+        extras=extras,
+        plot=lambda folder: contour_figures.speed_figures(runs, speeds, folder, table),
+        text={"table.txt": table},
+    )
+
+
+def speed_table(rows, since: float) -> str:
+    """The table of Figs. 11–13 in numbers: radial error and speed per controller and ω_d."""
+    head = f"  {'controller':10s} {'ω_d':>5s} {'RMS |q|−1':>10s} {'max ||q|−1|':>12s} {'mean ω':>8s}  (t > {since:g} s)"
+    body = [
+        f"  {name:10s} {speed:5.1f} {m['rms_contour_error']:10.4f} {m['max_contour_error']:12.4f} {m['mean_speed']:8.3f}"
+        for name, speed, m in rows
+    ]
+    return "\n".join([head, *body])
+
+
+OUTAGE_START, OUTAGE_LENGTH = 6.0, 1.0  # [s]
+
+
+def outage(
+    *,
+    speed: float = 1.0,
+    duration: float = SECTION_VI.duration,
+    plant: str = "arm",
+    mode: str = "sampled",
+    control_rate: float | None = None,
+    progress: bool = True,
+) -> ScenarioOutput:
+    """Section VI, Figs. 14–15: torques cut for 1 s mid-run; DCCL catches up, PVFC returns naturally."""
+    from pvfc.robots import scara
+
+    cut = Outage(OUTAGE_START, OUTAGE_START + OUTAGE_LENGTH)
+    if duration < cut.end + OUTAGE_LENGTH:
+        raise ValueError(
+            f"outage: duration = {duration:g} s; the outage on [{cut.start:g}, {cut.end:g}) s and the second "
+            f"after it need at least {cut.end + OUTAGE_LENGTH:g} s"
+        )
+    setting = _with_rate(control_rate)
+    model = scara()
+    pvfc_controller = pvfc(model, speed, plant, setting)
+    runs = {}
+    for name, controller, flywheel in (
+        ("pvfc", pvfc_controller, _on_field_flywheel(pvfc_controller, speed)),
+        ("dccl", dccl(model, speed, plant, setting), 0.0),
+    ):
+        runs[name] = run(
+            controller,
+            _plant(model, plant, setting),
+            duration=duration,
+            flywheel_velocity=flywheel,
+            mode=mode,
+            setting=setting,
+            outages=[cut],
+            progress=progress,
+            meta={"scenario": "outage", "run": name, "plant": plant, "speed": speed},
+        )
+    metrics: dict[str, float] = {}
+    lines = [
+        f"outage (Section VI, Figs. 14–15): torques cut on [{cut.start:g}, {cut.end:g}) s, ω_d = {speed:g} rad/s, "
+        f"{plant} plant",
+        "  contour deviation ||q| − 1| [rad]:   at the cut   at restore   max in 1 s after   max after   "
+        "steady band (before the cut)",
+    ]
+    for name, result in runs.items():
+        numbers = outage_metrics(result, cut)
+        metrics.update({f"{name}_{key}": value for key, value in numbers.items()})
+        lines.append(
+            f"  {name.upper():34s} {numbers['deviation_at_cut']:10.4f} {numbers['deviation_at_restore']:11.4f} "
+            f"{numbers['max_deviation_recovery']:16.4f} {numbers['max_deviation_after']:11.4f} "
+            f"{numbers['steady_band']:12.4f}"
+        )
+    for name in runs:
+        grew = metrics[f"{name}_max_deviation_recovery"] > metrics[f"{name}_deviation_at_restore"]
+        lines.append(
+            f"  {name.upper()} {'moved further from the contour' if grew else 'only closed in on the contour'} "
+            "in the second after power returned"
+        )
+    main = runs["pvfc"]
+    main.meta.update({"outage": [cut.start, cut.end], "setting": _as_dict(setting)})
+    return ScenarioOutput(
+        name="outage",
+        result=main,
+        metrics=metrics,
+        summary=lines,
+        extras=prefixed("dccl", runs["dccl"]),
+        plot=lambda folder: contour_figures.outage_figures(runs, cut, folder),
+        text={"table.txt": "\n".join(lines)},
+    )
+
+
+def outage_metrics(result: SimulationResult, cut: Outage) -> dict[str, float]:
+    """How far from the contour the outage left the arm, and where it went once power returned [rad].
+
+    The recovery window is as long as the outage. ``steady_band`` is the largest deviation over the
+    2 s before the cut: the contour error the controller has anyway on this plant, to read the
+    others against.
+    """
+    t = result.t
+    error, speed = contour_arrays(result)
+    deviation = np.abs(error)
+    restore = int(np.searchsorted(t, cut.end))
+    recovery = (t >= cut.end) & (t < cut.end + (cut.end - cut.start))
+    band = (t >= cut.start - 2.0) & (t < cut.start)
+    return {
+        "deviation_at_cut": float(deviation[int(np.searchsorted(t, cut.start))]),
+        "deviation_at_restore": float(deviation[restore]),
+        "max_deviation_recovery": float(deviation[recovery].max()),
+        "max_deviation_after": float(deviation[restore:].max()),
+        "steady_band": float(deviation[band].max()),
+        "speed_at_cut": float(speed[int(np.searchsorted(t, cut.start))]),
+    }
+
+
+def _plant(model: Robot, kind: str, setting: SectionVISetting) -> Plant:
+    return plant(model, kind, setting)
+
+
+def _with_rate(control_rate: float | None) -> SectionVISetting:
+    return SECTION_VI if control_rate is None else replace(SECTION_VI, control_rate=float(control_rate))
+
+
+def _as_dict(setting: SectionVISetting) -> dict:
+    return {key: getattr(setting, key) for key in setting.__dataclass_fields__}

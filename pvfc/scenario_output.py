@@ -1,0 +1,58 @@
+"""What a scenario gives back: its main run, other runs, its numbers, its summary and its figures."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .simulation import SimulationResult
+
+__all__ = ["ScenarioOutput", "prefixed"]
+
+
+@dataclass
+class ScenarioOutput:
+    """What a scenario produced.
+
+    Attributes:
+        name: the scenario's name.
+        result: the main run (what ``--out`` writes under the documented names).
+        extras: further arrays for the ``.npz`` (other runs, prefixed by their label).
+        text: text files (e.g. a table) by file name, written beside the figures.
+        metrics: the numbers the scenario is judged by, by name.
+        summary: lines for the one-screen summary.
+        plot: writes the scenario's figures as PNG into a folder, returning their paths.
+    """
+
+    name: str
+    result: SimulationResult
+    metrics: dict[str, float]
+    summary: list[str]
+    plot: Callable[[Path], list[Path]]
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+    text: dict[str, str] = field(default_factory=dict)
+
+    def save(self, path: str | Path) -> Path:
+        """Write the main run's arrays, the extras and the metrics to one ``.npz`` file."""
+        self.result.meta["metrics"] = self.metrics
+        self.result.meta["scenario"] = self.name
+        return self.result.save(path, extras=self.extras)
+
+    def save_text(self, folder: str | Path) -> list[Path]:
+        """Write the text files (tables) into ``folder`` as ``{scenario}_{name}``."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, content in self.text.items():
+            path = folder / f"{self.name}_{name}"
+            path.write_text(content + "\n")
+            paths.append(path)
+        return paths
+
+
+def prefixed(label: str, result: SimulationResult) -> dict[str, np.ndarray]:
+    """A run's arrays named ``{label}_{name}``, for a scenario's extras (e.g. ``dccl_w1_q``)."""
+    return {f"{label}_{name}": values for name, values in result.arrays().items()}
