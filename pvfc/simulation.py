@@ -350,6 +350,7 @@ class _Loop:
         works = np.zeros(3)  # external, friction, control
         potential = self._potential(q)
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
+        windows = [(window.start, window.end) for window in self.forces]
         record = []
         for k in range(steps + 1):
             t = k / control_rate
@@ -370,7 +371,7 @@ class _Loop:
                 break
             works[2] += 0.5 * self.M_F * (vF_next**2 - vF**2)
             # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
-            if not self.forces:
+            if not self.forces or not any(start < t + dt and t < end for start, end in windows):
                 q_next, v, friction_work = self._rk4(q, v, tau, dt, substeps)
                 works[1] += friction_work
                 works[2] += float(tau @ (q_next - q))
