@@ -3,7 +3,7 @@
 pvfc run                      # Section V's two-task example, the default
 pvfc run two-task --mode sampled --rate 500 --out run.npz --plot figs/
 pvfc run contour-speed --plant exact   # Section VI, PVFC vs DCCL at 1, 2, 3 rad/s
-pvfc run outage --speed 2
+pvfc run outage --speed 2 --html outage.html   # the meshcat animation as a standalone page
 pvfc run custom --urdf my_robot.urdf
 pvfc run custom --config scenario.toml
 pvfc list
@@ -39,6 +39,7 @@ def main(argv: list[str] | None = None) -> int:
         "--plot", type=Path, help=f"folder for the PNG figures (default {DEFAULT_FOLDER}/SCENARIO/)"
     )
     run.add_argument("--no-plot", action="store_true", help="skip the figures")
+    run.add_argument("--html", type=Path, help="write the meshcat animation as a standalone HTML page")
     run.add_argument("--duration", type=float, help="simulated time [s]")
     run.add_argument("--mode", choices=("adaptive", "sampled"), help="integration mode (default adaptive)")
     run.add_argument("--rate", type=float, dest="control_rate", help="sampled mode's controller rate [Hz]")
@@ -99,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  arrays: {out}")
     for path in output.save_text(out.parent):
         print(f"  table: {path}")
+    if args.html:
+        print(f"  animation: {output.save_html(args.html)}")
     if not args.no_plot:
         for path in output.plot(args.plot or DEFAULT_FOLDER / args.scenario):
             print(f"  figure: {path}")

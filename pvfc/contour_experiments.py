@@ -19,7 +19,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
-from tqdm.auto import tqdm
+from tqdm import tqdm
 
 from . import contour_figures
 from .baselines import DCCL
@@ -28,6 +28,7 @@ from .disturbances import JointFriction, MotionPush, Outage, Plant
 from .robot import Robot
 from .scenario_output import ScenarioOutput, prefixed
 from .simulation import SimulationResult, simulate
+from .viewer import compare_runs
 
 __all__ = [
     "SECTION_VI",
@@ -250,6 +251,7 @@ def contour_push(
         metrics=metrics,
         summary=lines,
         plot=lambda folder: contour_figures.push_figures(result, PUSHES, PUSH_LENGTH, folder),
+        scene=lambda viewer: compare_runs(model, {"PVFC": result}, contour=controller.field, viewer=viewer),
     )
 
 
@@ -316,6 +318,12 @@ def contour_speed(
         extras=extras,
         plot=lambda folder: contour_figures.speed_figures(runs, speeds, folder, table),
         text={"table.txt": table},
+        scene=lambda viewer: compare_runs(
+            model,
+            {"PVFC": runs[f"pvfc_w{speeds[0]:g}"], "DCCL": runs[f"dccl_w{speeds[0]:g}"]},
+            contour=_contour(),
+            viewer=viewer,
+        ),
     )
 
 
@@ -400,6 +408,9 @@ def outage(
         extras=prefixed("dccl", runs["dccl"]),
         plot=lambda folder: contour_figures.outage_figures(runs, cut, folder),
         text={"table.txt": "\n".join(lines)},
+        scene=lambda viewer: compare_runs(
+            model, {"PVFC": runs["pvfc"], "DCCL": runs["dccl"]}, contour=_contour(), viewer=viewer
+        ),
     )
 
 

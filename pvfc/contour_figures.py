@@ -5,13 +5,9 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")  # headless: figures are files
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from .plotting import save_figure  # noqa: E402
+from .plotting import save_figure, subplots
 
 __all__ = ["outage_figures", "push_figures", "speed_figures"]
 
@@ -31,7 +27,7 @@ def push_figures(result, pushes, push_length: float, folder: str | Path) -> list
     pushed = np.zeros(t.size, dtype=bool)
     for start, _ in pushes:
         pushed |= (t >= start) & (t < start + push_length)
-    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    fig, ax = subplots(figsize=(5.5, 5.5))
     _unit_circle(ax)
     ax.plot(q[:, 0], q[:, 1], color="tab:blue", lw=1, label="PVFC")
     ax.plot(
@@ -45,7 +41,7 @@ def push_figures(result, pushes, push_length: float, folder: str | Path) -> list
     ax.legend(fontsize=8, loc="upper right")
     paths = [save_figure(fig, folder, "fig9_contour.png")]
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = subplots(figsize=(7, 3.5))
     ax.plot(t, result.contouring_speed, label="ω = √(q̇ᵀq̇ / qᵀq)")
     for start, _ in pushes:
         ax.axvspan(start, start + push_length, color="tab:red", alpha=0.15)
@@ -60,7 +56,7 @@ def speed_figures(runs: dict, speeds, folder: str | Path, table: str | None = No
     folder = Path(folder)
     paths = []
     for number, speed in enumerate(speeds, start=11):
-        fig, (trace, radius, omega) = plt.subplots(1, 3, figsize=(15, 4.5))
+        fig, (trace, radius, omega) = subplots(1, 3, figsize=(15, 4.5))
         _unit_circle(trace)
         for name in ("dccl", "pvfc"):
             result = runs[f"{name}_w{speed:g}"]
@@ -77,7 +73,7 @@ def speed_figures(runs: dict, speeds, folder: str | Path, table: str | None = No
         fig.suptitle(f"Fig. {number}: DCCL and PVFC, commanded speed {speed:g} rad/s")
         paths.append(save_figure(fig, folder, f"fig{number}_speed_{speed:g}.png"))
     if table:
-        fig, ax = plt.subplots(figsize=(8, 0.35 * (table.count("\n") + 2)))
+        fig, ax = subplots(figsize=(8, 0.35 * (table.count("\n") + 2)))
         ax.axis("off")
         ax.text(0.0, 1.0, table, family="monospace", fontsize=9, va="top")
         paths.append(save_figure(fig, folder, "table_speed.png"))
@@ -91,7 +87,7 @@ def outage_figures(runs: dict, cut, folder: str | Path) -> list[Path]:
     for number, name in ((14, "dccl"), (15, "pvfc")):
         result = runs[name]
         t, q = result.t, result.q
-        fig, ax = plt.subplots(figsize=(5.5, 5.5))
+        fig, ax = subplots(figsize=(5.5, 5.5))
         _unit_circle(ax)
         phases = (
             (t < cut.start, COLOURS[name], "before"),
@@ -109,7 +105,7 @@ def outage_figures(runs: dict, cut, folder: str | Path) -> list[Path]:
         ax.set_title(f"Fig. {number}: {name.upper()}, torques off for {cut.end - cut.start:g} s")
         ax.legend(fontsize=8, loc="upper right")
         paths.append(save_figure(fig, folder, f"fig{number}_outage_{name}.png"))
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = subplots(figsize=(8, 3.5))
     for name, result in runs.items():
         ax.plot(result.t, np.abs(result.contour_error), color=COLOURS[name], label=name.upper())
     ax.axvspan(cut.start, cut.end, color="tab:red", alpha=0.12, label="torques off")

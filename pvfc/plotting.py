@@ -6,22 +6,28 @@ import math
 from pathlib import Path
 
 import matplotlib
+import numpy as np
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")  # headless: figures are files
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-__all__ = ["run_figures", "save_figure", "two_task_figures"]
+__all__ = ["run_figures", "save_figure", "subplots", "two_task_figures"]
 
 TWO_PI = 2.0 * math.pi
 
 
+def subplots(*args, **kwargs):
+    """``plt.subplots`` without pyplot: a bare Figure, so plotting never touches the user's backend.
+
+    (Notebooks keep their inline backend; scripts and CI need no display.)
+    """
+    fig = Figure(figsize=kwargs.pop("figsize", None))
+    return fig, fig.subplots(*args, **kwargs)
+
+
 def save_figure(fig, folder: Path, name: str) -> Path:
-    """Write a figure as PNG into folder (created if missing) and close it."""
+    """Write a figure as PNG into folder (created if missing)."""
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / name
     fig.savefig(path, dpi=110, bbox_inches="tight")
-    plt.close(fig)
     return path
 
 
@@ -42,7 +48,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     paths = []
 
     # Fig. 5: velocity field and the path q2 vs q1 (both mod 2π)
-    fig, ax = plt.subplots(figsize=(6, 6))
+    fig, ax = subplots(figsize=(6, 6))
     grid = np.linspace(0, TWO_PI, 21)
     Q1, Q2 = np.meshgrid(grid, grid)
     V = np.array([field.value(np.array([a, b])) for a, b in zip(Q1.ravel(), Q2.ravel(), strict=True)])
@@ -63,7 +69,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     paths.append(save_figure(fig, folder, "fig5_field_and_path.png"))
 
     # Fig. 6: stick figures in three intervals
-    fig, axes = plt.subplots(1, 3, figsize=(12, 4.2))
+    fig, axes = subplots(1, 3, figsize=(12, 4.2))
     intervals = (
         (0.0, force[0], "(a) t < 8 s: Task 1"),
         (force[0], force[1], "(b) 8–12 s: pushed"),
@@ -77,7 +83,9 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
             if tool:
                 points = np.vstack([points, robot.frame_position(q[k], tool)])
             shade = (k - picks[0]) / max(1, picks[-1] - picks[0])
-            ax.plot(points[:, 0], points[:, 1], "-o", ms=2, lw=1, color=plt.cm.viridis(shade))
+            ax.plot(
+                points[:, 0], points[:, 1], "-o", ms=2, lw=1, color=matplotlib.colormaps["viridis"](shade)
+            )
         ax.set(
             aspect="equal", xlim=(-0.8, 0.8), ylim=(-0.8, 0.8), title=title, xlabel="x [m]", ylabel="y [m]"
         )
@@ -85,7 +93,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     paths.append(save_figure(fig, folder, "fig6_stick_figures.png"))
 
     # Fig. 7: total energy and external energy input + initial energy
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = subplots(figsize=(7, 3.5))
     ax.plot(t, result.energy, label="augmented kinetic energy k̄")
     ax.plot(t, result.energy[0] + result.external_work, "--", label="k̄(0) + ∫τ_eᵀq̇ dt")
     ax.axvspan(*force, color="tab:red", alpha=0.1, label="external force")
@@ -94,7 +102,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     paths.append(save_figure(fig, folder, "fig7_energy.png"))
 
     # Fig. 8: normalized link-2 velocity vs q2, with ±V2
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, ax = subplots(figsize=(7, 4))
     q2 = np.remainder(q[:, 1], TWO_PI)
     normalized = v[:, 1] / result.beta
     order = np.linspace(0, TWO_PI, 200)
@@ -112,7 +120,7 @@ def run_figures(result, folder: str | Path, title: str = "PVFC run") -> list[Pat
     folder = Path(folder)
     t = result.t
     rows = 4 if result.contour_error is not None else 3
-    fig, axes = plt.subplots(rows, 1, figsize=(8, 2.4 * rows), sharex=True)
+    fig, axes = subplots(rows, 1, figsize=(8, 2.4 * rows), sharex=True)
     axes[0].plot(t, result.q)
     axes[0].set(ylabel="q [rad]", title=title)
     axes[1].plot(t, result.v)

@@ -50,6 +50,7 @@ class Robot:
         package_dirs: Sequence[str] = (),
         full_model: pin.Model | None = None,
         locked_configuration: np.ndarray | None = None,
+        locked_joint_ids: Sequence[int] = (),
     ):
         self.model = model
         self.data = model.createData()
@@ -58,6 +59,7 @@ class Robot:
         self.package_dirs = tuple(package_dirs)
         self.full_model = full_model if full_model is not None else model
         self.locked_configuration = locked_configuration
+        self.locked_joint_ids = tuple(int(i) for i in locked_joint_ids)
         where = source.name if source is not None else f"model '{self.name}'"
         self._build_coordinate_maps(where)
         self.nv = int(model.nv)
@@ -162,7 +164,7 @@ class Robot:
                 q_ref[joint.idx_q] = position
             ids.append(joint_id)
         reduced = pin.buildReducedModel(model, ids, q_ref)
-        return cls(reduced, full_model=model, locked_configuration=q_ref, **kwargs)
+        return cls(reduced, full_model=model, locked_configuration=q_ref, locked_joint_ids=ids, **kwargs)
 
     def _build_coordinate_maps(self, where: str) -> None:
         direct_q, direct_v, wrapped_q, wrapped_v, names = [], [], [], [], [""] * self.model.nv
@@ -245,7 +247,34 @@ class Robot:
             package_dirs=self.package_dirs,
             full_model=self.full_model,
             locked_configuration=self.locked_configuration,
+            locked_joint_ids=self.locked_joint_ids,
         )
+
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's ``<visual>`` geometry on this model (locked joints removed, meshes resolved).
+
+        ``package://`` mesh paths are resolved against :attr:`package_dirs`, as Pinocchio does.
+        """
+        if self.source is None:
+            raise ValueError(f"robot '{self.name}' was not built from a URDF: it has no visual geometry")
+        try:
+            geometry = pin.buildGeomFromUrdfString(
+                self.full_model,
+                self.source.xml,
+                pin.GeometryType.VISUAL,
+                package_dirs=list(self.package_dirs),
+            )
+        except (RuntimeError, ValueError) as err:
+            raise URDFError(
+                self.source.name,
+                "visual",
+                f"could not be loaded (package_dirs {list(self.package_dirs)}): {err}",
+            ) from None
+        if self.locked_joint_ids:
+            _, geometry = pin.buildReducedModel(
+                self.full_model, geometry, list(self.locked_joint_ids), self.locked_configuration
+            )
+        return geometry
 
     # ------------------------------------------------------------------ coordinates
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:

@@ -5,10 +5,14 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .simulation import SimulationResult
+
+if TYPE_CHECKING:
+    from .viewer import Viewer
 
 __all__ = ["ScenarioOutput", "prefixed"]
 
@@ -22,6 +26,7 @@ class ScenarioOutput:
         result: the main run (what ``--out`` writes under the documented names).
         extras: further arrays for the ``.npz`` (other runs, prefixed by their label).
         text: text files (e.g. a table) by file name, written beside the figures.
+        scene: fills a :class:`~pvfc.viewer.Viewer` with the scenario's animation.
         metrics: the numbers the scenario is judged by, by name.
         summary: lines for the one-screen summary.
         plot: writes the scenario's figures as PNG into a folder, returning their paths.
@@ -34,12 +39,23 @@ class ScenarioOutput:
     plot: Callable[[Path], list[Path]]
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     text: dict[str, str] = field(default_factory=dict)
+    scene: Callable[[Viewer], Viewer] | None = None
 
     def save(self, path: str | Path) -> Path:
         """Write the main run's arrays, the extras and the metrics to one ``.npz`` file."""
         self.result.meta["metrics"] = self.metrics
         self.result.meta["scenario"] = self.name
         return self.result.save(path, extras=self.extras)
+
+    def save_html(self, path: str | Path) -> Path:
+        """Write the scenario's meshcat animation as a standalone HTML page (a server runs meanwhile)."""
+        from .viewer import Viewer
+
+        if self.scene is None:
+            raise ValueError(f"scenario {self.name!r} has no animation")
+        with Viewer() as viewer:
+            self.scene(viewer)
+            return viewer.save_html(path)
 
     def save_text(self, folder: str | Path) -> list[Path]:
         """Write the text files (tables) into ``folder`` as ``{scenario}_{name}``."""

@@ -7,11 +7,11 @@
 from __future__ import annotations
 
 import math
+import tomllib
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import tomllib
 
 from . import plotting
 from .contour_experiments import contour_push, contour_speed, outage
@@ -22,6 +22,7 @@ from .robot import Robot
 from .scenario_output import ScenarioOutput
 from .schedule import PiecewiseConstant
 from .simulation import SimulationResult, simulate
+from .viewer import animate_run, compare_runs
 
 __all__ = ["SCENARIOS", "ScenarioOutput", "custom", "two_task"]
 
@@ -92,6 +93,7 @@ def two_task(
         metrics=metrics,
         summary=summary,
         plot=lambda folder: plotting.two_task_figures(result, robot, field_, folder),
+        scene=lambda viewer: compare_runs(robot, {"PVFC": result}, viewer=viewer),
     )
 
 
@@ -214,6 +216,7 @@ def custom(
         metrics=metrics,
         summary=summary,
         plot=lambda folder: plotting.run_figures(result, folder, title=f"PVFC on {robot.name}"),
+        scene=lambda viewer: animate_run(robot, result, viewer=viewer),
     )
 
 

@@ -183,3 +183,18 @@ def test_run_section_vi_scenarios_write_their_figures(tmp_path, scenario, figure
         assert set(KEYS) <= set(data.files)
         if scenario == "outage":
             assert "dccl_q" in data.files
+
+
+def test_run_writes_a_standalone_html_animation_and_leaves_no_server(tmp_path):
+    page = tmp_path / "two_task.html"
+    result = pvfc_command(
+        "run", "two-task", "--duration", "2", "--no-plot", "--no-progress", "--html", str(page), cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    html = page.read_text()
+    assert html.lstrip().startswith("<!DOCTYPE html>") and "MeshCat" in html
+    assert html.count("data:application/octet-binary;base64,") > 5  # the scene and its animation, inline
+    assert (
+        "pvfc.meshcat_server"
+        not in subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
+    )
