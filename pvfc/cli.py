@@ -45,6 +45,11 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--rate", type=float, dest="control_rate", help="sampled mode's controller rate [Hz]")
     run.add_argument("--energy", type=float, help="Ē [J]")
     run.add_argument(
+        "--flywheel-update",
+        choices=("energy-consistent", "explicit"),
+        help="sampled mode: how the flywheel is advanced between samples (default energy-consistent)",
+    )
+    run.add_argument(
         "--plant",
         choices=("arm", "exact"),
         help="Section VI: the plant (default arm: friction, mismatch, limits)",
@@ -70,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
             "mode": args.mode,
             "control_rate": args.control_rate,
             "energy": args.energy,
+            "flywheel_update": args.flywheel_update,
             "plant": args.plant,
             "speed": args.speed,
             "config": args.config,

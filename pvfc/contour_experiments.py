@@ -25,6 +25,7 @@ from . import contour_figures
 from .baselines import DCCL
 from .controller import PVFC
 from .disturbances import JointFriction, MotionPush, Outage, Plant
+from .energy_report import format_energy_report
 from .robot import Robot
 from .scenario_output import ScenarioOutput, prefixed
 from .simulation import SimulationResult, simulate
@@ -117,6 +118,7 @@ def pvfc(
         desired_speed=1.0 if desired_speed is None else desired_speed,
         friction_compensation=setting.compensation if compensate else None,
         friction_smoothing=setting.friction_smoothing,
+        torque_limit="urdf" if compensate else None,  # saturate by scaling: passivity kept
     )
 
 
@@ -245,6 +247,8 @@ def contour_push(
         f"  work of the pushes {metrics['external_work']:.3f} J, of friction {metrics['friction_work']:.3f} J; "
         f"k̄ {result.energy[0]:.3f} → {result.energy[-1]:.3f} J"
     )
+    if "energy_report" in result.meta:
+        lines += format_energy_report(result.meta["energy_report"], controller.flywheel_update)
     return ScenarioOutput(
         name="contour-push",
         result=result,

@@ -25,10 +25,11 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import DimensionError, EnergyTooLowError
+from .fixed_rate import FixedRateFlywheel
 from .robot import Robot
 from .schedule import PiecewiseConstant, as_schedule
 
-__all__ = ["PVFC", "AugmentedQuantities", "TorqueTerms"]
+__all__ = ["PVFC", "AugmentedQuantities", "TorqueTerms", "saturation_scale"]
 
 
 @dataclass(frozen=True)
@@ -105,6 +106,15 @@ class PVFC:
         friction_smoothing: ε > 0 replaces sgn(q̇) by tanh(q̇/ε) [rad/s]; 0 keeps the sign.
         gravity_compensation: add g(q) to τ; default on when gravity does work on the robot.
         flywheel_velocity: initial flywheel velocity for :meth:`step` [rad/s].
+        torque_limit: actuator limits |τᵢ| ≤ Lᵢ the law respects: None, ``"urdf"`` (the URDF's
+            ``effort``) or one limit per joint [N·m or N]. Saturation scales the coupling and
+            regulation torque τ̄ (flywheel entry included) by one factor s ∈ [0, 1], which keeps
+            the coupling's zero power; clipping each joint on its own would not (see
+            :meth:`torque`).
+        flywheel_update: how :meth:`step` advances the flywheel between samples:
+            ``"energy-consistent"`` (default; the flywheel pays exactly the work the held torque
+            did, lossless in discrete time, :mod:`pvfc.fixed_rate`) or ``"explicit"`` (explicit
+            Euler on M_F ẍ_F = τ_F, which creates energy at first order in the period).
     """
 
     def __init__(
@@ -121,6 +131,8 @@ class PVFC:
         friction_smoothing: float = 0.0,
         gravity_compensation: bool | None = None,
         flywheel_velocity: float = 0.0,
+        torque_limit=None,
+        flywheel_update: str = "energy-consistent",
     ):
         if not flywheel_inertia > 0.0:
             raise ValueError(f"flywheel_inertia = {flywheel_inertia}; expected M_F > 0 (eq. 6)")
@@ -152,7 +164,27 @@ class PVFC:
         self.gravity_compensation = (
             robot.gravity_does_work if gravity_compensation is None else bool(gravity_compensation)
         )
-        self.flywheel_velocity = float(flywheel_velocity)
+        if isinstance(torque_limit, str):
+            if torque_limit != "urdf":
+                raise ValueError(
+                    f"torque_limit = {torque_limit!r}; expected None, 'urdf' or one limit per joint"
+                )
+            torque_limit = robot.effort_limit
+        self.torque_limit = None if torque_limit is None else robot.check_vector(torque_limit, "torque_limit")
+        if self.torque_limit is not None and not np.all(self.torque_limit > 0.0):
+            raise ValueError(f"torque_limit = {self.torque_limit.tolist()}; expected every limit > 0")
+        self.loop = FixedRateFlywheel(self, flywheel_velocity, flywheel_update)
+        self.last_scale = 1.0
+
+    @property
+    def flywheel_velocity(self) -> float:
+        """The flywheel state of the fixed-rate loop (:meth:`step`) [rad/s]."""
+        return self.loop.flywheel_velocity
+
+    @property
+    def flywheel_update(self) -> str:
+        """``"energy-consistent"`` or ``"explicit"`` (see the constructor)."""
+        return self.loop.update
 
     # ------------------------------------------------------------------ the law
     def _evaluate(self, q, v, flywheel_velocity, t):
@@ -196,6 +228,20 @@ class PVFC:
         The first n entries go to the robot's joints (with friction and gravity compensation
         when enabled), the last one to the flywheel: ``M_F ẍ_F = τ̄[-1]`` (eq. 6). A pure
         function of (q, q̇, flywheel velocity, t).
+
+        With ``torque_limit``, the coupling and regulation part is scaled by the largest s ≤ 1
+        that keeps every joint within its limit once the compensation is added (the factor is
+        :attr:`last_scale`); scaling keeps ``q̄̇ᵀτ̄_coupling = 0``, so the closed loop stays passive
+        under saturation. Compensation that alone exceeds a limit is clipped there.
+        """
+        active, compensation = self.split_torque(q, v, flywheel_velocity, t)
+        return self.combine(active, compensation)
+
+    def split_torque(self, q, v, flywheel_velocity: float, t: float = 0.0):
+        """The parts of τ̄ before saturation: ``((coupling, regulation), compensation)``.
+
+        ``coupling`` is the law (16) and ``regulation`` the speed-regulation term (None when δ = 0),
+        both in Rⁿ⁺¹; ``compensation`` (friction (44) + gravity, Rⁿ, or None) acts on the joints only.
         """
         q, q_pin, v, vF, _, _, VF, MX, wF, (vMV, vw, vMv), _ = self._evaluate(q, v, flywheel_velocity, t)
         M_F, two_E = self.flywheel_inertia, 2.0 * self.energy
@@ -203,17 +249,40 @@ class PVFC:
         a = vMV + PF * vF  # P̄ᵀq̄̇
         b = vw + wF * vF  # w̄ᵀq̄̇
         c = vMv + pF * vF  # p̄ᵀq̄̇ = 2k̄
+        # coupling (16): τ̄ = (a/2Ē) w̄ + (γc − b/2Ē) P̄ − γa p̄, rows of MX = [P; w; p] (robot part)
         gamma = self.gamma(t)
-        # τ̄ = (a/2Ē) w̄ + (γc − b/2Ē + δ(ω_d − a/2Ē)) P̄ − γa p̄
         k_w = a / two_E
-        k_P = gamma * c - b / two_E + self.speed_gain * (self.desired_speed - k_w)
+        k_P = gamma * c - b / two_E
         k_p = -gamma * a
-        tau = np.array((k_P, k_w, k_p)) @ MX
+        coupling = np.empty(self.robot.nv + 1)
+        coupling[:-1] = np.array((k_P, k_w, k_p)) @ MX
+        coupling[-1] = k_w * wF + k_P * PF + k_p * pF
+        regulation = None
+        if self.speed_gain:
+            k_reg = self.speed_gain * (self.desired_speed - k_w)  # δ(ω_d − P̄ᵀq̄̇/2Ē), sign from (46)
+            regulation = np.append(k_reg * MX[0], k_reg * PF)
+        compensation = None
         if self.friction_compensation is not None:
-            tau += self._friction(v)
+            compensation = self._friction(v)
         if self.gravity_compensation:
-            tau += pin.computeGeneralizedGravity(self.robot.model, self.robot.data, q_pin)
-        return np.concatenate((tau, (k_w * wF + k_P * PF + k_p * pF,)))
+            g = pin.computeGeneralizedGravity(self.robot.model, self.robot.data, q_pin)
+            compensation = g if compensation is None else compensation + g
+        return (coupling, regulation), compensation
+
+    def combine(self, active, compensation) -> np.ndarray:
+        """τ̄ from :meth:`split_torque`'s parts, saturated as :meth:`torque` says."""
+        coupling, regulation = active
+        tau_bar = coupling if regulation is None else coupling + regulation
+        scale = 1.0
+        if self.torque_limit is not None:
+            scale, compensation = saturation_scale(tau_bar[:-1], compensation, self.torque_limit)
+            if scale < 1.0:
+                tau_bar = scale * tau_bar
+        self.last_scale = scale
+        if compensation is not None:
+            tau_bar = tau_bar.copy()
+            tau_bar[:-1] += compensation
+        return tau_bar
 
     def terms(self, q, v, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
         """The parts of :meth:`torque`, each in Rⁿ⁺¹.
@@ -287,15 +356,47 @@ class PVFC:
 
     # ------------------------------------------------------------------ fixed-rate loop
     def reset(self, flywheel_velocity: float = 0.0) -> None:
-        """Set the flywheel state of :meth:`step`."""
-        self.flywheel_velocity = float(flywheel_velocity)
+        """Set the flywheel state of :meth:`step` and clear its energy ledger."""
+        self.loop.reset(flywheel_velocity)
 
     def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
         """One sample of a fixed-rate loop: the robot torque τ ∈ Rⁿ to hold for dt [N·m].
 
-        Computes τ̄ at the measured (q, q̇) and the flywheel state, then advances the flywheel
-        by explicit Euler, ``ẋ_F += dt τ̄[-1] / M_F`` (what a 1 kHz loop on a real robot runs).
+        Settles the previous sample's torque against the measured q (the flywheel pays the work
+        it did), then computes τ̄ at the measured (q, q̇) and the flywheel state. See
+        :class:`pvfc.fixed_rate.FixedRateFlywheel`.
         """
-        tau_bar = self.torque(q, v, self.flywheel_velocity, t)
-        self.flywheel_velocity += dt * tau_bar[-1] / self.flywheel_inertia
-        return tau_bar[:-1]
+        return self.loop.step(q, v, dt, t)
+
+    def settle(self, q) -> None:
+        """Pay the held torque's work up to the measured q (idempotent); see :meth:`step`."""
+        self.loop.settle(q)
+
+    @property
+    def last_flywheel_torque(self) -> float:
+        """τ̄[-1] of the last :meth:`step` [N·m]."""
+        return self.loop.last_flywheel_torque
+
+    @property
+    def ledger(self):
+        """Where the energy of the fixed-rate loop came from (:class:`pvfc.fixed_rate.EnergyLedger`)."""
+        return self.loop.ledger
+
+
+def saturation_scale(active: np.ndarray, compensation, limit: np.ndarray):
+    """The largest s ∈ [0, 1] with ``|s·activeᵢ + compensationᵢ| ≤ limitᵢ`` for every joint.
+
+    Returns (s, compensation), the compensation clipped to the limits where it alone exceeds
+    them (there no s would do).
+    """
+    c = np.zeros_like(active) if compensation is None else compensation
+    total = active + c
+    if np.all(np.abs(total) <= limit):
+        return 1.0, compensation
+    c = np.clip(c, -limit, limit)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        room = np.where(
+            active > 0.0, (limit - c) / active, np.where(active < 0.0, (-limit - c) / active, np.inf)
+        )
+    scale = float(min(1.0, max(0.0, room.min())))
+    return scale, (None if compensation is None else c)

@@ -18,6 +18,7 @@ from .contour_experiments import contour_push, contour_speed, outage
 from .controller import PVFC
 from .disturbances import ForceWindow, Outage, push
 from .energy import suggest_energy
+from .energy_report import format_energy_report
 from .robot import Robot
 from .scenario_output import ScenarioOutput
 from .schedule import PiecewiseConstant
@@ -47,9 +48,13 @@ def two_task(
     mode: str = "adaptive",
     control_rate: float = 1000.0,
     energy: float = TWO_TASK["energy"],  # type: ignore[assignment]
+    flywheel_update: str = "energy-consistent",
     progress: bool = True,
 ) -> ScenarioOutput:
-    """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8)."""
+    """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8).
+
+    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.fixed_rate`).
+    """
     from pvfc.fields import TwoTaskField
     from pvfc.robots import scara
 
@@ -61,6 +66,7 @@ def two_task(
         energy=energy,
         gamma=TWO_TASK["gamma"],  # type: ignore[arg-type]
         flywheel_inertia=TWO_TASK["flywheel_inertia"],  # type: ignore[arg-type]
+        flywheel_update=flywheel_update,
     )
     force: ForceWindow = TWO_TASK["force"]  # type: ignore[assignment]
     result = simulate(
@@ -87,6 +93,9 @@ def two_task(
         f"({metrics['balance_residual_relative']:.2e} relative)",
         f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
     ]
+    if "energy_report" in result.meta:
+        summary += format_energy_report(result.meta["energy_report"], flywheel_update)
+        metrics.update({f"energy_{key}": value for key, value in result.meta["energy_report"].items()})
     return ScenarioOutput(
         name="two-task",
         result=result,

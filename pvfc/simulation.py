@@ -33,6 +33,7 @@ from scipy.integrate import solve_ivp
 from tqdm import tqdm
 
 from .disturbances import ForceWindow, Outage, Plant
+from .energy_report import energy_report
 
 __all__ = ["UNITS", "SimulationResult", "simulate"]
 
@@ -213,7 +214,19 @@ def simulate(
     else:
         info.update(rtol=rtol, atol=atol)
     info.update(meta or {})
-    return loop.result(samples, info)
+    result = loop.result(samples, info)
+    ledger = getattr(controller, "ledger", None)
+    if mode == "sampled" and ledger is not None:
+        result.meta["flywheel_update"] = controller.flywheel_update
+        result.meta["energy_report"] = energy_report(
+            ledger,
+            energy_change=float(result.energy[-1] - result.energy[0]),
+            external_work=float(result.external_work[-1]),
+            friction_work=float(result.friction_work[-1]),
+            control_work=float(result.control_work[-1]),
+            potential_change=loop.potential_energy(result.q[-1]) - loop.potential_energy(result.q[0]),
+        )
+    return result
 
 
 def _clamp(t: float, start: float, end: float) -> float:
@@ -352,24 +365,34 @@ class _Loop:
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
         windows = [(window.start, window.end) for window in self.forces]
         record = []
+        settle = getattr(controller, "settle", None)  # PVFC: pay the held torque's work (see fixed_rate)
+        flywheel_energy = 0.5 * self.M_F * controller.flywheel_velocity**2
         for k in range(steps + 1):
             t = k / control_rate
+            if settle is not None:
+                settle(q)
             vF = controller.flywheel_velocity
+            flywheel_energy, previous = 0.5 * self.M_F * vF * vF, flywheel_energy
+            works[2] += flywheel_energy - previous
             powered = not self.outages or self.powered(t + 0.5 * dt)
+            tau_F = 0.0
             if k == steps:  # the last sample: record the torque without advancing the controller
-                tau = self.saturate(controller.torque(q, v, vF, t)[:n]) if powered else self._zero_torque
+                if powered:
+                    tau_bar = controller.torque(q, v, vF, t)
+                    tau, tau_F = self.saturate(tau_bar[:n]), float(tau_bar[n])
+                else:
+                    tau = self._zero_torque
             elif powered:
                 tau = self.saturate(controller.step(q, v, dt, t))
+                tau_F = getattr(controller, "last_flywheel_torque", 0.0)
             else:
                 tau = self._zero_torque
-            vF_next = controller.flywheel_velocity
             if k % every == 0:
-                record.append((t, q, v, vF, tau, self.M_F * (vF_next - vF) / dt, works.copy()))
+                record.append((t, q, v, vF, tau, tau_F, works.copy()))
                 if k % (10 * every) == 0 and k:
                     bar.update(10 * every * dt)
             if k == steps:
                 break
-            works[2] += 0.5 * self.M_F * (vF_next**2 - vF**2)
             # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
             if not self.forces or not any(start < t + dt and t < end for start, end in windows):
                 q_next, v, friction_work = self._rk4(q, v, tau, dt, substeps)
@@ -389,6 +412,10 @@ class _Loop:
                 works[2] -= potential - previous
         t_out, qs, vs, vFs, taus, tau_Fs, ws = (np.array(column) for column in zip(*record, strict=True))
         return t_out, qs, vs, vFs, taus, tau_Fs, ws
+
+    def potential_energy(self, q) -> float:
+        """The plant's potential energy at q (0 when gravity does no work on it) [J]."""
+        return self._potential(q)
 
     def _potential(self, q) -> float:
         robot = self.plant.robot

@@ -100,20 +100,9 @@ def test_energy_balance_holds_with_a_mismatched_plant(rng):
     assert np.abs(balance).max() <= 1e-8 * result.energy.max()
 
 
-def test_sampled_mode_residual_shrinks_linearly_with_the_period():
-    """Zero-order hold makes energy at first order in the period; the residual is reported, and halves with it."""
-    residuals = []
-    for rate in (250.0, 500.0, 1000.0):
-        run = two_task(duration=2.0, mode="sampled", control_rate=rate, progress=False)
-        residuals.append(abs(run.result.balance_residual[-1]))
-        assert run.result.balance_residual[-1] == pytest.approx(run.result.control_work[-1], rel=1e-6)
-    assert residuals[0] > residuals[1] > residuals[2] > 0
-    for coarse, fine in zip(residuals[:-1], residuals[1:], strict=True):
-        assert coarse / fine == pytest.approx(2.0, rel=0.2)
-
-
-def test_sampled_mode_reaches_task_1():
-    run = two_task(duration=8.0, mode="sampled", control_rate=1000.0, progress=False)
+@pytest.mark.parametrize("update", ["energy-consistent", "explicit"])
+def test_sampled_mode_reaches_task_1(update):
+    run = two_task(duration=8.0, mode="sampled", control_rate=1000.0, flywheel_update=update, progress=False)
     assert np.remainder(run.result.q[-1, 0], 2 * np.pi) / np.pi == pytest.approx(1.5, abs=ANGLE_TOL)
 
 

@@ -1,0 +1,69 @@
+"""Where a sampled run's energy came from: one number per source [J].
+
+For a run of :func:`pvfc.simulation.simulate` in sampled mode with a :class:`~pvfc.PVFC`, the
+change of the augmented kinetic energy k̄ splits exactly into
+
+- the coupling law (16) — zero for a lossless controller (the energy-consistent update, up to
+  rounding); the explicit Euler update creates energy here, at first order in the period;
+- speed regulation and friction compensation, which put energy in (or take it out) on purpose;
+- gravity compensation against the plant's potential energy (the held g(q) and any model mismatch);
+- the plant's actuators clipping the torque (when the plant saturates below the controller's limit);
+- the environment (external forces) and the plant's friction;
+- discretization: what the plant integrator (RK4 at the given substeps) adds, the remainder.
+"""
+
+from __future__ import annotations
+
+__all__ = ["REPORT_LINES", "energy_report", "format_energy_report"]
+
+#: report key → how the summary names it
+REPORT_LINES = {
+    "coupling": "created by the coupling law (16)",
+    "regulation": "speed regulation (on purpose)",
+    "friction_compensation": "friction compensation (44) (on purpose)",
+    "gravity_compensation": "gravity compensation vs the plant's potential",
+    "plant_clipping": "plant actuators clipping the torque",
+    "environment": "environment (external forces)",
+    "plant_friction": "plant friction",
+    "discretization": "discretization (plant integration)",
+    "kinetic_energy_change": "= change of k̄",
+}
+
+
+def energy_report(
+    ledger, *, energy_change, external_work, friction_work, control_work, potential_change
+) -> dict:
+    """The split of ``energy_change`` = k̄(T) − k̄(0); see the module docstring.
+
+    ``control_work`` is the simulator's own ``Σ τ_appliedᵀΔq + ΔE_F − ΔU_plant`` and ``ledger``
+    the controller's :class:`~pvfc.fixed_rate.EnergyLedger`.
+    """
+    gravity = ledger.gravity_compensation - potential_change
+    intended = ledger.coupling + ledger.regulation + ledger.friction_compensation + gravity
+    report = {
+        "coupling": ledger.coupling,
+        "regulation": ledger.regulation,
+        "friction_compensation": ledger.friction_compensation,
+        "gravity_compensation": gravity,
+        "plant_clipping": control_work - intended,
+        "environment": external_work,
+        "plant_friction": friction_work,
+    }
+    report["discretization"] = energy_change - sum(report.values())
+    report["kinetic_energy_change"] = energy_change
+    report["flywheel_debt"] = ledger.debt
+    report["flywheel_max_debt"] = ledger.max_debt
+    report["scaled_samples"] = ledger.scaled_samples
+    return {key: float(value) for key, value in report.items()}
+
+
+def format_energy_report(report: dict, update: str) -> list[str]:
+    """Summary lines for a report."""
+    lines = [f"  energy report ({update} flywheel update) [J]:"]
+    for key, label in REPORT_LINES.items():
+        lines.append(f"    {label:48s} {report[key]:+.3e}")
+    lines.append(
+        f"    flywheel on credit: at most {report['flywheel_max_debt']:.3e} J, owed at the end "
+        f"{report['flywheel_debt']:.3e} J; torque scaled in {int(report['scaled_samples'])} samples"
+    )
+    return lines

@@ -1,0 +1,195 @@
+"""PVFC at a fixed rate with the torque held between samples, lossless in discrete time.
+
+On hardware the law runs every ``dt`` and its torque τ_k is held until the next sample. The
+plain update integrates the flywheel by explicit Euler, ``ẋ_F += dt τ_F/M_F``; the held torque
+then does work ``τ_kᵀ(q_{k+1} − q_k)`` on the robot that the flywheel's energy change does not
+match, and the loop creates energy at first order in ``dt`` — it breaks PVFC's one promise.
+
+The energy-consistent update makes the flywheel pay exactly what the coupling torque did:
+
+    E_F(k+1) = E_F(k) − τ_c,kᵀ(q_{k+1} − q_k)        (+ the regulation's own share, below)
+
+from the measured positions, so the coupling stores and releases energy but never makes it,
+whatever the rate. The flywheel's velocity is recovered from its energy, ``|ẋ_F| = √(2E_F/M_F)``,
+with the sign the Euler prediction gives (so it passes through zero when the law reverses it).
+When the flywheel cannot pay — its energy is low (an outage or friction drained it) — the coupling
+(and regulation) torque is scaled down so that the payment predicted for the coming sample
+stays within half of what the flywheel holds, as energy-tank controllers do.
+
+A flywheel exactly at rest is the one case the bill alone cannot handle: there the law's power
+on the robot, ``τ_cᵀq̇_k = −τ_F ẋ_F``, is zero, and the held torque's work over the sample is
+second order, of either sign; when it is positive an empty flywheel can pay nothing and would
+never start. The flywheel then moves as the Euler step says, on credit: the shortfall is booked
+as a debt and repaid from its next gains (the robot pays it at first order one sample later).
+The ledger records the debt outstanding and the most ever owed; at the end of a run it is 0.
+
+The speed-regulation term injects or removes energy on purpose (its flywheel share, ``τ_reg,F ẋ_F
+dt``, enters E_F), and friction and gravity compensation act on the joints only: each is
+accounted in :class:`EnergyLedger` on its own, so a run's report shows where energy came from.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel"]
+
+UPDATES = ("energy-consistent", "explicit")
+PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
+
+
+@dataclass
+class EnergyLedger:
+    """Energy put into the augmented system by each part of the sampled controller [J].
+
+    Attributes:
+        coupling: made by the coupling law (16): its work on the robot plus the flywheel's energy
+            change, less the regulation's flywheel share. Zero up to rounding for the
+            energy-consistent update; first order in dt for the explicit one.
+        regulation: the speed-regulation term's work (robot and flywheel), on purpose.
+        friction_compensation: the work of eq. (44)'s torque on the robot, on purpose.
+        gravity_compensation: the work of the g(q) torque on the robot (it cancels the plant's
+            potential energy change, up to the hold and any model mismatch).
+        debt: energy the flywheel owed at the end (energy-consistent update only; normally 0).
+        max_debt: the most it ever owed: a flywheel at rest starts on credit, second order in
+            dt, repaid within a few samples.
+        scaled_samples: samples whose torque was scaled down because the flywheel could not pay.
+        samples: samples settled.
+    """
+
+    coupling: float = 0.0
+    regulation: float = 0.0
+    friction_compensation: float = 0.0
+    gravity_compensation: float = 0.0
+    debt: float = 0.0
+    max_debt: float = 0.0
+    scaled_samples: int = 0
+    samples: int = 0
+
+    def as_dict(self) -> dict[str, float]:
+        """The ledger by name."""
+        return {key: getattr(self, key) for key in self.__dataclass_fields__}
+
+
+class FixedRateFlywheel:
+    """The flywheel state of :meth:`pvfc.PVFC.step` and its update between samples."""
+
+    def __init__(self, controller, flywheel_velocity: float = 0.0, update: str = "energy-consistent"):
+        if update not in UPDATES:
+            raise ValueError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
+        self.controller = controller
+        self.update = update
+        self.reset(flywheel_velocity)
+
+    def reset(self, flywheel_velocity: float = 0.0) -> None:
+        """Start afresh from ``flywheel_velocity`` [rad/s], with an empty ledger."""
+        self.flywheel_velocity = float(flywheel_velocity)
+        self.ledger = EnergyLedger()
+        self._initial_flywheel_energy = self._flywheel_energy()
+        self._held: tuple | None = None  # what the held torque needs to be settled
+        self._coupling_work = 0.0  # Σ τ_cᵀΔq
+        self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
+        self.last_flywheel_torque = 0.0
+
+    def _flywheel_energy(self) -> float:
+        return 0.5 * self.controller.flywheel_inertia * self.flywheel_velocity**2
+
+    # ---- the two halves of a sample
+    def settle(self, q) -> None:
+        """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
+        if self._held is None:
+            return
+        q_held, coupling, regulation, compensation, friction_part, v_predicted, dt = self._held
+        self._held = None
+        dq = np.asarray(q, dtype=float) - q_held
+        ledger = self.ledger
+        ledger.samples += 1
+        coupling_work = float(coupling[:-1] @ dq)
+        self._coupling_work += coupling_work
+        flywheel_share = 0.0
+        if regulation is not None:
+            flywheel_share = float(regulation[-1]) * self.flywheel_velocity * dt
+            self._regulation_flywheel += flywheel_share
+            ledger.regulation += float(regulation[:-1] @ dq) + flywheel_share
+        if compensation is not None:
+            friction_work = 0.0 if friction_part is None else float(friction_part @ dq)
+            ledger.friction_compensation += friction_work
+            ledger.gravity_compensation += float(compensation @ dq) - friction_work
+        M_F = self.controller.flywheel_inertia
+        if self.update == "explicit":
+            self.flywheel_velocity = v_predicted
+        else:
+            tank = self._flywheel_energy() - ledger.debt - coupling_work + flywheel_share  # exact
+            sign = math.copysign(1.0, v_predicted if v_predicted != 0.0 else self.flywheel_velocity)
+            if tank >= 0.0:
+                self.flywheel_velocity = sign * math.sqrt(2.0 * tank / M_F)
+                ledger.debt = 0.0
+            else:
+                # the flywheel cannot pay (it is at rest and the held torque's second-order work
+                # went the wrong way): it moves as the Euler step says, on credit, and repays
+                # from its next gains: otherwise a flywheel at rest could never start
+                self.flywheel_velocity = v_predicted
+                ledger.debt = self._flywheel_energy() - tank
+                ledger.max_debt = max(ledger.max_debt, ledger.debt)
+        # with a debt d the flywheel is at rest while it owes d: the sum below is then d, made and not repaid
+        ledger.coupling = (
+            self._coupling_work
+            + self._flywheel_energy()
+            - self._initial_flywheel_energy
+            - self._regulation_flywheel
+        )
+
+    def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
+        """Settle the previous sample, then the robot torque to hold for the next dt [N·m]."""
+        controller = self.controller
+        self.settle(q)
+        q = controller.robot.check_vector(q, "q")
+        v = controller.robot.check_vector(v, "v")
+        vF = self.flywheel_velocity
+        (coupling, regulation), compensation = controller.split_torque(q, v, vF, t)
+        scale = 1.0
+        if self.update == "energy-consistent":
+            scale = self._affordable(coupling, regulation, v, dt)
+            if scale < 1.0:
+                coupling = scale * coupling
+                regulation = None if regulation is None else scale * regulation
+                self.ledger.scaled_samples += 1
+        tau_bar = controller.combine((coupling, regulation), compensation)
+        if controller.last_scale < 1.0:  # saturation scaled the active part too
+            coupling = controller.last_scale * coupling
+            regulation = None if regulation is None else controller.last_scale * regulation
+        applied_compensation = (
+            None
+            if compensation is None
+            else tau_bar[:-1] - coupling[:-1] - (0.0 if regulation is None else regulation[:-1])
+        )
+        friction_part = None
+        if controller.friction_compensation is not None:
+            friction_part = controller._friction(v)
+        v_predicted = vF + dt * float(tau_bar[-1]) / controller.flywheel_inertia
+        self._held = (q.copy(), coupling, regulation, applied_compensation, friction_part, v_predicted, dt)
+        self.last_flywheel_torque = float(tau_bar[-1])
+        return tau_bar[:-1]
+
+    def _affordable(self, coupling, regulation, v, dt) -> float:
+        """The scale ≤ 1 at which the coming sample's predicted payment fits the flywheel's energy.
+
+        The payment predicted is the flywheel's energy change under the coupling's own torque,
+        ``−τ_F (ẋ_F + ½dt τ_F/M_F) dt`` (= ``τ_cᵀq̇ dt`` to first order): a flywheel about to pass
+        through zero pays its last bit of energy and is paid back within the same sample, so
+        it must not be held at zero by a first-order estimate.
+        """
+        tau_F = float(coupling[-1])
+        mid_velocity = self.flywheel_velocity + 0.5 * dt * tau_F / self.controller.flywheel_inertia
+        payment = -tau_F * mid_velocity * dt
+        if payment <= 0.0:
+            return 1.0
+        available = PAYMENT_SHARE * (self._flywheel_energy() - self.ledger.debt)
+        if regulation is not None:
+            available += float(regulation[-1]) * self.flywheel_velocity * dt
+        if payment <= available:
+            return 1.0
+        return max(0.0, available) / payment
