@@ -30,9 +30,15 @@ def best_of(runs: int, fn) -> float:
 def main() -> None:
     duration = 10.0
     rows = []
-    for mode in ("adaptive", "sampled"):
-        wall = best_of(3, lambda mode=mode: two_task(duration=duration, mode=mode, progress=False))
-        rows.append((f"SCARA two-task, {mode}" + (" 1 kHz" if mode == "sampled" else ""), duration / wall))
+    runs = {
+        "SCARA two-task, adaptive": dict(mode="adaptive"),
+        "SCARA two-task, sampled 1 kHz": dict(mode="sampled"),
+        "SCARA two-task, sampled 1 kHz, explicit": dict(mode="sampled", flywheel_update="explicit"),
+        "SCARA two-task, sampled 1 kHz, MuJoCo plant": dict(mode="sampled", plant="mujoco"),
+    }
+    for name, options in runs.items():
+        wall = best_of(3, lambda options=options: two_task(duration=duration, progress=False, **options))
+        rows.append((name, duration / wall))
     panda = pvfc.Robot.from_example_robot_data(
         "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
     )
@@ -50,9 +56,9 @@ def main() -> None:
             ),
         )
         rows.append((f"Panda 7-DoF circle, {mode}" + (" 1 kHz" if mode == "sampled" else ""), short / wall))
-    print(f"{'run':40s} {'simulated s / wall s':>22s}")
+    print(f"{'run':46s} {'simulated s / wall s':>22s}")
     for name, speed in rows:
-        print(f"{name:40s} {speed:22.1f}")
+        print(f"{name:46s} {speed:22.1f}")
 
 
 if __name__ == "__main__":

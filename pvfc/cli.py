@@ -51,8 +51,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     run.add_argument(
         "--plant",
-        choices=("arm", "exact"),
-        help="Section VI: the plant (default arm: friction, mismatch, limits)",
+        choices=("pinocchio", "mujoco", "arm", "exact"),
+        help="two-task: pinocchio (default) or mujoco (sampled mode); Section VI: arm (default: friction, "
+        "mismatch, limits) or exact",
     )
     run.add_argument("--speed", type=float, help="outage: the commanded contouring speed ω_d [rad/s]")
     run.add_argument("--config", type=Path, help="custom: a TOML scenario file")

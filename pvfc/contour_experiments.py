@@ -213,6 +213,7 @@ def contour_push(
     last = PUSHES[-1][0] + PUSH_LENGTH + 1.0
     if duration < last:
         raise ValueError(f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s")
+    _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
     controller = pvfc(model, None, plant, setting)
@@ -274,6 +275,7 @@ def contour_speed(
     """Section VI, Figs. 11–13: PVFC with speed regulation vs DCCL at ω_d = 1, 2, 3 rad/s."""
     from pvfc.robots import scara
 
+    _check_plant(plant)
     setting = _with_rate(control_rate)
     since = min(setting.settle, 0.5 * duration)  # short runs: the second half
     model = scara()
@@ -362,6 +364,7 @@ def outage(
             f"outage: duration = {duration:g} s; the outage on [{cut.start:g}, {cut.end:g}) s and the second "
             f"after it need at least {cut.end + OUTAGE_LENGTH:g} s"
         )
+    _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
     pvfc_controller = pvfc(model, speed, plant, setting)
@@ -443,6 +446,11 @@ def outage_metrics(result: SimulationResult, cut: Outage) -> dict[str, float]:
 
 def _plant(model: Robot, kind: str, setting: SectionVISetting) -> Plant:
     return plant(model, kind, setting)
+
+
+def _check_plant(kind: str) -> None:
+    if kind not in ("arm", "exact"):
+        raise ValueError(f"Section VI plant {kind!r}; expected 'arm' or 'exact'")
 
 
 def _with_rate(control_rate: float | None) -> SectionVISetting:

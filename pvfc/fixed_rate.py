@@ -87,12 +87,24 @@ class FixedRateFlywheel:
     def reset(self, flywheel_velocity: float = 0.0) -> None:
         """Start afresh from ``flywheel_velocity`` [rad/s], with an empty ledger."""
         self.flywheel_velocity = float(flywheel_velocity)
-        self.ledger = EnergyLedger()
+        self._ledger = EnergyLedger()
         self._initial_flywheel_energy = self._flywheel_energy()
         self._held: tuple | None = None  # what the held torque needs to be settled
         self._coupling_work = 0.0  # Σ τ_cᵀΔq
         self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
         self.last_flywheel_torque = 0.0
+
+    @property
+    def ledger(self) -> EnergyLedger:
+        """The energy ledger, its ``coupling`` entry brought up to date."""
+        # with a debt d the flywheel is at rest while it owes d: the sum is then d, made and not repaid
+        self._ledger.coupling = (
+            self._coupling_work
+            + self._flywheel_energy()
+            - self._initial_flywheel_energy
+            - self._regulation_flywheel
+        )
+        return self._ledger
 
     def _flywheel_energy(self) -> float:
         return 0.5 * self.controller.flywheel_inertia * self.flywheel_velocity**2
@@ -105,7 +117,7 @@ class FixedRateFlywheel:
         q_held, coupling, regulation, compensation, friction_part, v_predicted, dt = self._held
         self._held = None
         dq = np.asarray(q, dtype=float) - q_held
-        ledger = self.ledger
+        ledger = self._ledger
         ledger.samples += 1
         coupling_work = float(coupling[:-1] @ dq)
         self._coupling_work += coupling_work
@@ -134,20 +146,13 @@ class FixedRateFlywheel:
                 self.flywheel_velocity = v_predicted
                 ledger.debt = self._flywheel_energy() - tank
                 ledger.max_debt = max(ledger.max_debt, ledger.debt)
-        # with a debt d the flywheel is at rest while it owes d: the sum below is then d, made and not repaid
-        ledger.coupling = (
-            self._coupling_work
-            + self._flywheel_energy()
-            - self._initial_flywheel_energy
-            - self._regulation_flywheel
-        )
 
     def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque to hold for the next dt [N·m]."""
         controller = self.controller
         self.settle(q)
-        q = controller.robot.check_vector(q, "q")
-        v = controller.robot.check_vector(v, "v")
+        q = np.asarray(q, dtype=float)  # split_torque checks shapes and values
+        v = np.asarray(v, dtype=float)
         vF = self.flywheel_velocity
         (coupling, regulation), compensation = controller.split_torque(q, v, vF, t)
         scale = 1.0
@@ -156,7 +161,7 @@ class FixedRateFlywheel:
             if scale < 1.0:
                 coupling = scale * coupling
                 regulation = None if regulation is None else scale * regulation
-                self.ledger.scaled_samples += 1
+                self._ledger.scaled_samples += 1
         tau_bar = controller.combine((coupling, regulation), compensation)
         if controller.last_scale < 1.0:  # saturation scaled the active part too
             coupling = controller.last_scale * coupling
@@ -187,7 +192,7 @@ class FixedRateFlywheel:
         payment = -tau_F * mid_velocity * dt
         if payment <= 0.0:
             return 1.0
-        available = PAYMENT_SHARE * (self._flywheel_energy() - self.ledger.debt)
+        available = PAYMENT_SHARE * (self._flywheel_energy() - self._ledger.debt)
         if regulation is not None:
             available += float(regulation[-1]) * self.flywheel_velocity * dt
         if payment <= available:

@@ -283,6 +283,12 @@ class Robot:
             return q
         # exp(iθ) viewed as floats is the interleaved (cos θ, sin θ) pair Pinocchio stores
         if self._all_wrapped:
+            if self.nv <= 8:  # Python's math beats numpy's dispatch on a handful of angles
+                pairs: list[float] = []
+                for angle in q.tolist():
+                    pairs.append(math.cos(angle))
+                    pairs.append(math.sin(angle))
+                return np.array(pairs)
             return np.exp(1j * q).view(np.float64)
         pairs = np.exp(1j * q[self._wrapped_v]).view(np.float64)
         q_pin = np.empty(self.model.nq)

@@ -49,11 +49,13 @@ def two_task(
     control_rate: float = 1000.0,
     energy: float = TWO_TASK["energy"],  # type: ignore[assignment]
     flywheel_update: str = "energy-consistent",
+    plant: str = "pinocchio",
     progress: bool = True,
 ) -> ScenarioOutput:
     """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8).
 
-    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.fixed_rate`).
+    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.fixed_rate`);
+    ``plant="mujoco"`` steps the same URDF in MuJoCo instead (sampled mode only).
     """
     from pvfc.fields import TwoTaskField
     from pvfc.robots import scara
@@ -69,20 +71,31 @@ def two_task(
         flywheel_update=flywheel_update,
     )
     force: ForceWindow = TWO_TASK["force"]  # type: ignore[assignment]
+    if plant not in ("pinocchio", "mujoco"):
+        raise ValueError(f"two-task: plant {plant!r}; expected 'pinocchio' or 'mujoco'")
+    if plant == "mujoco" and mode != "sampled":
+        raise ValueError("two-task: the MuJoCo plant runs in sampled mode (--mode sampled)")
     result = simulate(
         controller,
         TWO_TASK["q0"],
         TWO_TASK["v0"],
         duration,
         forces=[force],
+        plant=_plant(robot, plant),
         mode=mode,
         control_rate=control_rate,
         progress=progress,
-        meta={"scenario": "two-task", "energy": energy, "gamma": [0.1, -0.1], "gamma_switch": 20.0},
+        meta={
+            "scenario": "two-task",
+            "plant": plant,
+            "energy": energy,
+            "gamma": [0.1, -0.1],
+            "gamma_switch": 20.0,
+        },
     )
     metrics = two_task_metrics(result, field_, force.start, force.end, 20.0)
     summary = [
-        f"two-task (Section V), {mode} mode, {duration:g} s, Ē = {energy:g} J",
+        f"two-task (Section V), {mode} mode, {plant} plant, {duration:g} s, Ē = {energy:g} J",
         f"  link 1 before the force (t = 8 s):  q1 = {metrics['link1_before_force_over_pi']:.4f} π  (Task 1: 1.5 π)",
         f"  link 1 before the switch (t = 20 s): q1 = {metrics['link1_before_switch_over_pi']:.4f} π  (Task 1: 1.5 π)",
         f"  link 1 at the end:                  q1 = {metrics['link1_end_over_pi']:.4f} π  (Task 2: 0.5 π)",
@@ -104,6 +117,14 @@ def two_task(
         plot=lambda folder: plotting.two_task_figures(result, robot, field_, folder),
         scene=lambda viewer: compare_runs(robot, {"PVFC": result}, viewer=viewer),
     )
+
+
+def _plant(robot: Robot, kind: str):
+    if kind == "mujoco":
+        from .mujoco_plant import MuJoCoPlant
+
+        return MuJoCoPlant(robot)
+    return None
 
 
 def two_task_metrics(

@@ -181,6 +181,8 @@ def simulate(
         raise ValueError(f"duration = {duration} s; expected > 0")
     if mode not in ("adaptive", "sampled"):
         raise ValueError(f"mode {mode!r}; expected 'adaptive' or 'sampled'")
+    if mode == "adaptive" and hasattr(plant, "step"):
+        raise ValueError(f"{type(plant).__name__} steps itself at a fixed rate: use mode='sampled'")
     loop = _Loop(controller, plant, list(forces), list(outages))
     bar = tqdm(
         total=duration,
@@ -255,6 +257,8 @@ class _Loop:
         self.friction = plant.friction
         self.plant_gravity = plant.robot.gravity_does_work
         self._zero_torque = np.zeros(self.n)
+        # a plant with its own engine (MuJoCo) steps itself; otherwise RK4 on Pinocchio's ABA
+        self.plant_step = getattr(plant, "step", None) or self._rk4
 
     # ---- the pieces at one instant
     def external(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -360,20 +364,30 @@ class _Loop:
         controller = self.controller
         controller.reset(vF0)
         q, v = q0.copy(), v0.copy()
-        works = np.zeros(3)  # external, friction, control
+        external_work = friction_work = control_work = 0.0  # plain floats: this loop is the hot path
         potential = self._potential(q)
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
-        windows = [(window.start, window.end) for window in self.forces]
+        # the periods a force window touches, found once: the others skip the window logic
+        touched = {
+            k
+            for window in self.forces
+            for k in range(
+                max(0, int(window.start * control_rate) - 1),
+                min(steps, int(window.end * control_rate) + 1) + 1,
+            )
+        }
         record = []
         settle = getattr(controller, "settle", None)  # PVFC: pay the held torque's work (see fixed_rate)
-        flywheel_energy = 0.5 * self.M_F * controller.flywheel_velocity**2
+        M_F = self.M_F
+        flywheel_energy = 0.5 * M_F * controller.flywheel_velocity**2
+        zero = self._zero_torque
         for k in range(steps + 1):
             t = k / control_rate
             if settle is not None:
                 settle(q)
             vF = controller.flywheel_velocity
-            flywheel_energy, previous = 0.5 * self.M_F * vF * vF, flywheel_energy
-            works[2] += flywheel_energy - previous
+            flywheel_energy, previous = 0.5 * M_F * vF * vF, flywheel_energy
+            control_work += flywheel_energy - previous
             powered = not self.outages or self.powered(t + 0.5 * dt)
             tau_F = 0.0
             if k == steps:  # the last sample: record the torque without advancing the controller
@@ -381,35 +395,37 @@ class _Loop:
                     tau_bar = controller.torque(q, v, vF, t)
                     tau, tau_F = self.saturate(tau_bar[:n]), float(tau_bar[n])
                 else:
-                    tau = self._zero_torque
+                    tau = zero
             elif powered:
                 tau = self.saturate(controller.step(q, v, dt, t))
                 tau_F = getattr(controller, "last_flywheel_torque", 0.0)
             else:
-                tau = self._zero_torque
+                tau = zero
             if k % every == 0:
-                record.append((t, q, v, vF, tau, tau_F, works.copy()))
+                record.append((t, q, v, vF, tau, tau_F, (external_work, friction_work, control_work)))
                 if k % (10 * every) == 0 and k:
                     bar.update(10 * every * dt)
             if k == steps:
                 break
             # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
-            if not self.forces or not any(start < t + dt and t < end for start, end in windows):
-                q_next, v, friction_work = self._rk4(q, v, tau, dt, substeps)
-                works[1] += friction_work
-                works[2] += float(tau @ (q_next - q))
+            if k not in touched:
+                q_next, v, friction_piece = self.plant_step(q, v, tau, dt, substeps)
+                friction_work += friction_piece
+                control_work += float(tau @ (q_next - q))
                 q = q_next
             else:
                 for start, end in _pieces(t, t + dt, edges):
                     tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
                     pieces = max(1, int(round(substeps * (end - start) / dt)))
-                    q_next, v, friction_work = self._rk4(q, v, tau + tau_e, end - start, pieces)
+                    q_next, v, friction_piece = self.plant_step(q, v, tau + tau_e, end - start, pieces)
                     dq = q_next - q
-                    works += (float(tau_e @ dq), friction_work, float(tau @ dq))
+                    external_work += float(tau_e @ dq)
+                    friction_work += friction_piece
+                    control_work += float(tau @ dq)
                     q = q_next
             if self.plant_gravity:
                 potential, previous = self._potential(q), potential
-                works[2] -= potential - previous
+                control_work -= potential - previous
         t_out, qs, vs, vFs, taus, tau_Fs, ws = (np.array(column) for column in zip(*record, strict=True))
         return t_out, qs, vs, vFs, taus, tau_Fs, ws
 
@@ -429,32 +445,36 @@ class _Loop:
         Returns q, q̇ at the end and the friction work ∫τ_frictionᵀq̇ dt over the interval.
         """
         robot = self.plant.robot
-        model, data, to_pin = robot.model, robot.data, robot.to_pinocchio
+        model, data = robot.model, robot.data
+        integrate, aba = pin.integrate, pin.aba
         friction = self.friction
         h = duration / steps
         weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
         friction_work = 0.0
         for _ in range(steps):
+            # stage configurations by pin.integrate from q's Pinocchio form: exact on the circle of
+            # a continuous joint, and one call instead of a conversion per stage
+            q_pin = robot.to_pinocchio(q)
             if friction is None:
-                a1 = pin.aba(model, data, to_pin(q), v, u)
+                a1 = aba(model, data, q_pin, v, u)
                 v2 = v + 0.5 * h * a1
-                a2 = pin.aba(model, data, to_pin(q + 0.5 * h * v), v2, u)
+                a2 = aba(model, data, integrate(model, q_pin, 0.5 * h * v), v2, u)
                 v3 = v + 0.5 * h * a2
-                a3 = pin.aba(model, data, to_pin(q + 0.5 * h * v2), v3, u)
+                a3 = aba(model, data, integrate(model, q_pin, 0.5 * h * v2), v3, u)
                 v4 = v + h * a3
-                a4 = pin.aba(model, data, to_pin(q + h * v3), v4, u)
+                a4 = aba(model, data, integrate(model, q_pin, h * v3), v4, u)
             else:
                 f1 = friction.torque(v)
-                a1 = pin.aba(model, data, to_pin(q), v, u + f1)
+                a1 = aba(model, data, q_pin, v, u + f1)
                 v2 = v + 0.5 * h * a1
                 f2 = friction.torque(v2)
-                a2 = pin.aba(model, data, to_pin(q + 0.5 * h * v), v2, u + f2)
+                a2 = aba(model, data, integrate(model, q_pin, 0.5 * h * v), v2, u + f2)
                 v3 = v + 0.5 * h * a2
                 f3 = friction.torque(v3)
-                a3 = pin.aba(model, data, to_pin(q + 0.5 * h * v2), v3, u + f3)
+                a3 = aba(model, data, integrate(model, q_pin, 0.5 * h * v2), v3, u + f3)
                 v4 = v + h * a3
                 f4 = friction.torque(v4)
-                a4 = pin.aba(model, data, to_pin(q + h * v3), v4, u + f4)
+                a4 = aba(model, data, integrate(model, q_pin, h * v3), v4, u + f4)
                 friction_work += float(weights @ np.array((f1 @ v, f2 @ v2, f3 @ v3, f4 @ v4)))
             q = q + weights @ np.array((v, v2, v3, v4))
             v = v + weights @ np.array((a1, a2, a3, a4))
