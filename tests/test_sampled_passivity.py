@@ -179,3 +179,13 @@ def test_saturation_scale_is_the_largest_that_fits():
     assert scale == pytest.approx(0.4)  # 0.4·20 + 2 = 10
     scale, compensation = saturation_scale(np.array([1.0, 1.0]), np.array([0.0, 7.0]), limit)
     assert scale == 0.0 and compensation[1] == 5.0  # gravity alone beyond the limit: clipped, nothing left
+
+
+def test_credit_a_flywheel_takes_at_rest_is_second_order_in_the_period_and_repaid(two_task_runs):
+    """Starting at rest (and reversing at the γ switch) the flywheel moves on credit; how much, and that it is repaid."""
+    reports = [two_task_runs[("energy-consistent", rate)].result.meta["energy_report"] for rate in RATES]
+    credit = [report["flywheel_max_debt"] for report in reports]
+    assert all(report["flywheel_debt"] == 0.0 for report in reports)
+    assert 0.0 < credit[0] < 1e-3 * two_task_runs[("energy-consistent", 1000.0)].result.energy.max()
+    for coarse, fine in zip(credit[1:], credit[:-1], strict=True):  # halving the period quarters it
+        assert coarse / fine == pytest.approx(4.0, rel=0.3)
