@@ -4,12 +4,19 @@ Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + �
 """
 
 from .circle import JointCircleField
+from .contours import CartesianContour, CircleContour, ClosedCurveContour, segment_loop
 from .field import FunctionField, VelocityField
 from .regulation import RegulationField
+from .task_space import TaskSpaceField
 from .trajectory import CircleTrajectory, FunctionTrajectory, Trajectory, TrajectoryField
 from .two_task import TwoTaskField
 
 __all__ = [
+    "CartesianContour",
+    "CircleContour",
+    "ClosedCurveContour",
+    "TaskSpaceField",
+    "segment_loop",
     "CircleTrajectory",
     "FunctionField",
     "FunctionTrajectory",

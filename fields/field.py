@@ -38,6 +38,10 @@ class VelocityField(abc.ABC):
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = (∂V/∂q) v + ∂V/∂t ∈ Rⁿ along a motion with velocity v, eqs. (15), (43) [rad/s²]."""
 
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """(V, V̇) together; fields whose two share work (task-space fields) override it."""
+        return self.value(q, t), self.rate(q, v, t)
+
 
 class FunctionField(VelocityField):
     """A field from any function ``fn(q) -> V`` or ``fn(q, t) -> V``, with a numerical rate.

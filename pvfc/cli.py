@@ -56,6 +56,11 @@ def main(argv: list[str] | None = None) -> int:
         "mismatch, limits) or exact",
     )
     run.add_argument("--speed", type=float, help="outage: the commanded contouring speed ω_d [rad/s]")
+    run.add_argument(
+        "--desired-speed",
+        type=float,
+        help="panda-circle, ur5-circle: the commanded contouring speed ω_d [rad/s]",
+    )
     run.add_argument("--config", type=Path, help="custom: a TOML scenario file")
     run.add_argument("--urdf", help="custom: a URDF file to drive")
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -79,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
             "flywheel_update": args.flywheel_update,
             "plant": args.plant,
             "speed": args.speed,
+            "desired_speed": args.desired_speed,
             "config": args.config,
             "urdf": args.urdf,
         }.items()

@@ -150,6 +150,11 @@ class PVFC:
             )
         self.robot = robot
         self.field = field
+        # fields that share work between V and V̇ (task space) give both at once; plain ones need not
+        both = getattr(field, "value_and_rate", None)
+        self._value_and_rate = (
+            both if both is not None else (lambda q, v, t: (field.value(q, t), field.rate(q, v, t)))
+        )
         self.flywheel_inertia = float(flywheel_inertia)
         self.energy = float(energy)
         self.gamma = as_schedule(gamma)
@@ -203,8 +208,8 @@ class PVFC:
             raise DimensionError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number")
         model, data = robot.model, robot.data
         q_pin = robot.to_pinocchio(q)
-        V = self.field.value(q, t)
-        X = np.array((V, self.field.rate(q, v, t), v))  # rows V, V̇, v
+        V, V_dot = self._value_and_rate(q, v, t)
+        X = np.array((V, V_dot, v))  # rows V, V̇, v
         M = pin.crba(model, data, q_pin)
         C = pin.computeCoriolisMatrix(model, data, q_pin, v)
         MX = X @ M  # rows MV, MV̇, Mv (M is symmetric)

@@ -23,6 +23,7 @@ from .robot import Robot
 from .scenario_output import ScenarioOutput
 from .schedule import PiecewiseConstant
 from .simulation import SimulationResult, simulate
+from .task_scenarios import panda_circle, ur5_circle
 from .viewer import animate_run, compare_runs
 
 __all__ = ["SCENARIOS", "ScenarioOutput", "custom", "two_task"]
@@ -303,5 +304,7 @@ SCENARIOS: dict[str, Callable[..., ScenarioOutput]] = {
     "contour-push": contour_push,
     "contour-speed": contour_speed,
     "outage": outage,
+    "panda-circle": panda_circle,
+    "ur5-circle": ur5_circle,
     "custom": custom,
 }

@@ -198,3 +198,16 @@ def test_run_writes_a_standalone_html_animation_and_leaves_no_server(tmp_path):
         "pvfc.meshcat_server"
         not in subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
     )
+
+
+def test_run_panda_circle_writes_tool_path_and_figure(tmp_path):
+    out, figures = tmp_path / "pc.npz", tmp_path / "figs"
+    result = pvfc_command(
+        "run", "panda-circle", "--duration", "3", "--out", str(out), "--plot", str(figures), "--no-progress"
+    )
+    assert result.returncode == 0, result.stderr
+    assert "contour error max" in result.stdout and "contouring speed" in result.stdout
+    with np.load(out) as data:
+        assert set(KEYS) <= set(data.files)
+        assert data["q"].shape[1] == 7 and data["tool_position"].shape == (len(data["t"]), 3)
+    assert_png(figures / "task_circle.png")

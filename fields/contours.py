@@ -1,0 +1,234 @@
+"""Cartesian contours for an end-effector: bounded velocity fields v(x) on R³ that wind onto a curve.
+
+Each contour gives ``velocity(x)``, its Jacobian ``jacobian(x) = ∂v/∂x`` (analytic, so the
+joint-space field of :class:`~pvfc.fields.TaskSpaceField` has an exact rate), the distance to
+the curve ``error(x)`` [m] and the contouring speed ``speed_along(x, ẋ)``.
+
+All three are bounded like the joint-space circle (DESIGN.md): with a dimensionless direction u
+(|u| = 1 on the curve), ``v = s √2 u / √(1 + |u|²)``, so |v| ≤ √2 s everywhere and a finite Ē
+suffices after any push.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+__all__ = ["CartesianContour", "CircleContour", "ClosedCurveContour", "segment_loop"]
+
+_SQRT2 = math.sqrt(2.0)
+
+
+def _bounded(u: np.ndarray, du_dx: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray]:
+    """V = s√2 u/√(1 + |u|²) and ∂v/∂x from ∂u/∂x."""
+    norm2 = 1.0 + float(u @ u)
+    factor = scale * _SQRT2 / math.sqrt(norm2)
+    dv_du = factor * (np.eye(u.size) - np.outer(u, u) / norm2)
+    return factor * u, dv_du @ du_dx
+
+
+class CartesianContour:
+    """A velocity field on R³ [m/s] whose integral curves wind onto a closed curve."""
+
+    def velocity(self, x: np.ndarray) -> np.ndarray:
+        """v(x) [m/s]."""
+        return self.velocity_and_jacobian(x)[0]
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        """∂v/∂x (3 × 3) [1/s]."""
+        return self.velocity_and_jacobian(x)[1]
+
+    def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(v(x), ∂v/∂x) together (they share most of their work)."""
+        raise NotImplementedError
+
+    def error(self, x: np.ndarray) -> float:
+        """Distance from x to the curve [m]."""
+        raise NotImplementedError
+
+    def speed_along(self, x: np.ndarray, x_dot: np.ndarray) -> float:
+        """Contouring speed at x moving at ẋ."""
+        raise NotImplementedError
+
+    def points(self, count: int = 200) -> np.ndarray:
+        """Points on the curve (count × 3) [m], for drawing it."""
+        raise NotImplementedError
+
+
+class CircleContour(CartesianContour):
+    """A circle of radius r about ``centre`` in the plane normal to ``normal``, at angular speed ω.
+
+    In the plane's frame (e₁, e₂, n) with y = in-plane offset / r and z = out-of-plane offset / r:
+    ``u = σ[−y₂, y₁] + k(1 − |y|²)y − k_n z n``; on the circle |u| = 1 and the point moves at
+    ω r [m/s], i.e. angular contouring speed |ω| [rad/s] about the centre (σ = sign ω,
+    counter-clockwise about ``normal``).
+
+    Args:
+        centre: [m]; radius: r [m]; normal: the plane's normal (a horizontal circle: (0, 0, 1)).
+        speed: ω [rad/s]; normal_gain: k (in-plane pull); plane_gain: k_n (pull into the plane).
+    """
+
+    def __init__(
+        self,
+        centre,
+        radius: float,
+        normal=(0.0, 0.0, 1.0),
+        *,
+        speed: float = 1.0,
+        normal_gain: float = 2.0,
+        plane_gain: float = 2.0,
+    ):
+        if not radius > 0.0 or speed == 0.0:
+            raise ValueError(
+                f"radius = {radius} m and speed = {speed} rad/s: expected radius > 0, speed != 0"
+            )
+        n = np.asarray(normal, dtype=float)
+        if not np.linalg.norm(n) > 0.0:
+            raise ValueError(f"normal = {n.tolist()}: expected a non-zero vector")
+        n = n / np.linalg.norm(n)
+        helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        e1 = helper - (helper @ n) * n
+        e1 /= np.linalg.norm(e1)
+        self.basis = np.array([e1, np.cross(n, e1), n])  # rows: e₁, e₂, n
+        self.centre = np.asarray(centre, dtype=float)
+        self.radius = float(radius)
+        self.speed = float(speed)
+        self.normal_gain = float(normal_gain)
+        self.plane_gain = float(plane_gain)
+        self._sense = math.copysign(1.0, speed)
+
+    def velocity_and_jacobian(self, x):  # noqa: D102
+        # in the plane's frame (B orthonormal, so |u| is the same there), with plain floats: this
+        # runs at every control step and numpy's per-call cost dominates 3-vectors
+        y1, y2, z = ((self.basis @ (np.asarray(x, dtype=float) - self.centre)) / self.radius).tolist()
+        k, sigma, kn = self.normal_gain, self._sense, self.plane_gain
+        radial = k * (1.0 - y1 * y1 - y2 * y2)
+        u1, u2, u3 = -sigma * y2 + radial * y1, sigma * y1 + radial * y2, -kn * z
+        d11, d12 = radial - 2 * k * y1 * y1, -sigma - 2 * k * y1 * y2
+        d21, d22 = sigma - 2 * k * y1 * y2, radial - 2 * k * y2 * y2
+        norm2 = 1.0 + u1 * u1 + u2 * u2 + u3 * u3
+        factor = abs(self.speed) * self.radius * _SQRT2 / math.sqrt(norm2)
+        # dv/du = factor (I − u uᵀ/|1 + u|²), times du/dy (block [[d11, d12, 0], [d21, d22, 0], [0, 0, −kn]])
+        a1, a2, a3 = u1 / norm2, u2 / norm2, u3 / norm2
+        g = np.array(
+            [
+                [(1 - u1 * a1) * d11 - u1 * a2 * d21, (1 - u1 * a1) * d12 - u1 * a2 * d22, u1 * a3 * kn],
+                [-u2 * a1 * d11 + (1 - u2 * a2) * d21, -u2 * a1 * d12 + (1 - u2 * a2) * d22, u2 * a3 * kn],
+                [-u3 * a1 * d11 - u3 * a2 * d21, -u3 * a1 * d12 - u3 * a2 * d22, -(1 - u3 * a3) * kn],
+            ]
+        )
+        B = self.basis
+        velocity = B.T @ np.array((factor * u1, factor * u2, factor * u3))
+        return velocity, (factor / self.radius) * (B.T @ g @ B)
+
+    def error(self, x):  # noqa: D102
+        y1, y2, z = self.basis @ (np.asarray(x, dtype=float) - self.centre)
+        return math.hypot(math.hypot(y1, y2) - self.radius, z)
+
+    def speed_along(self, x, x_dot):
+        """Angular speed about the centre, in the plane [rad/s] (the paper's ω of Section VI)."""
+        d = self.basis[:2] @ (np.asarray(x, dtype=float) - self.centre)
+        d_dot = self.basis[:2] @ np.asarray(x_dot, dtype=float)
+        return float(d[0] * d_dot[1] - d[1] * d_dot[0]) / float(d @ d) * self._sense
+
+    def points(self, count: int = 200):  # noqa: D102
+        angle = np.linspace(0.0, 2.0 * math.pi, count)
+        return self.centre + self.radius * (
+            np.outer(np.cos(angle), self.basis[0]) + np.outer(np.sin(angle), self.basis[1])
+        )
+
+
+class ClosedCurveContour(CartesianContour):
+    """Any closed curve through user points (a periodic cubic spline), followed at ``speed`` [m/s].
+
+    With p(s*) the curve's nearest point to x and t its unit tangent, ``u = t + k (p(s*) − x)``;
+    ∂s*/∂x comes from the nearest-point condition (p − x)·p' = 0. Smooth within the curve's
+    reach (closer than its smallest radius of curvature), which is where the field is used.
+
+    Args:
+        points: k × 3 points in order, the last joined back to the first [m].
+        speed: path speed on the curve [m/s] (> 0: in the points' order).
+        normal_gain: k [1/m].
+    """
+
+    def __init__(self, points, *, speed: float = 0.1, normal_gain: float = 20.0, samples: int = 400):
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
+            raise ValueError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
+        if speed == 0.0:
+            raise ValueError("speed = 0: expected a non-zero path speed [m/s]")
+        closed = np.vstack([points, points[:1]])
+        chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))]
+        self.length_parameter = chord[-1]
+        self.spline = CubicSpline(chord / chord[-1], closed, bc_type="periodic")
+        self._d1, self._d2 = self.spline.derivative(1), self.spline.derivative(2)
+        self._grid = np.linspace(0.0, 1.0, samples, endpoint=False)
+        self._grid_points = self.spline(self._grid)
+        self.speed = float(speed)
+        self.normal_gain = float(normal_gain)
+        self._sense = math.copysign(1.0, speed)
+
+    def nearest(self, x: np.ndarray) -> float:
+        """s* of the nearest point on the curve (grid search, then Newton on (p − x)·p' = 0)."""
+        x = np.asarray(x, dtype=float)
+        d = self._grid_points - x
+        s = float(self._grid[int(np.argmin(np.einsum("ij,ij->i", d, d)))])
+        for _ in range(6):
+            p, p1, p2 = self.spline(s), self._d1(s), self._d2(s)
+            f, f_s = float((p - x) @ p1), float(p1 @ p1 + (p - x) @ p2)
+            if f_s <= 0.0:
+                break
+            step = f / f_s
+            s = (s - step) % 1.0
+            if abs(step) < 1e-14:
+                break
+        return s
+
+    def velocity_and_jacobian(self, x):  # noqa: D102
+        x = np.asarray(x, dtype=float)
+        s = self.nearest(x)
+        p, p1, p2 = self.spline(s), self._d1(s), self._d2(s)
+        length = float(np.linalg.norm(p1))
+        t = self._sense * p1 / length
+        ds_dx = p1 / float(p1 @ p1 + (p - x) @ p2)  # from (p − x)·p' = 0
+        dt_ds = self._sense * (p2 - (p1 / length) * float((p1 / length) @ p2)) / length
+        k = self.normal_gain
+        u = t + k * (p - x)
+        du_dx = np.outer(dt_ds, ds_dx) + k * (np.outer(p1, ds_dx) - np.eye(3))
+        return _bounded(u, du_dx, abs(self.speed))
+
+    def error(self, x):  # noqa: D102
+        return float(np.linalg.norm(self.spline(self.nearest(x)) - np.asarray(x, dtype=float)))
+
+    def speed_along(self, x, x_dot):
+        """Path speed along the curve's tangent at the nearest point [m/s]."""
+        p1 = self._d1(self.nearest(x))
+        return self._sense * float(p1 @ np.asarray(x_dot, dtype=float)) / float(np.linalg.norm(p1))
+
+    def points(self, count: int = 200):  # noqa: D102
+        return self.spline(np.linspace(0.0, 1.0, count))
+
+
+def segment_loop(
+    start, end, *, width: float = 0.02, normal=(0.0, 0.0, 1.0), speed: float = 0.1, normal_gain: float = 20.0
+) -> ClosedCurveContour:
+    """A line segment back and forth, as a closed curve: a flat ellipse of half-width ``width`` [m].
+
+    A velocity field gives one velocity per point, so "out along the segment and back along the
+    same line" is not a field; this loop goes out on one side of the segment and back on the other,
+    ``2·width`` apart, with smooth turns at the ends.
+    """
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    axis = b - a
+    if not np.linalg.norm(axis) > 0.0:
+        raise ValueError("segment start and end coincide")
+    side = np.cross(np.asarray(normal, dtype=float), axis)
+    if not np.linalg.norm(side) > 0.0:
+        raise ValueError("the segment is parallel to the plane normal; pick another normal")
+    side = width * side / np.linalg.norm(side)
+    angle = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
+    middle = 0.5 * (a + b)
+    points = middle + np.outer(-np.cos(angle), 0.5 * axis) + np.outer(np.sin(angle), side)
+    return ClosedCurveContour(points, speed=speed, normal_gain=normal_gain)
