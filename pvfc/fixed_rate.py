@@ -82,6 +82,7 @@ class FixedRateFlywheel:
             raise ValueError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
         self.controller = controller
         self.update = update
+        self._consistent = update == "energy-consistent"
         self.reset(flywheel_velocity)
 
     def reset(self, flywheel_velocity: float = 0.0) -> None:
@@ -114,12 +115,12 @@ class FixedRateFlywheel:
         """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
         if self._held is None:
             return
-        q_held, coupling, regulation, compensation, friction_part, v_predicted, dt = self._held
+        q_held, coupling_robot, regulation, compensation, friction_part, v_predicted, dt = self._held
         self._held = None
-        dq = np.asarray(q, dtype=float) - q_held
+        dq = q - q_held  # q_held is an array: q may be one or a list
         ledger = self._ledger
         ledger.samples += 1
-        coupling_work = float(coupling[:-1] @ dq)
+        coupling_work = float(coupling_robot @ dq)
         self._coupling_work += coupling_work
         flywheel_share = 0.0
         if regulation is not None:
@@ -131,7 +132,7 @@ class FixedRateFlywheel:
             ledger.friction_compensation += friction_work
             ledger.gravity_compensation += float(compensation @ dq) - friction_work
         M_F = self.controller.flywheel_inertia
-        if self.update == "explicit":
+        if not self._consistent:
             self.flywheel_velocity = v_predicted
         else:
             tank = self._flywheel_energy() - ledger.debt - coupling_work + flywheel_share  # exact
@@ -156,7 +157,7 @@ class FixedRateFlywheel:
         vF = self.flywheel_velocity
         (coupling, regulation), compensation = controller.split_torque(q, v, vF, t)
         scale = 1.0
-        if self.update == "energy-consistent":
+        if self._consistent:
             scale = self._affordable(coupling, regulation, v, dt)
             if scale < 1.0:
                 coupling = scale * coupling
@@ -174,9 +175,10 @@ class FixedRateFlywheel:
         friction_part = None
         if controller.friction_compensation is not None:
             friction_part = controller._friction(v)
-        v_predicted = vF + dt * float(tau_bar[-1]) / controller.flywheel_inertia
-        self._held = (q.copy(), coupling, regulation, applied_compensation, friction_part, v_predicted, dt)
-        self.last_flywheel_torque = float(tau_bar[-1])
+        tau_F = float(tau_bar[-1])
+        v_predicted = vF + dt * tau_F / controller.flywheel_inertia
+        self._held = (q.copy(), coupling[:-1], regulation, applied_compensation, friction_part, v_predicted, dt)
+        self.last_flywheel_torque = tau_F
         return tau_bar[:-1]
 
     def _affordable(self, coupling, regulation, v, dt) -> float:
