@@ -41,7 +41,7 @@ __all__ = [
     "dccl",
     "outage",
     "outage_metrics",
-    "plant",
+    "make_plant",
     "pvfc",
     "speed_table",
 ]
@@ -91,7 +91,7 @@ def _contour():
     return JointCircleField(normal_gain=SECTION_VI.normal_gain)
 
 
-def plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
+def make_plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
     """The robot driven: ``"arm"`` (mismatched inertia, friction, effort limits) or ``"exact"`` (the model)."""
     if kind == "exact":
         return Plant(model)
@@ -220,7 +220,7 @@ def contour_push(
     pushes = [MotionPush(t, t + PUSH_LENGTH, magnitude=a, robot=model) for t, a in PUSHES]
     result = run(
         controller,
-        _plant(model, plant, setting),
+        make_plant(model, plant, setting),
         duration=duration,
         flywheel_velocity=PUSH_FLYWHEEL_VELOCITY,
         mode=mode,
@@ -294,7 +294,7 @@ def contour_speed(
                 controller, flywheel = dccl(model, speed, plant, setting), 0.0
             runs[label] = run(
                 controller,
-                _plant(model, plant, setting),
+                make_plant(model, plant, setting),
                 duration=duration,
                 flywheel_velocity=flywheel,
                 mode=mode,
@@ -375,7 +375,7 @@ def outage(
     ):
         runs[name] = run(
             controller,
-            _plant(model, plant, setting),
+            make_plant(model, plant, setting),
             duration=duration,
             flywheel_velocity=flywheel,
             mode=mode,
@@ -442,10 +442,6 @@ def outage_metrics(result: SimulationResult, cut: Outage) -> dict[str, float]:
         "steady_band": float(deviation[band].max()),
         "speed_at_cut": float(speed[int(np.searchsorted(t, cut.start))]),
     }
-
-
-def _plant(model: Robot, kind: str, setting: SectionVISetting) -> Plant:
-    return plant(model, kind, setting)
 
 
 def _check_plant(kind: str) -> None:

@@ -177,7 +177,15 @@ class FixedRateFlywheel:
             friction_part = controller._friction(v)
         tau_F = float(tau_bar[-1])
         v_predicted = vF + dt * tau_F / controller.flywheel_inertia
-        self._held = (q.copy(), coupling[:-1], regulation, applied_compensation, friction_part, v_predicted, dt)
+        self._held = (
+            q.copy(),
+            coupling[:-1],
+            regulation,
+            applied_compensation,
+            friction_part,
+            v_predicted,
+            dt,
+        )
         self.last_flywheel_torque = tau_F
         return tau_bar[:-1]
 

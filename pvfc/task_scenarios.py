@@ -8,6 +8,7 @@ doing the same. The field is a :class:`~pvfc.fields.TaskSpaceField`; Ē comes fr
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -144,43 +145,17 @@ def _scene(viewer, robot, result, frame, circle):
     return viewer
 
 
-def panda_circle(
-    *,
-    desired_speed: float = 2.0,
-    duration: float = 10.0,
-    mode: str = "adaptive",
-    control_rate: float = 1000.0,
-    energy: float | None = None,
-    progress: bool = True,
-) -> ScenarioOutput:
-    """The Panda's hand on a horizontal circle: task-space PVFC, gravity compensation, speed regulation."""
-    return task_circle(
-        "panda",
-        desired_speed=desired_speed,
-        duration=duration,
-        mode=mode,
-        control_rate=control_rate,
-        energy=energy,
-        progress=progress,
-    )
+def _arm_scenario(arm: str, doc: str):
+    """``task_circle`` for one arm, as a scenario (its own docstring for ``pvfc list``)."""
+    scenario = functools.partial(task_circle, arm)
+    scenario.__doc__ = doc
+    return scenario
 
 
-def ur5_circle(
-    *,
-    desired_speed: float = 2.0,
-    duration: float = 10.0,
-    mode: str = "adaptive",
-    control_rate: float = 1000.0,
-    energy: float | None = None,
-    progress: bool = True,
-) -> ScenarioOutput:
-    """A UR5's tool0 on a horizontal circle: task-space PVFC, gravity compensation, speed regulation."""
-    return task_circle(
-        "ur5",
-        desired_speed=desired_speed,
-        duration=duration,
-        mode=mode,
-        control_rate=control_rate,
-        energy=energy,
-        progress=progress,
-    )
+panda_circle = _arm_scenario(
+    "panda",
+    "The Panda's hand on a horizontal circle: task-space PVFC, gravity compensation, speed regulation.",
+)
+ur5_circle = _arm_scenario(
+    "ur5", "A UR5's tool0 on a horizontal circle: task-space PVFC, gravity compensation, speed regulation."
+)

@@ -37,7 +37,7 @@ def test_regulated_pvfc_converges_to_the_speed_from_off_it():
     controller = section6.pvfc(model, 2.0, "exact")
     result = section6.run(
         controller,
-        section6.plant(model, "exact"),
+        section6.make_plant(model, "exact"),
         duration=12.0,
         flywheel_velocity=controller.flywheel_velocity_on_field(np.array(section6.START)),
         progress=False,

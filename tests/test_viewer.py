@@ -112,13 +112,13 @@ def scara_runs():
     flywheel = 2.0 * pvfc_controller.flywheel_velocity_on_field(np.array(section6.START))
     pvfc_run = section6.run(
         pvfc_controller,
-        section6.plant(robot, "exact"),
+        section6.make_plant(robot, "exact"),
         duration=2.0,
         flywheel_velocity=flywheel,
         progress=False,
     )
     dccl_run = section6.run(
-        section6.dccl(robot, 2.0, "exact"), section6.plant(robot, "exact"), duration=2.0, progress=False
+        section6.dccl(robot, 2.0, "exact"), section6.make_plant(robot, "exact"), duration=2.0, progress=False
     )
     return robot, pvfc_controller.field, pvfc_run, dccl_run
 
