@@ -151,7 +151,8 @@ class FixedRateFlywheel:
     def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque to hold for the next dt [N·m]."""
         controller = self.controller
-        self.settle(q)
+        if self._held is not None:
+            self.settle(q)
         q = np.asarray(q, dtype=float)  # split_torque checks shapes and values
         v = np.asarray(v, dtype=float)
         vF = self.flywheel_velocity
@@ -163,7 +164,11 @@ class FixedRateFlywheel:
                 coupling = scale * coupling
                 regulation = None if regulation is None else scale * regulation
                 self._ledger.scaled_samples += 1
-        tau_bar = controller.combine((coupling, regulation), compensation)
+        if regulation is None and compensation is None and controller.torque_limit is None:
+            tau_bar = coupling  # the plain coupling law: nothing to add or saturate
+            controller.last_scale = 1.0
+        else:
+            tau_bar = controller.combine((coupling, regulation), compensation)
         if controller.last_scale < 1.0:  # saturation scaled the active part too
             coupling = controller.last_scale * coupling
             regulation = None if regulation is None else controller.last_scale * regulation

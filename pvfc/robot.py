@@ -325,7 +325,9 @@ class Robot:
             raise DimensionError(
                 f"{name} has shape {array.shape}; expected ({self.nv},) for robot '{self.name}'"
             )
-        if not math.isfinite(array @ array):
+        # a NaN or ±inf entry makes the sum non-finite (a finite sum that overflows is let through
+        # below); summing a list beats a numpy reduction at these sizes
+        if not math.isfinite(sum(array.tolist())):
             bad = np.flatnonzero(~np.isfinite(array))
             if bad.size:
                 raise DimensionError(
