@@ -134,6 +134,13 @@ class PVFC:
         torque_limit=None,
         flywheel_update: str = "energy-consistent",
     ):
+        for name, value in (
+            ("flywheel_inertia", flywheel_inertia),
+            ("energy", energy),
+            ("desired_speed", desired_speed),
+        ):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} = {value}; expected a finite number")
         if not flywheel_inertia > 0.0:
             raise ValueError(f"flywheel_inertia = {flywheel_inertia}; expected M_F > 0 (eq. 6)")
         if not energy > 0.0:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
@@ -24,6 +25,16 @@ class ForceWindow:
         object.__setattr__(self, "torque", tuple(float(x) for x in self.torque))
         if not self.end > self.start:
             raise ValueError(f"ForceWindow end = {self.end} s must be after start = {self.start} s")
+        if not all(math.isfinite(x) for x in self.torque):
+            raise ValueError(f"ForceWindow torque = {list(self.torque)}: expected finite values [N·m]")
+
+    def check(self, n: int) -> None:
+        """Raise if this window does not fit a robot with n joints."""
+        if len(self.torque) != n:
+            raise ValueError(
+                f"ForceWindow on [{self.start:g}, {self.end:g}) s has {len(self.torque)} torques "
+                f"{list(self.torque)}; the robot has {n} joints"
+            )
 
     def active(self, t: float) -> bool:
         """True while the force acts."""
@@ -47,6 +58,15 @@ class MotionPush(ForceWindow):
     torque: tuple[float, ...] = ()
     magnitude: float = 1.0
     robot: Robot | None = None
+
+    def check(self, n: int) -> None:
+        """Raise if this push does not fit a robot with n joints."""
+        if not math.isfinite(self.magnitude):
+            raise ValueError(f"MotionPush magnitude = {self.magnitude}: expected a finite value")
+        if self.robot is not None and self.robot.nv != n:
+            raise ValueError(
+                f"MotionPush weighs by robot '{self.robot.name}' ({self.robot.nv} joints); the robot has {n}"
+            )
 
     def torque_at(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """The push ``magnitude · q̇/|q̇|`` or ``magnitude · M q̇/|q̇|`` (zero at rest) [N·m]."""

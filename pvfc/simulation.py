@@ -183,6 +183,8 @@ def simulate(
         raise ValueError(f"mode {mode!r}; expected 'adaptive' or 'sampled'")
     if mode == "adaptive" and hasattr(plant, "step"):
         raise ValueError(f"{type(plant).__name__} steps itself at a fixed rate: use mode='sampled'")
+    for window in forces:
+        window.check(robot.nv)
     loop = _Loop(controller, plant, list(forces), list(outages))
     bar = tqdm(
         total=duration,

@@ -297,3 +297,11 @@ def test_gain_schedule_switches_gamma():
     np.testing.assert_allclose(after.feedback, -before.feedback, rtol=1e-12)
     with pytest.raises(ValueError, match="one more value"):
         pvfc.PiecewiseConstant(values=(0.1,), switch_times=(1.0,))
+
+
+@pytest.mark.parametrize("argument", ["energy", "flywheel_inertia", "desired_speed"])
+def test_non_finite_construction_arguments_raise(argument):
+    robot = load_robot("scara")
+    options = {"energy": 5.0, argument: float("inf")}
+    with pytest.raises(ValueError, match=f"{argument} = inf; expected a finite number"):
+        pvfc.PVFC(robot, TwoTaskField(), **options)

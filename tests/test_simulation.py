@@ -199,3 +199,18 @@ def test_bad_simulation_arguments():
     with pytest.raises(ValueError, match="ForceWindow end"):
         ForceWindow(2.0, 1.0, (0.0, 0.0))
     assert math.isfinite(simulate(controller, [0.1, 0.0], [0.0, 0.0], 0.1, progress=False).energy[-1])
+
+
+@pytest.mark.parametrize(
+    "window, message",
+    [
+        (lambda: ForceWindow(0.0, 1.0, (1.0,)), "has 1 torques"),
+        (lambda: ForceWindow(0.0, 1.0, (float("nan"), 0.0)), "expected finite values"),
+        (lambda: ForceWindow(1.0, 0.5, (1.0, 0.0)), "must be after start"),
+    ],
+)
+def test_bad_force_windows_are_refused_with_what_is_wrong(window, message):
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, JointCircleField(), energy=5.0)
+    with pytest.raises(ValueError, match=message):
+        simulate(controller, [1.0, 0.0], [0.0, 0.0], 1.0, forces=[window()], progress=False)
