@@ -116,7 +116,7 @@ class TaskSpaceField(VelocityField):
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = J⁺w + (I − J⁺J)v_null = v_null + Jᵀc with c = A⁻¹(w − J v_null) [rad/s]."""
-        q = np.asarray(q, dtype=float)
+        q = self.robot.check_vector(q, "q")
         placement, J, _ = self._kinematics(q, None)
         w, _, _ = self._task(placement)
         v_null, _ = self._null(q)
@@ -134,8 +134,8 @@ class TaskSpaceField(VelocityField):
         V̇ = v̇_null + J̇ᵀc + Jᵀċ, ċ = A⁻¹(ẇ − J̇v_null − Jv̇_null − Ȧc), Ȧ = J̇Jᵀ + JJ̇ᵀ
         (the same as differentiating J⁺ = JᵀA⁻¹, with one matrix inverse).
         """
-        q = np.asarray(q, dtype=float)
-        v = np.asarray(v, dtype=float)
+        q = self.robot.check_vector(q, "q")
+        v = self.robot.check_vector(v, "v")
         placement, J, J_dot = self._kinematics(q, v)
         w, dv_dx, error_rotation = self._task(placement)
         twist = J @ v  # [ẋ; ω]

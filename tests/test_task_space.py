@@ -130,3 +130,18 @@ def test_ur5_tool_draws_the_circle_too():
 def test_too_little_energy_is_caught_before_the_run():
     with pytest.raises(pvfc.EnergyTooLowError, match="choose energy >"):
         task_circle("panda", energy=1e-3, progress=False)
+
+
+def test_bad_inputs_name_what_is_wrong():
+    robot = load_robot("panda")
+    with pytest.raises(ValueError, match="has no frame 'hand'"):
+        TaskSpaceField(robot, "hand", CircleContour([0.4, 0.0, 0.4], 0.1))
+    with pytest.raises(ValueError, match="damping"):
+        TaskSpaceField(robot, "panda_hand", CircleContour([0.4, 0.0, 0.4], 0.1), damping=0.0)
+    with pytest.raises(ValueError, match="radius = -0.1"):
+        CircleContour([0.4, 0.0, 0.4], -0.1)
+    field = TaskSpaceField(robot, "panda_hand", CircleContour([0.4, 0.0, 0.4], 0.1))
+    with pytest.raises(pvfc.DimensionError, match=r"q has shape \(6,\)"):
+        field.value(np.zeros(6))
+    with pytest.raises(ValueError, match="expected \\(k ≥ 4, 3\\)"):
+        ClosedCurveContour(np.zeros((3, 3)))
