@@ -75,7 +75,6 @@ class Viewer:
         self._window = window
         self.visualizer = meshcat.Visualizer(window=window)
         self._animation = Animation(default_framerate=self.fps)
-        self._views: list[RobotView] = []
         self._flywheel_at: dict[str, np.ndarray] = {}
 
     def _read_urls(self) -> tuple[str, str]:
@@ -145,7 +144,6 @@ class Viewer:
         view = RobotView(self, robot, name, offset=offset, colour=colour)
         if label:
             self.add_label(name, np.asarray(offset, dtype=float) + (0.0, -0.9, 0.02), f"labels/{name}")
-        self._views.append(view)
         return view
 
     def add_path(self, points: np.ndarray, name: str, *, colour: int = 0x000000, width: float = 2.0) -> None:
@@ -197,25 +195,26 @@ class Viewer:
         meshcat's own controls (play, pause, time scrubber) drive the result.
         """
         animation = self._animation
-        frame_times = None
+        frames = 0
         for view, result in runs.items():
-            times = np.arange(0.0, result.t[-1] + 1e-9, speed / self.fps)
-            frame_times = times if frame_times is None else frame_times
-            q = _resample(result.t, result.q, times)
+            q = _resample(result.t, result.q, self._frame_times(result, speed))
+            frames = max(frames, len(q))
             for frame, qk in enumerate(q):
-                placements = view.placements(qk)
                 with animation.at_frame(self.visualizer, frame) as at:
-                    for node, transform in placements:
+                    for node, transform in view.placements(qk):
                         at[node].set_transform(transform)
         for node, name in (flywheels or {}).items():
             result = next(r for v, r in runs.items() if v.name == name)
-            angle = _flywheel_angle(result)
-            times = np.arange(0.0, result.t[-1] + 1e-9, speed / self.fps)
-            for frame, theta in enumerate(np.interp(times, result.t, angle)):
+            angles = np.interp(self._frame_times(result, speed), result.t, _flywheel_angle(result))
+            for frame, angle in enumerate(angles):
                 with animation.at_frame(self.visualizer, frame) as at:
-                    at[node].set_transform(self._flywheel_pose(node, theta))
+                    at[node].set_transform(self._flywheel_pose(node, angle))
         self.visualizer.set_animation(animation, play=play, repetitions=repetitions)
-        return 0 if frame_times is None else int(frame_times.size)
+        return frames
+
+    def _frame_times(self, result, speed: float) -> np.ndarray:
+        """The run's times at the animation's frames [s]."""
+        return np.arange(0.0, result.t[-1] + 1e-9, speed / self.fps)
 
     def _flywheel_pose(self, node: str, angle: float) -> np.ndarray:
         return tf.translation_matrix(self._flywheel_at[node]) @ tf.rotation_matrix(angle, [0, 0, 1])
