@@ -194,10 +194,19 @@ def test_run_writes_a_standalone_html_animation_and_leaves_no_server(tmp_path):
     html = page.read_text()
     assert html.lstrip().startswith("<!DOCTYPE html>") and "MeshCat" in html
     assert html.count("data:application/octet-binary;base64,") > 5  # the scene and its animation, inline
-    assert (
-        "pvfc.meshcat_server"
-        not in subprocess.run(["ps", "-eo", "args"], capture_output=True, text=True).stdout
-    )
+    assert not meshcat_servers_running()
+
+
+def meshcat_servers_running() -> list[str]:
+    """PIDs of pvfc's meshcat servers still alive (Linux /proc; none found elsewhere)."""
+    found = []
+    for proc in Path("/proc").glob("[0-9]*"):
+        try:
+            if b"pvfc.meshcat_server" in (proc / "cmdline").read_bytes():
+                found.append(proc.name)
+        except OSError:
+            continue
+    return found
 
 
 def test_run_panda_circle_writes_tool_path_and_figure(tmp_path):
