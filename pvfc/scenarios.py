@@ -237,6 +237,8 @@ def custom(
         f" work of the controller's non-coupling terms {metrics['control_work']:.3e} J",
         f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
     ]
+    if "energy_report" in result.meta:
+        summary += format_energy_report(result.meta["energy_report"], controller.flywheel_update)
     if result.contour_error is not None:
         tail = result.t > 0.8 * result.t[-1]
         metrics["final_contour_error"] = float(np.abs(result.contour_error[tail]).max())
