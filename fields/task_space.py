@@ -57,15 +57,12 @@ class TaskSpaceField(VelocityField):
         posture_gain: float = 1.0,
         posture_speed: float = 0.5,
     ):
-        if not robot.model.existFrame(frame):
-            names = [f.name for f in robot.model.frames]
-            raise ValueError(f"robot '{robot.name}' has no frame {frame!r}; frames are {names}")
         if not damping > 0.0:
             raise ValueError(f"damping λ = {damping}; expected > 0 (it keeps J⁺ bounded at singularities)")
         self.robot = robot
         self.dimension = robot.nv
         self.frame = frame
-        self.frame_id = robot.model.getFrameId(frame)
+        self.frame_id = robot.frame_id(frame)
         self.contour = contour
         self.orientation = None if orientation is None else np.asarray(orientation, dtype=float)
         if self.orientation is not None and self.orientation.shape != (3, 3):

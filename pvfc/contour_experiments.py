@@ -182,9 +182,12 @@ def contour_metrics(result: SimulationResult, since: float, until: float = math.
     }
 
 
-def _on_field_flywheel(controller: PVFC, speed: float) -> float:
-    """The flywheel velocity that puts the augmented system on ``speed · V̄`` at the start."""
-    return speed * controller.flywheel_velocity_on_field(np.array(START))
+def _controller(name: str, model: Robot, speed: float, plant_kind: str, setting: SectionVISetting):
+    """PVFC regulated at ``speed`` with its flywheel on ``speed · V̄`` at the start, or DCCL at ``speed``."""
+    if name == "pvfc":
+        controller = pvfc(model, speed, plant_kind, setting)
+        return controller, speed * controller.flywheel_velocity_on_field(np.array(START))
+    return dccl(model, speed, plant_kind, setting), 0.0
 
 
 def _mean_speed(result: SimulationResult, start: float, end: float) -> float:
@@ -286,12 +289,7 @@ def contour_speed(
     for speed in speeds:
         for name in ("pvfc", "dccl"):
             label = f"{name}_w{speed:g}"
-            controller: PVFC | DCCL
-            if name == "pvfc":
-                controller = pvfc(model, speed, plant, setting)
-                flywheel = _on_field_flywheel(controller, speed)
-            else:
-                controller, flywheel = dccl(model, speed, plant, setting), 0.0
+            controller, flywheel = _controller(name, model, speed, plant, setting)
             runs[label] = run(
                 controller,
                 make_plant(model, plant, setting),
@@ -367,12 +365,9 @@ def outage(
     _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
-    pvfc_controller = pvfc(model, speed, plant, setting)
     runs = {}
-    for name, controller, flywheel in (
-        ("pvfc", pvfc_controller, _on_field_flywheel(pvfc_controller, speed)),
-        ("dccl", dccl(model, speed, plant, setting), 0.0),
-    ):
+    for name in ("pvfc", "dccl"):
+        controller, flywheel = _controller(name, model, speed, plant, setting)
         runs[name] = run(
             controller,
             make_plant(model, plant, setting),

@@ -253,7 +253,8 @@ class PVFC:
         """The parts of τ̄ before saturation: ``((coupling, regulation), compensation)``.
 
         ``coupling`` is the law (16) and ``regulation`` the speed-regulation term (None when δ = 0),
-        both in Rⁿ⁺¹; ``compensation`` (friction (44) + gravity, Rⁿ, or None) acts on the joints only.
+        both in Rⁿ⁺¹; ``compensation = (friction, gravity)``, the terms of (44) and g(q) in Rⁿ (each
+        None when off), acts on the joints only.
         """
         q, q_pin, v, vF, _, _, VF, MX, wF, (vMV, vw, vMv), _ = self._evaluate(q, v, flywheel_velocity, t)
         M_F, two_E = self.flywheel_inertia, 2.0 * self.energy
@@ -273,17 +274,19 @@ class PVFC:
         if self.speed_gain:
             k_reg = self.speed_gain * (self.desired_speed - k_w)  # δ(ω_d − P̄ᵀq̄̇/2Ē), sign from (46)
             regulation = np.append(k_reg * MX[0], k_reg * PF)
-        compensation = None
-        if self.friction_compensation is not None:
-            compensation = self._friction(v)
-        if self.gravity_compensation:
-            g = pin.computeGeneralizedGravity(self.robot.model, self.robot.data, q_pin)
-            compensation = g if compensation is None else compensation + g
-        return (coupling, regulation), compensation
+        friction = None if self.friction_compensation is None else self._friction(v)
+        gravity = (
+            pin.computeGeneralizedGravity(self.robot.model, self.robot.data, q_pin)
+            if self.gravity_compensation
+            else None
+        )
+        return (coupling, regulation), (friction, gravity)
 
     def combine(self, active, compensation) -> np.ndarray:
         """τ̄ from :meth:`split_torque`'s parts, saturated as :meth:`torque` says."""
         coupling, regulation = active
+        friction, gravity = compensation
+        compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
         tau_bar = coupling if regulation is None else coupling + regulation
         scale = 1.0
         if self.torque_limit is not None:

@@ -164,7 +164,8 @@ class FixedRateFlywheel:
                 coupling = scale * coupling
                 regulation = None if regulation is None else scale * regulation
                 self._ledger.scaled_samples += 1
-        if regulation is None and compensation is None and controller.torque_limit is None:
+        friction, gravity = compensation
+        if regulation is None and friction is None and gravity is None and controller.torque_limit is None:
             tau_bar = coupling  # the plain coupling law: nothing to add or saturate
             controller.last_scale = 1.0
         else:
@@ -174,12 +175,9 @@ class FixedRateFlywheel:
             regulation = None if regulation is None else controller.last_scale * regulation
         applied_compensation = (
             None
-            if compensation is None
+            if friction is None and gravity is None
             else tau_bar[:-1] - coupling[:-1] - (0.0 if regulation is None else regulation[:-1])
         )
-        friction_part = None
-        if controller.friction_compensation is not None:
-            friction_part = controller._friction(v)
         tau_F = float(tau_bar[-1])
         v_predicted = vF + dt * tau_F / controller.flywheel_inertia
         self._held = (
@@ -187,7 +185,7 @@ class FixedRateFlywheel:
             coupling[:-1],
             regulation,
             applied_compensation,
-            friction_part,
+            friction,
             v_predicted,
             dt,
         )

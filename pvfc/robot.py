@@ -381,21 +381,22 @@ class Robot:
         pin.forwardKinematics(self.model, self.data, self.to_pinocchio(q))
         return np.array([placement.translation for placement in self.data.oMi])
 
-    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
-        """World position of a URDF link or frame at q [m]."""
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio's index of a URDF link or frame; ValueError listing the frames if there is none."""
         if not self.model.existFrame(frame):
             names = [f.name for f in self.model.frames]
             raise ValueError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
-        frame_id = self.model.getFrameId(frame)
+        return int(self.model.getFrameId(frame))
+
+    def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
+        """World position of a URDF link or frame at q [m]."""
+        frame_id = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
         return self.data.oMf[frame_id].translation.copy()
 
     def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Translational Jacobian ∂x/∂q of a frame's origin, world-aligned (3 × n) [m/rad or m/m]."""
-        if not self.model.existFrame(frame):
-            names = [f.name for f in self.model.frames]
-            raise ValueError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
-        frame_id = self.model.getFrameId(frame)
+        frame_id = self.frame_id(frame)
         J = pin.computeFrameJacobian(
             self.model, self.data, self.to_pinocchio(q), frame_id, pin.LOCAL_WORLD_ALIGNED
         )
