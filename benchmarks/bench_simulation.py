@@ -11,10 +11,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from pvfc.fields import JointCircleField
 
 import pvfc
-from pvfc.scenarios import two_task
+from pvfc.experiments.two_task import two_task
+from pvfc.fields import JointCircleField
 from pvfc.simulation import simulate
 
 

@@ -14,9 +14,9 @@ import timeit
 
 import numpy as np
 import pinocchio as pin
-from pvfc.fields import JointCircleField
 
 import pvfc
+from pvfc.fields import JointCircleField
 
 NUMBER = 5000
 REPEAT = 7

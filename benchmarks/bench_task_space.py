@@ -13,10 +13,10 @@ import timeit
 
 import numpy as np
 import pinocchio as pin
-from pvfc.fields import CircleContour, TaskSpaceField
 
 import pvfc
-from pvfc.task_scenarios import ARMS
+from pvfc.experiments.task_circle import ARMS
+from pvfc.fields import CircleContour, TaskSpaceField
 
 NUMBER = 3000
 REPEAT = 7

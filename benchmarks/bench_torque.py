@@ -13,9 +13,9 @@ import timeit
 
 import numpy as np
 import pinocchio as pin
-from pvfc.fields import FunctionField, JointCircleField
 
 import pvfc
+from pvfc.fields import FunctionField, JointCircleField
 
 NUMBER = 5000
 REPEAT = 7

@@ -5,7 +5,7 @@ Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + �
 
 from .circle import JointCircleField
 from .contours import CartesianContour, CircleContour, ClosedCurveContour, segment_loop
-from .field import FunctionField, VelocityField
+from .field import ContourField, FunctionField, VelocityField
 from .regulation import RegulationField
 from .task_space import TaskSpaceField
 from .trajectory import CircleTrajectory, FunctionTrajectory, Trajectory, TrajectoryField
@@ -15,6 +15,7 @@ __all__ = [
     "CartesianContour",
     "CircleContour",
     "ClosedCurveContour",
+    "ContourField",
     "TaskSpaceField",
     "segment_loop",
     "CircleTrajectory",

@@ -6,24 +6,27 @@ import math
 
 import numpy as np
 
-from .field import VelocityField
+from pvfc.errors import InvalidParameterError
+
+from .field import ContourField
 
 __all__ = ["JointCircleField"]
 
 _SQRT2 = math.sqrt(2.0)
 
 
-class JointCircleField(VelocityField):
+class JointCircleField(ContourField):
     """A bounded, smooth field whose integral curves wind onto a circle in (q_i, q_j).
 
     With ``x = (q_ij − c)/r`` and ``u = σ[−x₂, x₁] + k(1 − |x|²)x`` (σ = sign of the speed),
     ``V_ij = |ω| r √2 · u / √(1 + |u|²)``. On the circle |u| = 1, so ``q̇ = V`` goes round at the
     angular contouring speed |ω| [rad/s]; off it the normal term k(1 − |x|²)x pulls toward it;
-    everywhere |V| ≤ √2 |ω| r, so a finite Ē suffices after any push (DESIGN.md: a circle field
-    whose normal term grows with the distance makes every finite Ē fail).
+    everywhere |V_ij| ≤ √2 |ω| r, so a finite Ē suffices after any push in that plane (a circle
+    field whose normal term grows with the distance makes every finite Ē fail).
 
-    Other joints, if any, are regulated to ``rest`` by the bounded field of
-    :class:`~pvfc.fields.RegulationField`.
+    Other joints, if any, are pulled to ``rest`` by the linear field ``−g (q − rest)``
+    (``g = rest_gain``): unlike the circle part it grows with the distance, so choose Ē for the
+    region those joints may be pushed to (:func:`pvfc.suggest_energy`).
 
     Args:
         dimension: number of coordinates n (≥ 2).
@@ -48,9 +51,13 @@ class JointCircleField(VelocityField):
         rest_gain: float = 1.0,
     ):
         if dimension < 2 or len(set(joints)) != 2 or not all(0 <= j < dimension for j in joints):
-            raise ValueError(f"joints {joints} must be two distinct coordinates of 0..{dimension - 1}")
+            raise InvalidParameterError(
+                f"joints {joints} must be two distinct coordinates of 0..{dimension - 1}"
+            )
         if radius <= 0.0 or speed == 0.0:
-            raise ValueError(f"radius = {radius} and speed = {speed}: expected radius > 0 and speed != 0")
+            raise InvalidParameterError(
+                f"radius = {radius} and speed = {speed}: expected radius > 0 and speed != 0"
+            )
         self.dimension = self._n = int(dimension)
         self.joints = (int(joints[0]), int(joints[1]))
         self.centre = np.array(centre, dtype=float)

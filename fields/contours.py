@@ -4,7 +4,7 @@ Each contour gives ``velocity(x)``, its Jacobian ``jacobian(x) = ∂v/∂x`` (an
 joint-space field of :class:`~pvfc.fields.TaskSpaceField` has an exact rate), the distance to
 the curve ``error(x)`` [m] and the contouring speed ``speed_along(x, ẋ)``.
 
-All three are bounded like the joint-space circle (DESIGN.md): with a dimensionless direction u
+All three are bounded like the joint-space circle (:class:`~pvfc.fields.JointCircleField`): with a dimensionless direction u
 (|u| = 1 on the curve), ``v = s √2 u / √(1 + |u|²)``, so |v| ≤ √2 s everywhere and a finite Ē
 suffices after any push.
 """
@@ -15,6 +15,8 @@ import math
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+
+from pvfc.errors import InvalidParameterError
 
 __all__ = ["CartesianContour", "CircleContour", "ClosedCurveContour", "segment_loop"]
 
@@ -81,12 +83,12 @@ class CircleContour(CartesianContour):
         plane_gain: float = 2.0,
     ):
         if not radius > 0.0 or speed == 0.0:
-            raise ValueError(
+            raise InvalidParameterError(
                 f"radius = {radius} m and speed = {speed} rad/s: expected radius > 0, speed != 0"
             )
         n = np.asarray(normal, dtype=float)
         if not np.linalg.norm(n) > 0.0:
-            raise ValueError(f"normal = {n.tolist()}: expected a non-zero vector")
+            raise InvalidParameterError(f"normal = {n.tolist()}: expected a non-zero vector")
         n = n / np.linalg.norm(n)
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
         e1 = helper - (helper @ n) * n
@@ -156,9 +158,9 @@ class ClosedCurveContour(CartesianContour):
     def __init__(self, points, *, speed: float = 0.1, normal_gain: float = 20.0, samples: int = 400):
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
-            raise ValueError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
+            raise InvalidParameterError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
         if speed == 0.0:
-            raise ValueError("speed = 0: expected a non-zero path speed [m/s]")
+            raise InvalidParameterError("speed = 0: expected a non-zero path speed [m/s]")
         closed = np.vstack([points, points[:1]])
         chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))]
         self.length_parameter = chord[-1]
@@ -223,10 +225,10 @@ def segment_loop(
     a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
     axis = b - a
     if not np.linalg.norm(axis) > 0.0:
-        raise ValueError("segment start and end coincide")
+        raise InvalidParameterError("segment start and end coincide")
     side = np.cross(np.asarray(normal, dtype=float), axis)
     if not np.linalg.norm(side) > 0.0:
-        raise ValueError("the segment is parallel to the plane normal; pick another normal")
+        raise InvalidParameterError("the segment is parallel to the plane normal; pick another normal")
     side = width * side / np.linalg.norm(side)
     angle = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
     middle = 0.5 * (a + b)

@@ -13,7 +13,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-__all__ = ["FunctionField", "VelocityField"]
+from pvfc.errors import InvalidParameterError
+
+__all__ = ["ContourField", "FunctionField", "VelocityField"]
 
 _CENTRAL_STEP = np.finfo(float).eps ** (1.0 / 3.0)
 _COMPLEX_STEP = 1e-30
@@ -43,6 +45,18 @@ class VelocityField(abc.ABC):
         return self.value(q, t), self.rate(q, v, t)
 
 
+class ContourField(VelocityField):
+    """A field whose integral curves wind onto a contour, with the measures a run is judged by."""
+
+    @abc.abstractmethod
+    def contour_error(self, q: np.ndarray) -> np.ndarray:
+        """Distance to the contour (signed where the contour has an inside) at each configuration of ``q`` (shape (N, n)) [rad or m]."""
+
+    @abc.abstractmethod
+    def contouring_speed(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Speed along the contour at each (q, q̇) of ``q``, ``v`` (shapes (N, n)) [rad/s]."""
+
+
 class FunctionField(VelocityField):
     """A field from any function ``fn(q) -> V`` or ``fn(q, t) -> V``, with a numerical rate.
 
@@ -61,7 +75,7 @@ class FunctionField(VelocityField):
         self, fn: Callable[..., np.ndarray], *, method: str = "central", dimension: int | None = None
     ):
         if method not in ("central", "complex"):
-            raise ValueError(f"FunctionField method {method!r}; expected 'central' or 'complex'")
+            raise InvalidParameterError(f"FunctionField method {method!r}; expected 'central' or 'complex'")
         self.fn = fn
         self.method = method
         self.dimension = dimension

@@ -22,15 +22,17 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from pvfc.errors import InvalidParameterError
+
 from .contours import CartesianContour
-from .field import VelocityField
+from .field import ContourField
 
 __all__ = ["TaskSpaceField"]
 
 WORLD = pin.LOCAL_WORLD_ALIGNED
 
 
-class TaskSpaceField(VelocityField):
+class TaskSpaceField(ContourField):
     """A Cartesian contour for one frame of a robot, as a joint-space field (module docstring).
 
     Args:
@@ -58,7 +60,9 @@ class TaskSpaceField(VelocityField):
         posture_speed: float = 0.5,
     ):
         if not damping > 0.0:
-            raise ValueError(f"damping λ = {damping}; expected > 0 (it keeps J⁺ bounded at singularities)")
+            raise InvalidParameterError(
+                f"damping λ = {damping}; expected > 0 (it keeps J⁺ bounded at singularities)"
+            )
         self.robot = robot
         self.dimension = robot.nv
         self.frame = frame
@@ -66,7 +70,9 @@ class TaskSpaceField(VelocityField):
         self.contour = contour
         self.orientation = None if orientation is None else np.asarray(orientation, dtype=float)
         if self.orientation is not None and self.orientation.shape != (3, 3):
-            raise ValueError(f"orientation has shape {self.orientation.shape}; expected a 3 × 3 rotation")
+            raise InvalidParameterError(
+                f"orientation has shape {self.orientation.shape}; expected a 3 × 3 rotation"
+            )
         self.orientation_gain = float(orientation_gain)
         self.damping = float(damping)
         if posture is None:
@@ -169,7 +175,7 @@ class TaskSpaceField(VelocityField):
     def orientation_error(self, q: np.ndarray) -> np.ndarray:
         """Angle between the frame's rotation and the one held, at each configuration [rad]."""
         if self.orientation is None:
-            raise ValueError("this field leaves the orientation free")
+            raise InvalidParameterError("this field leaves the orientation free")
         out = []
         model, data = self.robot.model, self.robot.model.createData()
         for qk in np.atleast_2d(q):

@@ -8,6 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pvfc.errors import InvalidParameterError
+
 from .field import VelocityField
 
 __all__ = ["CircleTrajectory", "FunctionTrajectory", "Trajectory", "TrajectoryField"]
@@ -113,7 +115,7 @@ class TrajectoryField(VelocityField):
 
     def __init__(self, trajectory: Trajectory, gain: float = 1.0):
         if not gain > 0.0:
-            raise ValueError(f"TrajectoryField gain ζ = {gain}; expected ζ > 0 (eq. 2)")
+            raise InvalidParameterError(f"TrajectoryField gain ζ = {gain}; expected ζ > 0 (eq. 2)")
         self.trajectory = trajectory
         self.dimension = trajectory.dimension
         self.gain = float(gain)

@@ -1,19 +1,48 @@
-"""pvfc: Passive Velocity Field Control (Li & Horowitz, IEEE T-RA 1999) on Pinocchio."""
+"""pvfc: Passive Velocity Field Control (Li & Horowitz, IEEE T-RA 1999) on Pinocchio.
 
-from .controller import PVFC, AugmentedQuantities, TorqueTerms
-from .energy import EnergySuggestion, field_energy, suggest_energy
-from .errors import DimensionError, EnergyTooLowError, PVFCError, URDFError
-from .robot import Robot
-from .schedule import PiecewiseConstant
+The layers, each importing only those to its left: ``model`` (the robot) ← ``fields`` (velocity
+fields) ← ``control`` (the Controller contract, PVFC, the baselines) ← ``simulation`` (the loop,
+plants, disturbances, results) ← ``experiments`` (the paper's scenarios) ← ``cli``; ``viz`` reads
+the model and the results.
+"""
+
+from .control import (
+    DCCL,
+    PVFC,
+    AugmentedQuantities,
+    ControlAction,
+    Controller,
+    EnergySuggestion,
+    PiecewiseConstant,
+    ReferenceVelocityControl,
+    TorqueTerms,
+    field_energy,
+    suggest_energy,
+)
+from .errors import (
+    DimensionError,
+    EnergyTooLowError,
+    InvalidParameterError,
+    NonFiniteError,
+    PVFCError,
+    URDFError,
+)
+from .model import Robot
 
 __all__ = [
+    "DCCL",
     "PVFC",
     "AugmentedQuantities",
+    "ControlAction",
+    "Controller",
     "DimensionError",
     "EnergySuggestion",
     "EnergyTooLowError",
+    "InvalidParameterError",
+    "NonFiniteError",
     "PVFCError",
     "PiecewiseConstant",
+    "ReferenceVelocityControl",
     "Robot",
     "TorqueTerms",
     "URDFError",

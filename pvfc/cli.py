@@ -24,7 +24,7 @@ DEFAULT_FOLDER = Path("pvfc-out")
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``pvfc`` console script."""
-    from .scenarios import SCENARIOS
+    from .experiments import SCENARIOS
 
     parser = argparse.ArgumentParser(
         prog="pvfc", description="Passive Velocity Field Control (Li & Horowitz 1999)"
@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     try:
         output = scenario(progress=not args.no_progress, **options)
-    except (PVFCError, ValueError, FileNotFoundError) as err:
+    except PVFCError as err:
         print(f"pvfc: error: {err}", file=sys.stderr)
         return 2
     elapsed = time.perf_counter() - started

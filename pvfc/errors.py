@@ -1,13 +1,47 @@
-"""The project's exceptions: one root, one subclass per kind of bad input."""
+"""The project's exceptions: one root, one subclass per kind of bad input or failure.
+
+Every error pvfc raises derives from :class:`PVFCError`. Where a built-in type fits, the error
+derives from it too (``InvalidParameterError`` is a ``ValueError``), so ``except ValueError`` keeps
+working for code written against plain Python.
+"""
 
 from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+__all__ = [
+    "DimensionError",
+    "EnergyTooLowError",
+    "IntegrationError",
+    "InvalidParameterError",
+    "MissingDependencyError",
+    "NonFiniteError",
+    "PVFCError",
+    "ResourceNotFoundError",
+    "URDFError",
+    "ViewerError",
+]
 
 
 class PVFCError(Exception):
     """Root of every error raised by pvfc."""
 
 
-class URDFError(PVFCError, ValueError):
+class InvalidParameterError(PVFCError, ValueError):
+    """An argument or setting outside what is allowed; the message names it, its value and what was expected."""
+
+
+class DimensionError(InvalidParameterError):
+    """An array argument of the wrong shape."""
+
+
+class NonFiniteError(InvalidParameterError):
+    """A NaN or infinite value where a finite one is needed (an argument, or a result it led to)."""
+
+
+class URDFError(InvalidParameterError):
     """A robot description that cannot give a valid model.
 
     The message names the file, the element (link or joint) and the bad value.
@@ -20,11 +54,23 @@ class URDFError(PVFCError, ValueError):
         super().__init__(f"{source}: {element}: {problem}")
 
 
-class DimensionError(PVFCError, ValueError):
-    """An array argument of the wrong shape or with non-finite entries."""
+class ResourceNotFoundError(PVFCError, FileNotFoundError):
+    """A named file, robot or scenario that does not exist."""
 
 
-class EnergyTooLowError(PVFCError, ValueError):
+class MissingDependencyError(PVFCError, ImportError):
+    """An optional part needs a package that is not installed; the message says how to install it."""
+
+
+class IntegrationError(PVFCError, RuntimeError):
+    """The simulator's integrator failed on an interval."""
+
+
+class ViewerError(PVFCError, RuntimeError):
+    """The viewer's meshcat server could not be started or reached."""
+
+
+class EnergyTooLowError(InvalidParameterError):
     """The total energy Ē is too small for the field: V_F of eq. (11) is not real.
 
     Attributes:
@@ -33,7 +79,9 @@ class EnergyTooLowError(PVFCError, ValueError):
         energy: the Ē that was given [J].
     """
 
-    def __init__(self, configuration, field_energy: float, energy: float, time: float | None = None):
+    def __init__(
+        self, configuration: Sequence[float] | np.ndarray, field_energy: float, energy: float, time: float | None = None
+    ):
         self.configuration = configuration
         self.field_energy = float(field_energy)
         self.energy = float(energy)

@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pvfc.robot import Robot
+from pvfc.errors import ResourceNotFoundError
+from pvfc.model import Robot
 
 __all__ = ["ROBOTS_DIR", "rrpc_arm", "scara", "urdf_path"]
 
@@ -21,7 +22,7 @@ def urdf_path(name: str) -> Path:
     path = ROBOTS_DIR / f"{name}.urdf"
     if not path.is_file():
         shipped = sorted(p.stem for p in ROBOTS_DIR.glob("*.urdf"))
-        raise FileNotFoundError(f"no shipped robot {name!r}; shipped: {shipped}")
+        raise ResourceNotFoundError(f"no shipped robot {name!r}; shipped: {shipped}")
     return path
 
 

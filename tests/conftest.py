@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-import pvfc.robots
 import pytest
 
 import pvfc
+import pvfc.robots
 
 PANDA_FINGERS = ["panda_finger_joint1", "panda_finger_joint2"]
 

@@ -5,11 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import load_robot
-from pvfc.fields import CircleTrajectory, JointCircleField
 
-from pvfc.baselines import DCCL, ReferenceVelocityControl
-from pvfc.disturbances import JointFriction, Plant
-from pvfc.simulation import simulate
+from pvfc.control import DCCL, ReferenceVelocityControl
+from pvfc.fields import CircleTrajectory, JointCircleField
+from pvfc.simulation import JointFriction, PinocchioPlant, simulate
 
 
 @pytest.mark.parametrize("mode", ["adaptive", "sampled"])
@@ -43,14 +42,14 @@ def test_dccl_friction_compensation_cancels_plant_coulomb_friction():
     trajectory = CircleTrajectory(speed=1.0)
     args = dict(progress=False)
     without = simulate(
-        DCCL(robot, trajectory), [1.0, 0.0], [0.0, 1.0], 4.0, plant=Plant(robot, friction), **args
+        DCCL(robot, trajectory), [1.0, 0.0], [0.0, 1.0], 4.0, plant=PinocchioPlant(robot, friction), **args
     )
     with_ = simulate(
         DCCL(robot, trajectory, friction_compensation=(3.0, 1.0), friction_smoothing=0.02),
         [1.0, 0.0],
         [0.0, 1.0],
         4.0,
-        plant=Plant(robot, friction),
+        plant=PinocchioPlant(robot, friction),
         **args,
     )
 

@@ -9,8 +9,9 @@ from pathlib import Path
 
 import matplotlib.image
 import numpy as np
-import pvfc.robots
 import pytest
+
+import pvfc.robots
 
 KEYS = ["t", "q", "v", "flywheel_velocity", "tau", "tau_e", "energy", "external_work", "beta"]
 
@@ -202,7 +203,7 @@ def meshcat_servers_running() -> list[str]:
     found = []
     for proc in Path("/proc").glob("[0-9]*"):
         try:
-            if b"pvfc.meshcat_server" in (proc / "cmdline").read_bytes():
+            if b"pvfc.viz.meshcat_server" in (proc / "cmdline").read_bytes():
                 found.append(proc.name)
         except OSError:
             continue

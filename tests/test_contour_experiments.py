@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from pvfc.robots import scara
 
-from pvfc import contour_experiments as section6
-from pvfc.contour_experiments import PUSHES, SPEEDS
+from pvfc.experiments import section_vi as section6
+from pvfc.experiments.section_vi import PUSHES, SPEEDS
+from pvfc.robots import scara
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +34,7 @@ def test_regulated_pvfc_settles_at_the_commanded_speed_without_unmodelled_fricti
 def test_regulated_pvfc_converges_to_the_speed_from_off_it():
     """From the field at speed 1 (flywheel on V̄), regulation at ω_d = 2 brings ω to 2: not just held there."""
     model = scara()
-    controller = section6.pvfc(model, 2.0, "exact")
+    controller = section6.pvfc_controller(model, 2.0, "exact")
     result = section6.run(
         controller,
         section6.make_plant(model, "exact"),

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 from conftest import load_robot
 from field_cases import FIELD_CASES
-from pvfc.fields import JointCircleField, TwoTaskField
 
 import pvfc
-from pvfc.energy import field_energy
+from pvfc.control.energy import field_energy
+from pvfc.fields import JointCircleField, TwoTaskField
 
 REL = 1e-12  # identities that hold exactly, up to rounding
 
@@ -199,22 +199,23 @@ def test_suggest_energy_covers_the_region():
 
 
 @pytest.mark.parametrize(
-    ("q", "v", "vF", "match"),
+    ("q", "v", "vF", "error", "match"),
     [
-        ([0.0, 0.0, 0.0], [0.0, 0.0], 0.0, r"q has shape \(3,\); expected \(2,\)"),
+        ([0.0, 0.0, 0.0], [0.0, 0.0], 0.0, pvfc.DimensionError, r"q has shape \(3,\); expected \(2,\)"),
         (
             [0.0, np.nan],
             [0.0, 0.0],
             0.0,
+            pvfc.NonFiniteError,
             r"q has non-finite entries \[nan\] at indices \[1\] \(joints \['joint2'\]\)",
         ),
-        ([0.0, 0.0], [np.inf, 0.0], 0.0, "v has non-finite entries"),
-        ([0.0, 0.0], [0.0, 0.0], np.nan, "flywheel_velocity = nan"),
+        ([0.0, 0.0], [np.inf, 0.0], 0.0, pvfc.NonFiniteError, "v has non-finite entries"),
+        ([0.0, 0.0], [0.0, 0.0], np.nan, pvfc.NonFiniteError, "flywheel_velocity = nan"),
     ],
 )
-def test_bad_inputs_raise_instead_of_returning_nan(q, v, vF, match):
+def test_bad_inputs_raise_instead_of_returning_nan(q, v, vF, error, match):
     controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=5.0, gamma=0.1)
-    with pytest.raises(pvfc.DimensionError, match=match):
+    with pytest.raises(error, match=match):
         controller.torque(q, v, vF)
 
 

@@ -9,6 +9,7 @@ from field_cases import FIELD_CASES
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+
 from pvfc.fields import FunctionField, JointCircleField, RegulationField, TwoTaskField
 
 FD_STEP = 1e-5

@@ -5,15 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import load_robot
-from pvfc.fields import JointCircleField
 
 import pvfc
-from pvfc.disturbances import JointFriction
-from pvfc.scenarios import two_task
-from pvfc.simulation import simulate
+from pvfc.experiments.two_task import two_task
+from pvfc.fields import JointCircleField
+from pvfc.simulation import JointFriction, simulate
 
 mujoco = pytest.importorskip("mujoco")
-from pvfc.mujoco_plant import MuJoCoPlant, mujoco_model  # noqa: E402
+from pvfc.simulation.mujoco_plant import MuJoCoPlant, mujoco_model  # noqa: E402
 
 
 @pytest.mark.parametrize("robot_name", ["scara", "panda", "ur5"])
@@ -70,7 +69,7 @@ def test_panda_with_gravity_agrees_on_both_plants(with_friction):
     q0 = np.array([0.0, 0.6, 0.0, -1.8, 0.0, 1.6, 0.8])
     friction = JointFriction(coulomb=[0.3] * 7, viscous=[0.05] * 7, smoothing=0.05) if with_friction else None
     runs = []
-    for plant in (pvfc.disturbances.Plant(robot, friction), MuJoCoPlant(robot, friction)):
+    for plant in (pvfc.simulation.PinocchioPlant(robot, friction), MuJoCoPlant(robot, friction)):
         runs.append(
             simulate(
                 controller,

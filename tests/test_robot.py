@@ -162,11 +162,17 @@ def test_floating_base_pinocchio_model_is_refused():
 
 
 @pytest.mark.parametrize(
-    "bad", [np.zeros(3), np.array([np.nan, 0.0]), np.array([0.0, np.inf]), np.zeros((2, 1))]
+    ("bad", "error"),
+    [
+        (np.zeros(3), pvfc.DimensionError),
+        (np.array([np.nan, 0.0]), pvfc.NonFiniteError),
+        (np.array([0.0, np.inf]), pvfc.NonFiniteError),
+        (np.zeros((2, 1)), pvfc.DimensionError),
+    ],
 )
-def test_bad_state_vectors_raise(bad):
+def test_bad_state_vectors_raise(bad, error):
     robot = load_robot("scara")
-    with pytest.raises(pvfc.DimensionError, match="q has"):
+    with pytest.raises(error, match="q has"):
         robot.check_vector(bad, "q")
 
 

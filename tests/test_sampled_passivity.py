@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import load_robot
-from pvfc.fields import JointCircleField
 
 import pvfc
-from pvfc.disturbances import ForceWindow, JointFriction, Plant
-from pvfc.scenarios import two_task
-from pvfc.simulation import simulate
+from pvfc.experiments.two_task import two_task
+from pvfc.fields import JointCircleField
+from pvfc.simulation import ForceWindow, JointFriction, PinocchioPlant, simulate
 
 RATES = (1000.0, 500.0, 250.0)
 
@@ -72,7 +71,7 @@ def test_energy_report_adds_up_on_a_run_with_every_source():
         friction_smoothing=0.05,
     )
     q0 = np.array([0.0, 0.6, 0.0, -1.8, 0.0, 1.6, 0.8])
-    plant = Plant(robot, JointFriction(coulomb=[0.5] * 7, viscous=[0.1] * 7, smoothing=0.05))
+    plant = PinocchioPlant(robot, JointFriction(coulomb=[0.5] * 7, viscous=[0.1] * 7, smoothing=0.05))
     force = ForceWindow(1.0, 1.2, tuple([0.0, 2.0, 0.0, 1.0, 0.0, 0.0, 0.0]))
     result = simulate(
         controller,
@@ -151,7 +150,7 @@ def test_clipping_each_joint_breaks_the_energy_balance(saturating_setup):
         [0.0, 0.0],
         3.0,
         flywheel_velocity=3.0,
-        plant=Plant(robot, torque_limit=limit),
+        plant=PinocchioPlant(robot, torque_limit=limit),
         forces=[ForceWindow(1.0, 1.5, (3.0, -1.0))],
         progress=False,
     )
@@ -172,7 +171,7 @@ def test_torque_limits_from_the_urdf_hold_in_the_sampled_loop(saturating_setup):
 
 
 def test_saturation_scale_is_the_largest_that_fits():
-    from pvfc.controller import saturation_scale
+    from pvfc.control.law import saturation_scale
 
     limit = np.array([10.0, 5.0])
     scale, compensation = saturation_scale(np.array([20.0, -1.0]), np.array([2.0, 0.0]), limit)

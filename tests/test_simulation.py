@@ -7,12 +7,19 @@ import math
 import numpy as np
 import pytest
 from conftest import load_robot
-from pvfc.fields import JointCircleField, RegulationField, TwoTaskField
 
 import pvfc
-from pvfc.disturbances import ForceWindow, JointFriction, Outage, Plant, push
-from pvfc.scenarios import two_task
-from pvfc.simulation import SimulationResult, simulate
+from pvfc.experiments.two_task import two_task
+from pvfc.fields import JointCircleField, RegulationField, TwoTaskField
+from pvfc.simulation import (
+    ForceWindow,
+    JointFriction,
+    Outage,
+    PinocchioPlant,
+    SimulationResult,
+    push,
+    simulate,
+)
 
 ANGLE_TOL = 1e-3  # [rad/π] how close link 1 must settle to its task's angle
 
@@ -85,7 +92,7 @@ def test_energy_balance_under_random_forces_adaptive(robot_name, rng):
 def test_energy_balance_holds_with_a_mismatched_plant(rng):
     """τ̄ᵀq̄̇ = 0 whatever the model: PVFC stays passive when its model of M is 25 % off."""
     robot = load_robot("scara")
-    plant = Plant(robot.with_scaled_inertia([1.25, 0.8]))
+    plant = PinocchioPlant(robot.with_scaled_inertia([1.25, 0.8]))
     controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
     result = simulate(
         controller,
@@ -145,7 +152,7 @@ def test_outage_zeroes_the_torque_and_freezes_the_flywheel():
         [0.0, 1.0],
         2.0,
         flywheel_velocity=2.0,
-        plant=Plant(robot, friction=friction),
+        plant=PinocchioPlant(robot, friction=friction),
         outages=[Outage(0.5, 1.0)],
         progress=False,
     )
@@ -166,7 +173,12 @@ def test_torque_limits_clip_the_applied_torque():
     controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
     limit = (5.0, 1.0)
     result = simulate(
-        controller, [np.pi, 0.0], [10.0, 0.0], 1.0, plant=Plant(robot, torque_limit=limit), progress=False
+        controller,
+        [np.pi, 0.0],
+        [10.0, 0.0],
+        1.0,
+        plant=PinocchioPlant(robot, torque_limit=limit),
+        progress=False,
     )
     assert np.all(np.abs(result.tau) <= np.array(limit) + 1e-12)
     assert np.any(np.isclose(np.abs(result.tau), limit).any(axis=1))  # the limit was reached
@@ -194,7 +206,7 @@ def test_bad_simulation_arguments():
     controller = pvfc.PVFC(robot, RegulationField([0.0, 0.0]), energy=5.0)
     with pytest.raises(pvfc.DimensionError, match="q0 has shape"):
         simulate(controller, [0.0], [0.0, 0.0], 1.0)
-    with pytest.raises(ValueError, match="mode 'euler'"):
+    with pytest.raises(ValueError, match="mode = 'euler'"):
         simulate(controller, [0.0, 0.0], [0.0, 0.0], 1.0, mode="euler")
     with pytest.raises(ValueError, match="ForceWindow end"):
         ForceWindow(2.0, 1.0, (0.0, 0.0))

@@ -6,12 +6,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import load_robot
-from pvfc.fields import CircleContour, ClosedCurveContour, TaskSpaceField, segment_loop
 
 import pvfc
-from pvfc.disturbances import push
-from pvfc.simulation import simulate
-from pvfc.task_scenarios import ARMS, task_circle
+from pvfc.experiments.task_circle import ARMS, task_circle
+from pvfc.fields import CircleContour, ClosedCurveContour, TaskSpaceField, segment_loop
+from pvfc.simulation import push, simulate
 
 FRAMES = {"panda": "panda_hand", "ur5": "tool0"}
 

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-import pvfc.robots
 import pytest
 
 import pvfc
+import pvfc.robots
 
 SCARA = pvfc.robots.urdf_path("scara").read_text()
 

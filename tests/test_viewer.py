@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 import umsgpack
 from conftest import load_robot
-from pvfc.fields import JointCircleField
 from scipy.integrate import trapezoid
 
+from pvfc.fields import JointCircleField
 from pvfc.simulation import simulate
-from pvfc.viewer import Viewer, animate_run, compare_runs
+from pvfc.viz import Viewer, animate_run, compare_runs
 
 
 def listening_addresses(port: int) -> list[str]:
@@ -81,7 +81,7 @@ def test_server_ends_when_its_parent_is_terminated(tmp_path):
     script = textwrap.dedent(
         """
         import sys, time
-        from pvfc.viewer import Viewer
+        from pvfc.viz import Viewer
         viewer = Viewer()
         print(viewer.server.pid, flush=True)
         time.sleep(60)
@@ -105,10 +105,10 @@ def test_context_manager_ends_the_server():
 
 @pytest.fixture(scope="module")
 def scara_runs():
-    from pvfc import contour_experiments as section6
+    from pvfc.experiments import section_vi as section6
 
     robot = load_robot("scara")
-    pvfc_controller = section6.pvfc(robot, 2.0, "exact")
+    pvfc_controller = section6.pvfc_controller(robot, 2.0, "exact")
     flywheel = 2.0 * pvfc_controller.flywheel_velocity_on_field(np.array(section6.START))
     pvfc_run = section6.run(
         pvfc_controller,
@@ -199,7 +199,7 @@ def test_panda_animation_resolves_its_meshes(tmp_path):
 
 
 def test_no_server_is_left_running():
-    from pvfc import viewer as viewer_module
+    from pvfc.viz import viewer as viewer_module
 
     assert len(viewer_module._OPEN) == 0
     mine = str(os.getpid())
@@ -208,5 +208,5 @@ def test_no_server_is_left_running():
             cmdline = (proc / "cmdline").read_bytes().split(b"\0")
         except OSError:
             continue
-        if b"pvfc.meshcat_server" in cmdline:
+        if b"pvfc.viz.meshcat_server" in cmdline:
             assert mine.encode() not in cmdline, f"server {proc.name} of this test process still running"

@@ -32,10 +32,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel"]
+from ..errors import InvalidParameterError, NonFiniteError
+from .law import PVFCLaw
+
+__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
 
 UPDATES = ("energy-consistent", "explicit")
 PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
@@ -74,23 +79,46 @@ class EnergyLedger:
         return {key: getattr(self, key) for key in self.__dataclass_fields__}
 
 
-class FixedRateFlywheel:
-    """The flywheel state of :meth:`pvfc.PVFC.step` and its update between samples."""
+class HeldSample(NamedTuple):
+    """What a held torque needs to be settled once the next measured q is known."""
 
-    def __init__(self, controller, flywheel_velocity: float = 0.0, update: str = "energy-consistent"):
+    q: np.ndarray  # where the sample was taken
+    coupling_robot: np.ndarray  # the coupling torque on the joints, as applied (scaled) ∈ Rⁿ
+    regulation: np.ndarray | None  # the regulation torque as applied ∈ Rⁿ⁺¹
+    compensation: np.ndarray | None  # friction + gravity compensation as applied ∈ Rⁿ
+    friction: np.ndarray | None  # its friction part ∈ Rⁿ
+    v_predicted: float  # the explicit-Euler flywheel velocity at the next sample [rad/s]
+    dt: float  # [s]
+
+
+class FixedRateFlywheel:
+    """The flywheel state of a fixed-rate PVFC loop and its update between samples (module docstring).
+
+    It owns the flywheel's velocity and the energy ledger, and calls the pure law below it; nothing
+    calls back up.
+
+    Args:
+        law: the PVFC law.
+        flywheel_velocity: the flywheel's velocity at the start [rad/s].
+        update: ``"energy-consistent"`` or ``"explicit"``.
+    """
+
+    def __init__(self, law: PVFCLaw, flywheel_velocity: float = 0.0, update: str = "energy-consistent"):
         if update not in UPDATES:
-            raise ValueError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
-        self.controller = controller
+            raise InvalidParameterError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
+        self.law = law
         self.update = update
         self._consistent = update == "energy-consistent"
         self.reset(flywheel_velocity)
 
     def reset(self, flywheel_velocity: float = 0.0) -> None:
         """Start afresh from ``flywheel_velocity`` [rad/s], with an empty ledger."""
+        if not math.isfinite(flywheel_velocity):
+            raise NonFiniteError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number [rad/s]")
         self.flywheel_velocity = float(flywheel_velocity)
         self._ledger = EnergyLedger()
         self._initial_flywheel_energy = self._flywheel_energy()
-        self._held: tuple | None = None  # what the held torque needs to be settled
+        self._held: HeldSample | None = None  # what the held torque needs to be settled
         self._coupling_work = 0.0  # Σ τ_cᵀΔq
         self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
         self.last_flywheel_torque = 0.0
@@ -108,16 +136,16 @@ class FixedRateFlywheel:
         return self._ledger
 
     def _flywheel_energy(self) -> float:
-        return 0.5 * self.controller.flywheel_inertia * self.flywheel_velocity**2
+        return 0.5 * self.law.flywheel_inertia * self.flywheel_velocity**2
 
     # ---- the two halves of a sample
-    def settle(self, q) -> None:
+    def settle(self, q: ArrayLike) -> None:
         """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
         if self._held is None:
             return
-        q_held, coupling_robot, regulation, compensation, friction_part, v_predicted, dt = self._held
-        self._held = None
-        dq = q - q_held  # q_held is an array: q may be one or a list
+        held, self._held = self._held, None
+        _, coupling_robot, regulation, compensation, friction_part, v_predicted, dt = held
+        dq = q - held.q  # held.q is an array: q may be one or a list
         ledger = self._ledger
         ledger.samples += 1
         coupling_work = float(coupling_robot @ dq)
@@ -131,7 +159,7 @@ class FixedRateFlywheel:
             friction_work = 0.0 if friction_part is None else float(friction_part @ dq)
             ledger.friction_compensation += friction_work
             ledger.gravity_compensation += float(compensation @ dq) - friction_work
-        M_F = self.controller.flywheel_inertia
+        M_F = self.law.flywheel_inertia
         if not self._consistent:
             self.flywheel_velocity = v_predicted
         else:
@@ -148,51 +176,46 @@ class FixedRateFlywheel:
                 ledger.debt = self._flywheel_energy() - tank
                 ledger.max_debt = max(ledger.max_debt, ledger.debt)
 
-    def step(self, q, v, dt: float, t: float = 0.0) -> np.ndarray:
-        """Settle the previous sample, then the robot torque to hold for the next dt [N·m]."""
-        controller = self.controller
+    def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
+        """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
         if self._held is not None:
             self.settle(q)
         q = np.asarray(q, dtype=float)  # split_torque checks shapes and values
         v = np.asarray(v, dtype=float)
+        law = self.law
         vF = self.flywheel_velocity
-        (coupling, regulation), compensation = controller.split_torque(q, v, vF, t)
-        scale = 1.0
+        parts = law.split_torque(q, v, vF, t)
+        coupling, regulation, friction, gravity = parts
         if self._consistent:
             scale = self._affordable(coupling, regulation, v, dt)
             if scale < 1.0:
                 coupling = scale * coupling
                 regulation = None if regulation is None else scale * regulation
+                parts = parts._replace(coupling=coupling, regulation=regulation)
                 self._ledger.scaled_samples += 1
-        friction, gravity = compensation
-        if regulation is None and friction is None and gravity is None and controller.torque_limit is None:
+        if regulation is None and friction is None and gravity is None and law.torque_limit is None:
             tau_bar = coupling  # the plain coupling law: nothing to add or saturate
-            controller.last_scale = 1.0
         else:
-            tau_bar = controller.combine((coupling, regulation), compensation)
-        if controller.last_scale < 1.0:  # saturation scaled the active part too
-            coupling = controller.last_scale * coupling
-            regulation = None if regulation is None else controller.last_scale * regulation
+            tau_bar, saturation = law.saturate(parts)
+            if saturation < 1.0:  # saturation scaled the active part too
+                coupling = saturation * coupling
+                regulation = None if regulation is None else saturation * regulation
         applied_compensation = (
             None
             if friction is None and gravity is None
             else tau_bar[:-1] - coupling[:-1] - (0.0 if regulation is None else regulation[:-1])
         )
         tau_F = float(tau_bar[-1])
-        v_predicted = vF + dt * tau_F / controller.flywheel_inertia
-        self._held = (
-            q.copy(),
-            coupling[:-1],
-            regulation,
-            applied_compensation,
-            friction,
-            v_predicted,
-            dt,
+        v_predicted = vF + dt * tau_F / law.flywheel_inertia
+        self._held = HeldSample(
+            q.copy(), coupling[:-1], regulation, applied_compensation, friction, v_predicted, dt
         )
         self.last_flywheel_torque = tau_F
         return tau_bar[:-1]
 
-    def _affordable(self, coupling, regulation, v, dt) -> float:
+    def _affordable(
+        self, coupling: np.ndarray, regulation: np.ndarray | None, v: np.ndarray, dt: float
+    ) -> float:
         """The scale ≤ 1 at which the coming sample's predicted payment fits the flywheel's energy.
 
         The payment predicted is the flywheel's energy change under the coupling's own torque,
@@ -201,7 +224,7 @@ class FixedRateFlywheel:
         it must not be held at zero by a first-order estimate.
         """
         tau_F = float(coupling[-1])
-        mid_velocity = self.flywheel_velocity + 0.5 * dt * tau_F / self.controller.flywheel_inertia
+        mid_velocity = self.flywheel_velocity + 0.5 * dt * tau_F / self.law.flywheel_inertia
         payment = -tau_F * mid_velocity * dt
         if payment <= 0.0:
             return 1.0

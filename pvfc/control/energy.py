@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from .errors import DimensionError
-from .robot import Robot
+from ..errors import DimensionError, InvalidParameterError
+from ..model.robot import Robot
 
 __all__ = ["EnergySuggestion", "field_energy", "suggest_energy"]
 
@@ -67,7 +67,9 @@ def suggest_energy(
         rng: random generator (default seeded, so the answer is reproducible).
     """
     if not margin > 1.0:
-        raise ValueError(f"margin = {margin}; expected > 1 so that Ē exceeds the peak strictly (eq. 11)")
+        raise InvalidParameterError(
+            f"margin = {margin}; expected > 1 so that Ē exceeds the peak strictly (eq. 11)"
+        )
     n = robot.nv
     lower = (
         np.where(np.isfinite(robot.lower), robot.lower, -np.pi) if lower is None else np.asarray(lower, float)

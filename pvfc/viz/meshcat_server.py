@@ -6,7 +6,7 @@ entry point makes the bridge's web server listen on loopback (its ZMQ socket alr
 ``tcp://127.0.0.1``), and polls its parent: when the parent is gone (even killed by SIGTERM or
 SIGKILL, when no ``atexit`` handler runs) the server stops too.
 
-    python -m pvfc.meshcat_server --parent PID      # prints zmq_url=... and web_url=...
+    python -m pvfc.viz.meshcat_server --parent PID      # prints zmq_url=... and web_url=...
 """
 
 from __future__ import annotations

@@ -14,7 +14,7 @@ import numpy as np
 import yourdfpy
 from lxml import etree
 
-from .errors import URDFError
+from ..errors import URDFError
 
 #: Joint types a fixed-base manipulator model may use.
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")

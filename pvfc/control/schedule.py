@@ -6,6 +6,8 @@ import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from ..errors import InvalidParameterError
+
 __all__ = ["PiecewiseConstant", "as_schedule"]
 
 
@@ -25,12 +27,12 @@ class PiecewiseConstant:
         object.__setattr__(self, "values", tuple(float(x) for x in self.values))
         object.__setattr__(self, "switch_times", tuple(float(x) for x in self.switch_times))
         if len(self.values) != len(self.switch_times) + 1:
-            raise ValueError(
+            raise InvalidParameterError(
                 f"PiecewiseConstant needs one more value than switch times; got {len(self.values)} values "
                 f"and {len(self.switch_times)} switch times"
             )
         if list(self.switch_times) != sorted(self.switch_times):
-            raise ValueError(f"switch_times {self.switch_times} must be increasing")
+            raise InvalidParameterError(f"switch_times {self.switch_times} must be increasing")
 
     def __call__(self, t: float) -> float:
         """The value in force at time t [s]."""

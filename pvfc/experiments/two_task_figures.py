@@ -1,4 +1,4 @@
-"""Figures of a run as PNG files: the paper's Figs. 5–8 for Section V, and generic run plots."""
+"""Figs. 5–8 of Section V as PNG files."""
 
 from __future__ import annotations
 
@@ -7,37 +7,12 @@ from pathlib import Path
 
 import matplotlib
 import numpy as np
-from matplotlib.figure import Figure
 
-__all__ = ["run_figures", "save_figure", "subplots", "task_figures", "two_task_figures"]
+from ..viz.plotting import save_figure, subplots, wrapped_angles
 
 TWO_PI = 2.0 * math.pi
 
-
-def subplots(*args, **kwargs):
-    """``plt.subplots`` without pyplot: a bare Figure, so plotting never touches the user's backend.
-
-    (Notebooks keep their inline backend; scripts and CI need no display.)
-    """
-    fig = Figure(figsize=kwargs.pop("figsize", None), layout="constrained")
-    return fig, fig.subplots(*args, **kwargs)
-
-
-def save_figure(fig, folder: Path, name: str) -> Path:
-    """Write a figure as PNG into folder (created if missing)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / name
-    fig.savefig(path, dpi=110, bbox_inches="tight")
-    return path
-
-
-def _wrapped_path(angles: np.ndarray) -> np.ndarray:
-    """Angles in [0, 2π) with NaN where they wrap, so lines do not jump across the plot."""
-    wrapped = np.remainder(angles, TWO_PI)
-    jumps = np.abs(np.diff(wrapped, axis=0)) > math.pi
-    out = wrapped.copy()
-    out[1:][jumps.any(axis=1) if out.ndim > 1 else jumps] = np.nan
-    return out
+__all__ = ["two_task_figures"]
 
 
 def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
@@ -53,7 +28,7 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     Q1, Q2 = np.meshgrid(grid, grid)
     V = np.array([field.value(np.array([a, b])) for a, b in zip(Q1.ravel(), Q2.ravel(), strict=True)])
     ax.quiver(Q1, Q2, V[:, 0].reshape(Q1.shape), V[:, 1].reshape(Q1.shape), color="0.6", angles="xy")
-    path = _wrapped_path(q)
+    path = wrapped_angles(q)
     for mask, colour, label in (
         (t < force[0], "tab:blue", "t < 8 s"),
         ((t >= force[0]) & (t < force[1]), "tab:red", "8 ≤ t < 12 s (force)"),
@@ -113,52 +88,3 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.legend(fontsize=8)
     paths.append(save_figure(fig, folder, "fig8_normalized_velocity.png"))
     return paths
-
-
-def run_figures(result, folder: str | Path, title: str = "PVFC run") -> list[Path]:
-    """Joint positions and velocities, energy and work, |β|, and contour quantities when recorded."""
-    folder = Path(folder)
-    t = result.t
-    rows = 4 if result.contour_error is not None else 3
-    fig, axes = subplots(rows, 1, figsize=(8, 2.4 * rows), sharex=True)
-    axes[0].plot(t, result.q)
-    axes[0].set(ylabel="q [rad]", title=title)
-    axes[1].plot(t, result.v)
-    axes[1].set(ylabel="q̇ [rad/s]")
-    axes[2].plot(t, result.energy, label="k̄")
-    axes[2].plot(t, result.energy[0] + result.external_work, "--", label="k̄(0) + ∫τ_eᵀq̇")
-    axes[2].set(ylabel="energy [J]")
-    axes[2].legend(fontsize=8)
-    if result.contour_error is not None:
-        axes[3].plot(t, result.contour_error, label="contour error [rad]")
-        axes[3].plot(t, result.contouring_speed, label="contouring speed [rad/s]")
-        axes[3].legend(fontsize=8)
-    axes[-1].set(xlabel="t [s]")
-    return [save_figure(fig, folder, "run.png")]
-
-
-def task_figures(result, field, circle: np.ndarray, desired_speed: float, folder: str | Path) -> list[Path]:
-    """A tool on a Cartesian contour: its path from above, contour error, contouring speed, energy."""
-    folder = Path(folder)
-    t = result.t
-    tool = field.frame_positions(result.q)
-    fig, ((top, error), (speed, energy)) = subplots(2, 2, figsize=(12, 8))
-    top.plot(circle[:, 0], circle[:, 1], "k--", lw=1, label="desired contour")
-    top.plot(tool[:, 0], tool[:, 1], color="tab:blue", lw=1, label=f"'{field.frame}' path")
-    top.plot(tool[:1, 0], tool[:1, 1], "o", color="tab:blue", label="start")
-    top.set(aspect="equal", xlabel="x [m]", ylabel="y [m]", title="tool path, seen from above")
-    top.legend(fontsize=8)
-    error.semilogy(t, np.maximum(np.abs(result.contour_error), 1e-9) * 1e3)
-    error.set(xlabel="t [s]", ylabel="distance to the contour [mm]", title="contour error")
-    speed.plot(t, result.contouring_speed, label="contouring speed")
-    speed.axhline(desired_speed, color="k", ls="--", lw=0.8, label="commanded ω_d")
-    speed.set(xlabel="t [s]", ylabel="ω [rad/s]", title="angular speed about the circle's centre")
-    speed.legend(fontsize=8)
-    energy.plot(t, result.energy, label="k̄")
-    energy.axhline(
-        desired_speed**2 * result.meta.get("energy", np.nan), color="k", ls="--", lw=0.8, label="ω_d² Ē"
-    )
-    energy.set(xlabel="t [s]", ylabel="energy [J]", title="augmented kinetic energy")
-    energy.legend(fontsize=8)
-    fig.suptitle(f"PVFC on {result.meta.get('robot', '')}: '{field.frame}' on a horizontal circle")
-    return [save_figure(fig, folder, "task_circle.png")]

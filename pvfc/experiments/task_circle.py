@@ -9,17 +9,19 @@ doing the same. The field is a :class:`~pvfc.fields.TaskSpaceField`; Ē comes fr
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from . import plotting
-from .controller import PVFC
-from .energy import suggest_energy
-from .robot import Robot
-from .scenario_output import ScenarioOutput
-from .simulation import simulate
+from pvfc.fields import CircleContour, TaskSpaceField
+
+from ..control import PVFC, suggest_energy
+from ..model.robot import Robot
+from ..simulation import simulate
+from .output import ScenarioOutput, run_scene
+from .task_circle_figures import task_figures
 
 __all__ = ["ARMS", "ArmSetting", "panda_circle", "task_circle", "ur5_circle"]
 
@@ -58,8 +60,6 @@ def task_circle(
     progress: bool = True,
 ) -> ScenarioOutput:
     """An arm's tool on a horizontal circle, PVFC with gravity compensation and speed regulation."""
-    from pvfc.fields import CircleContour, TaskSpaceField
-
     setting = ARMS[arm]
     robot = Robot.from_example_robot_data(
         setting.example_robot_data, locked_joints=list(setting.locked_joints)
@@ -131,21 +131,13 @@ def task_circle(
         result=result,
         metrics=metrics,
         summary=summary,
-        plot=lambda folder: plotting.task_figures(result, field, circle, desired_speed, folder),
-        scene=lambda viewer: _scene(viewer, robot, result, setting.frame, circle),
+        plot=lambda folder: task_figures(result, field, circle, desired_speed, folder),
+        scene=run_scene(robot, result, name=robot.name, frame=setting.frame, path=circle),
         extras={"tool_position": field.frame_positions(result.q), "contour_points": circle},
     )
 
 
-def _scene(viewer, robot, result, frame, circle):
-    from .viewer import animate_run
-
-    animate_run(robot, result, name=robot.name, frame=frame, viewer=viewer)
-    viewer.add_path(circle, "paths/desired", colour=0x000000, width=1.0)
-    return viewer
-
-
-def _arm_scenario(arm: str, doc: str):
+def _arm_scenario(arm: str, doc: str) -> Callable[..., ScenarioOutput]:
     """``task_circle`` for one arm, as a scenario (its own docstring for ``pvfc list``)."""
     scenario = functools.partial(task_circle, arm)
     scenario.__doc__ = doc

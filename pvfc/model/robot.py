@@ -15,7 +15,7 @@ from os.path import join
 import numpy as np
 import pinocchio as pin
 
-from .errors import DimensionError, URDFError
+from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
 from .urdf_validation import URDFSource, read_urdf, validate_urdf
 
 #: |g(q)| below this at every sampled configuration [N·m or N]: gravity does no work on the robot.
@@ -119,7 +119,7 @@ class Robot:
         from example_robot_data.utils import getModelPath
 
         if name not in ROBOTS:
-            raise ValueError(
+            raise InvalidParameterError(
                 f"example-robot-data has no robot {name!r}; available: {', '.join(sorted(ROBOTS))}"
             )
         loader = ROBOTS[name]
@@ -233,7 +233,7 @@ class Robot:
         model = self.model.copy()
         factors = np.broadcast_to(np.asarray(scale, dtype=float), (model.njoints - 1,))
         if np.any(factors <= 0):
-            raise ValueError(f"inertia scale {np.asarray(scale).tolist()}: expected factors > 0")
+            raise InvalidParameterError(f"inertia scale {np.asarray(scale).tolist()}: expected factors > 0")
         for joint_id in range(1, model.njoints):
             inertia = model.inertias[joint_id]
             factor = float(factors[joint_id - 1])
@@ -256,7 +256,9 @@ class Robot:
         ``package://`` mesh paths are resolved against :attr:`package_dirs`, as Pinocchio does.
         """
         if self.source is None:
-            raise ValueError(f"robot '{self.name}' was not built from a URDF: it has no visual geometry")
+            raise InvalidParameterError(
+                f"robot '{self.name}' was not built from a URDF: it has no visual geometry"
+            )
         try:
             geometry = pin.buildGeomFromUrdfString(
                 self.full_model,
@@ -319,8 +321,11 @@ class Robot:
         return self.from_pinocchio(q_pin, reference=q + np.asarray(v) * dt)
 
     def check_vector(self, x, name: str) -> np.ndarray:
-        """``x`` as a float array of shape (n,); DimensionError if the shape is wrong or an entry is not finite."""
-        array = np.asarray(x, dtype=float)
+        """``x`` as a float array of shape (n,); DimensionError if the shape is wrong, NonFiniteError for NaN or inf."""
+        try:
+            array = np.asarray(x, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidParameterError(f"{name} = {x!r}; expected {self.nv} real numbers") from None
         if array.shape != (self.nv,):
             raise DimensionError(
                 f"{name} has shape {array.shape}; expected ({self.nv},) for robot '{self.name}'"
@@ -330,7 +335,7 @@ class Robot:
         if not math.isfinite(sum(array.tolist())):
             bad = np.flatnonzero(~np.isfinite(array))
             if bad.size:
-                raise DimensionError(
+                raise NonFiniteError(
                     f"{name} has non-finite entries {array[bad].tolist()} at indices {bad.tolist()} "
                     f"(joints {[self.joint_names[i] for i in bad]})"
                 )
@@ -385,7 +390,7 @@ class Robot:
         """Pinocchio's index of a URDF link or frame; ValueError listing the frames if there is none."""
         if not self.model.existFrame(frame):
             names = [f.name for f in self.model.frames]
-            raise ValueError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
+            raise InvalidParameterError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
         return int(self.model.getFrameId(frame))
 
     def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .plotting import save_figure, subplots
+from ..viz.plotting import save_figure, subplots
 
 __all__ = ["outage_figures", "push_figures", "speed_figures"]
 

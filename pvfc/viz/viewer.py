@@ -1,6 +1,6 @@
 """Animate recorded runs in meshcat, from the robot's URDF visuals.
 
-The :class:`Viewer` owns its meshcat server: it starts ``python -m pvfc.meshcat_server`` (web
+The :class:`Viewer` owns its meshcat server: it starts ``python -m pvfc.viz.meshcat_server`` (web
 server and ZMQ socket on 127.0.0.1 only), and ends it on :meth:`Viewer.close`, on leaving a
 ``with`` block, at interpreter exit, and — through the server's own watch on its parent — when
 this process is killed. Headless, :meth:`Viewer.save_html` writes a standalone page of the scene
@@ -37,7 +37,8 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from meshcat.visualizer import ViewerWindow
 
-from .robot import Robot
+from ..errors import ViewerError
+from ..model.robot import Robot
 
 __all__ = ["RobotView", "Viewer", "animate_run", "compare_runs"]
 
@@ -58,7 +59,7 @@ class Viewer:
     def __init__(self, *, fps: int = 30):
         self.fps = int(fps)
         self.server = subprocess.Popen(
-            [sys.executable, "-m", "pvfc.meshcat_server", "--parent", str(os.getpid())],
+            [sys.executable, "-m", "pvfc.viz.meshcat_server", "--parent", str(os.getpid())],
             stdout=subprocess.PIPE,
             stderr=subprocess.DEVNULL,
             text=True,
@@ -87,7 +88,7 @@ class Viewer:
                 line = self.server.stdout.readline()
                 if not line:
                     code = self.server.wait()
-                    raise RuntimeError(
+                    raise ViewerError(
                         f"the meshcat server exited with code {code} before it was ready "
                         f"(or did not start within {SERVER_START_TIMEOUT:g} s)"
                     )
@@ -329,7 +330,7 @@ def compare_runs(
             viewer.add_path(
                 view.tool_path(q_contour, frame), f"paths/{name}_contour", colour=0x000000, width=1.0
             )
-        if np.any(result.flywheel_velocity != 0.0):
+        if result.flywheel_velocity is not None and np.any(result.flywheel_velocity != 0.0):
             position = offset + (0.55, 0.65, 0.0)
             flywheels[viewer.add_flywheel(name, position)] = name
     viewer.animate(views, flywheels=flywheels)
@@ -344,6 +345,7 @@ def _resample(t: np.ndarray, values: np.ndarray, times: np.ndarray) -> np.ndarra
 def _flywheel_angle(result) -> np.ndarray:
     """x_F(t) = ∫ẋ_F dt by the trapezoid rule [rad]."""
     v = result.flywheel_velocity
+    assert v is not None, "only runs with a flywheel have a flywheel angle"
     return np.concatenate(([0.0], np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(result.t))))
 
 

@@ -6,7 +6,7 @@ are resolved against the robot's package folders (as Pinocchio does), locked joi
 joints, and contacts and joint-limit constraints are switched off — the Pinocchio plant has
 neither, and a free-space arm needs neither; URDF ``<dynamics>`` damping and friction are not
 applied either, as in Pinocchio's dynamics. MuJoCo integrates with its RK4 integrator at
-``dt / substeps``; plant friction (:class:`~pvfc.disturbances.JointFriction`) is applied as a
+``dt / substeps``; plant friction (:class:`~pvfc.simulation.JointFriction`) is applied as a
 generalized force held over each substep. The controller sees only the measured q, q̇.
 """
 
@@ -16,23 +16,26 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 from lxml import etree
 
-from .disturbances import Plant
-from .errors import URDFError
-from .robot import Robot
+from ..errors import InvalidParameterError, MissingDependencyError, URDFError
+from ..model.robot import Robot
+from .plant import Plant, PlantStep
 
 __all__ = ["MuJoCoPlant", "mujoco_model"]
 
 
-def mujoco_model(robot: Robot):
+def mujoco_model(robot: Robot) -> Any:
     """A ``mujoco.MjModel`` of the robot's URDF, with visuals dropped and meshes resolved."""
     try:
         import mujoco
     except ImportError as err:  # pragma: no cover - depends on the environment
-        raise ImportError('the MuJoCo plant needs the mujoco extra: pip install -e ".[mujoco]"') from err
+        raise MissingDependencyError(
+            'the MuJoCo plant needs the mujoco package: pip install "pvfc[mujoco]" (or pip install mujoco)'
+        ) from err
     if robot.source is None:
-        raise ValueError(f"robot '{robot.name}' was not built from a URDF; MuJoCo needs one")
+        raise InvalidParameterError(f"robot '{robot.name}' was not built from a URDF; MuJoCo needs one")
     tree = etree.fromstring(robot.source.xml.encode())
     for visual in tree.iter("visual"):
         visual.getparent().remove(visual)
@@ -105,7 +108,7 @@ class MuJoCoPlant(Plant):
     model: Any = field(default=None, compare=False)  # mujoco.MjModel
     data: Any = field(default=None, compare=False)  # mujoco.MjData
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         super().__post_init__()
         if self.model is None:
             import mujoco
@@ -114,19 +117,17 @@ class MuJoCoPlant(Plant):
             object.__setattr__(self, "model", model)
             object.__setattr__(self, "data", mujoco.MjData(model))
 
-    def step(self, q, v, u, duration: float, steps: int):
-        """Advance (q, q̇) by ``duration`` under the generalized force u, in ``steps`` RK4 steps.
-
-        Returns q, q̇ at the end and the friction work over the interval [J].
-        """
+    def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
+        """Advance (q, q̇) by ``dt`` under the generalized force ``tau``, in ``substeps`` RK4 steps of MuJoCo's."""
         import mujoco
 
         model, data, friction = self.model, self.data, self.friction
-        model.opt.timestep = duration / steps
+        model.opt.timestep = dt / substeps
+        u = tau
         data.qpos[:] = q
         data.qvel[:] = v
         friction_work = 0.0
-        for _ in range(steps):
+        for _ in range(substeps):
             if friction is None:
                 data.qfrc_applied[:] = u
                 mujoco.mj_step(model, data)
@@ -135,4 +136,4 @@ class MuJoCoPlant(Plant):
                 data.qfrc_applied[:] = u + f
                 mujoco.mj_step(model, data)
                 friction_work += float(f @ (data.qpos - before))
-        return data.qpos.copy(), data.qvel.copy(), friction_work
+        return PlantStep(data.qpos.copy(), data.qvel.copy(), friction_work)

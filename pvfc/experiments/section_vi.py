@@ -17,19 +17,28 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-from . import contour_figures
-from .baselines import DCCL
-from .controller import PVFC
-from .disturbances import JointFriction, MotionPush, Outage, Plant
-from .energy_report import format_energy_report
-from .robot import Robot
-from .scenario_output import ScenarioOutput, prefixed
-from .simulation import SimulationResult, simulate
-from .viewer import compare_runs
+from pvfc.fields import CircleTrajectory, JointCircleField
+
+from ..control import DCCL, PVFC, Controller
+from ..errors import InvalidParameterError
+from ..model.robot import Robot
+from ..simulation import (
+    JointFriction,
+    MotionPush,
+    Outage,
+    PinocchioPlant,
+    Plant,
+    SimulationResult,
+    format_energy_report,
+    simulate,
+)
+from . import section_vi_figures
+from .output import ScenarioOutput, comparison_scene, prefixed
 
 __all__ = [
     "SECTION_VI",
@@ -42,7 +51,7 @@ __all__ = [
     "outage",
     "outage_metrics",
     "make_plant",
-    "pvfc",
+    "pvfc_controller",
     "speed_table",
 ]
 
@@ -85,25 +94,23 @@ SECTION_VI = SectionVISetting()
 START = (1.0, 0.0)  # on the contour, at rest
 
 
-def _contour():
-    from pvfc.fields import JointCircleField
-
+def _contour() -> JointCircleField:
     return JointCircleField(normal_gain=SECTION_VI.normal_gain)
 
 
 def make_plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
     """The robot driven: ``"arm"`` (mismatched inertia, friction, effort limits) or ``"exact"`` (the model)."""
     if kind == "exact":
-        return Plant(model)
+        return PinocchioPlant(model)
     if kind != "arm":
-        raise ValueError(f"plant {kind!r}; expected 'arm' or 'exact'")
+        raise InvalidParameterError(f"plant {kind!r}; expected 'arm' or 'exact'")
     friction = JointFriction(setting.coulomb, setting.viscous, setting.friction_smoothing)
-    return Plant(
+    return PinocchioPlant(
         model.with_scaled_inertia(setting.inertia_scale), friction, torque_limit=tuple(model.effort_limit)
     )
 
 
-def pvfc(
+def pvfc_controller(
     model: Robot, desired_speed: float | None, plant_kind: str = "arm", setting: SectionVISetting = SECTION_VI
 ) -> PVFC:
     """PVFC on the unit circle; ``desired_speed`` None leaves the speed to the energy (no regulation)."""
@@ -124,8 +131,6 @@ def pvfc(
 
 def dccl(model: Robot, speed: float, plant_kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> DCCL:
     """DCCL on the timed circle ``q_d = [cos ωt, sin ωt]``."""
-    from pvfc.fields import CircleTrajectory
-
     compensate = plant_kind == "arm"
     return DCCL(
         model,
@@ -141,14 +146,14 @@ def dccl(model: Robot, speed: float, plant_kind: str = "arm", setting: SectionVI
 
 
 def run(
-    controller,
+    controller: Controller,
     plant_: Plant,
     *,
     duration: float,
     flywheel_velocity: float = 0.0,
     mode: str = "sampled",
     setting: SectionVISetting = SECTION_VI,
-    **options,
+    **options: Any,
 ) -> SimulationResult:
     """One Section VI run from rest on the contour at q = (1, 0)."""
     return simulate(
@@ -167,7 +172,7 @@ def run(
 def contour_arrays(result: SimulationResult) -> tuple[np.ndarray, np.ndarray]:
     """A run's contour error [rad] and contouring speed [rad/s]; an error if it has none."""
     if result.contour_error is None or result.contouring_speed is None:
-        raise ValueError("this run recorded no contour: its controller has no contour field")
+        raise InvalidParameterError("this run recorded no contour: its controller has no contour field")
     return result.contour_error, result.contouring_speed
 
 
@@ -182,12 +187,34 @@ def contour_metrics(result: SimulationResult, since: float, until: float = math.
     }
 
 
-def _controller(name: str, model: Robot, speed: float, plant_kind: str, setting: SectionVISetting):
-    """PVFC regulated at ``speed`` with its flywheel on ``speed · V̄`` at the start, or DCCL at ``speed``."""
+def regulated_run(
+    name: str,
+    model: Robot,
+    speed: float,
+    *,
+    plant: str,
+    mode: str,
+    duration: float,
+    setting: SectionVISetting,
+    **options: Any,
+) -> SimulationResult:
+    """One run of PVFC regulated at ``speed`` (its flywheel on ``speed · V̄`` at the start) or of DCCL at ``speed``."""
+    controller: Controller
+    flywheel = 0.0
     if name == "pvfc":
-        controller = pvfc(model, speed, plant_kind, setting)
-        return controller, speed * controller.flywheel_velocity_on_field(np.array(START))
-    return dccl(model, speed, plant_kind, setting), 0.0
+        controller = pvfc_controller(model, speed, plant, setting)
+        flywheel = speed * controller.flywheel_velocity_on_field(np.array(START))
+    else:
+        controller = dccl(model, speed, plant, setting)
+    return run(
+        controller,
+        make_plant(model, plant, setting),
+        duration=duration,
+        flywheel_velocity=flywheel,
+        mode=mode,
+        setting=setting,
+        **options,
+    )
 
 
 def _mean_speed(result: SimulationResult, start: float, end: float) -> float:
@@ -215,11 +242,13 @@ def contour_push(
 
     last = PUSHES[-1][0] + PUSH_LENGTH + 1.0
     if duration < last:
-        raise ValueError(f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s")
+        raise InvalidParameterError(
+            f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s"
+        )
     _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
-    controller = pvfc(model, None, plant, setting)
+    controller = pvfc_controller(model, None, plant, setting)
     pushes = [MotionPush(t, t + PUSH_LENGTH, magnitude=a, robot=model) for t, a in PUSHES]
     result = run(
         controller,
@@ -258,8 +287,8 @@ def contour_push(
         result=result,
         metrics=metrics,
         summary=lines,
-        plot=lambda folder: contour_figures.push_figures(result, PUSHES, PUSH_LENGTH, folder),
-        scene=lambda viewer: compare_runs(model, {"PVFC": result}, contour=controller.field, viewer=viewer),
+        plot=lambda folder: section_vi_figures.push_figures(result, PUSHES, PUSH_LENGTH, folder),
+        scene=comparison_scene(model, {"PVFC": result}, contour=controller.field),
     )
 
 
@@ -289,13 +318,13 @@ def contour_speed(
     for speed in speeds:
         for name in ("pvfc", "dccl"):
             label = f"{name}_w{speed:g}"
-            controller, flywheel = _controller(name, model, speed, plant, setting)
-            runs[label] = run(
-                controller,
-                make_plant(model, plant, setting),
-                duration=duration,
-                flywheel_velocity=flywheel,
+            runs[label] = regulated_run(
+                name,
+                model,
+                speed,
+                plant=plant,
                 mode=mode,
+                duration=duration,
                 setting=setting,
                 progress=False,
                 meta={"scenario": "contour-speed", "run": label, "plant": plant},
@@ -320,13 +349,12 @@ def contour_speed(
         metrics=metrics,
         summary=lines,
         extras=extras,
-        plot=lambda folder: contour_figures.speed_figures(runs, speeds, folder, table),
+        plot=lambda folder: section_vi_figures.speed_figures(runs, speeds, folder, table),
         text={"table.txt": table},
-        scene=lambda viewer: compare_runs(
+        scene=comparison_scene(
             model,
             {"PVFC": runs[f"pvfc_w{speeds[0]:g}"], "DCCL": runs[f"dccl_w{speeds[0]:g}"]},
             contour=_contour(),
-            viewer=viewer,
         ),
     )
 
@@ -358,22 +386,22 @@ def outage(
 
     cut = Outage(OUTAGE_START, OUTAGE_START + OUTAGE_LENGTH)
     if duration < cut.end + OUTAGE_LENGTH:
-        raise ValueError(
+        raise InvalidParameterError(
             f"outage: duration = {duration:g} s; the outage on [{cut.start:g}, {cut.end:g}) s and the second "
             f"after it need at least {cut.end + OUTAGE_LENGTH:g} s"
         )
     _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
-    runs = {}
+    runs: dict[str, SimulationResult] = {}
     for name in ("pvfc", "dccl"):
-        controller, flywheel = _controller(name, model, speed, plant, setting)
-        runs[name] = run(
-            controller,
-            make_plant(model, plant, setting),
-            duration=duration,
-            flywheel_velocity=flywheel,
+        runs[name] = regulated_run(
+            name,
+            model,
+            speed,
+            plant=plant,
             mode=mode,
+            duration=duration,
             setting=setting,
             outages=[cut],
             progress=progress,
@@ -408,11 +436,9 @@ def outage(
         metrics=metrics,
         summary=lines,
         extras=prefixed("dccl", runs["dccl"]),
-        plot=lambda folder: contour_figures.outage_figures(runs, cut, folder),
+        plot=lambda folder: section_vi_figures.outage_figures(runs, cut, folder),
         text={"table.txt": "\n".join(lines)},
-        scene=lambda viewer: compare_runs(
-            model, {"PVFC": runs["pvfc"], "DCCL": runs["dccl"]}, contour=_contour(), viewer=viewer
-        ),
+        scene=comparison_scene(model, {"PVFC": runs["pvfc"], "DCCL": runs["dccl"]}, contour=_contour()),
     )
 
 
@@ -441,7 +467,7 @@ def outage_metrics(result: SimulationResult, cut: Outage) -> dict[str, float]:
 
 def _check_plant(kind: str) -> None:
     if kind not in ("arm", "exact"):
-        raise ValueError(f"Section VI plant {kind!r}; expected 'arm' or 'exact'")
+        raise InvalidParameterError(f"Section VI plant {kind!r}; expected 'arm' or 'exact'")
 
 
 def _with_rate(control_rate: float | None) -> SectionVISetting:

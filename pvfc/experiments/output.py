@@ -5,16 +5,21 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .simulation import SimulationResult
+from ..errors import InvalidParameterError
+from ..model.robot import Robot
+from ..simulation import SimulationResult
 
 if TYPE_CHECKING:
-    from .viewer import Viewer
+    from ..viz.viewer import Viewer
 
-__all__ = ["ScenarioOutput", "prefixed"]
+__all__ = ["Scene", "ScenarioOutput", "comparison_scene", "prefixed", "run_scene"]
+
+#: Fills a viewer with a scenario's animation (the viewer is imported only when one is drawn).
+Scene = Callable[["Viewer"], "Viewer"]
 
 
 @dataclass
@@ -39,7 +44,7 @@ class ScenarioOutput:
     plot: Callable[[Path], list[Path]]
     extras: dict[str, np.ndarray] = field(default_factory=dict)
     text: dict[str, str] = field(default_factory=dict)
-    scene: Callable[[Viewer], Viewer] | None = None
+    scene: Scene | None = None
 
     def save(self, path: str | Path) -> Path:
         """Write the main run's arrays, the extras and the metrics to one ``.npz`` file."""
@@ -49,10 +54,10 @@ class ScenarioOutput:
 
     def save_html(self, path: str | Path) -> Path:
         """Write the scenario's meshcat animation as a standalone HTML page (a server runs meanwhile)."""
-        from .viewer import Viewer
+        from ..viz.viewer import Viewer
 
         if self.scene is None:
-            raise ValueError(f"scenario {self.name!r} has no animation")
+            raise InvalidParameterError(f"scenario {self.name!r} has no animation")
         with Viewer() as viewer:
             self.scene(viewer)
             return viewer.save_html(path)
@@ -72,3 +77,35 @@ class ScenarioOutput:
 def prefixed(label: str, result: SimulationResult) -> dict[str, np.ndarray]:
     """A run's arrays named ``{label}_{name}``, for a scenario's extras (e.g. ``dccl_w1_q``)."""
     return {f"{label}_{name}": values for name, values in result.arrays().items()}
+
+
+def comparison_scene(robot: Robot, runs: dict[str, SimulationResult], contour: Any = None) -> Scene:
+    """Runs of one robot side by side (:func:`pvfc.viz.compare_runs`), as a scene."""
+
+    def scene(viewer: Viewer) -> Viewer:
+        from ..viz.viewer import compare_runs
+
+        return compare_runs(robot, runs, contour=contour, viewer=viewer)
+
+    return scene
+
+
+def run_scene(
+    robot: Robot,
+    result: SimulationResult,
+    *,
+    name: str = "robot",
+    frame: str | None = None,
+    path: np.ndarray | None = None,
+) -> Scene:
+    """One run animated (:func:`pvfc.viz.animate_run`), with ``frame``'s traced path and a desired ``path``."""
+
+    def scene(viewer: Viewer) -> Viewer:
+        from ..viz.viewer import animate_run
+
+        animate_run(robot, result, name=name, frame=frame, viewer=viewer)
+        if path is not None:
+            viewer.add_path(path, "paths/desired", colour=0x000000, width=1.0)
+        return viewer
+
+    return scene

@@ -1,16 +1,17 @@
-"""What the environment and the hardware do to a run: forces, outages, plant friction, the plant itself."""
+"""What the environment does to a run: external force windows, pushes, and torque outages."""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
-from .robot import Robot
+from ..errors import InvalidParameterError
+from ..model.robot import Robot
 
-__all__ = ["ForceWindow", "JointFriction", "MotionPush", "Outage", "Plant", "push"]
+__all__ = ["ForceWindow", "MotionPush", "Outage", "push"]
 
 
 @dataclass(frozen=True)
@@ -24,14 +25,18 @@ class ForceWindow:
     def __post_init__(self):
         object.__setattr__(self, "torque", tuple(float(x) for x in self.torque))
         if not self.end > self.start:
-            raise ValueError(f"ForceWindow end = {self.end} s must be after start = {self.start} s")
+            raise InvalidParameterError(
+                f"ForceWindow end = {self.end} s must be after start = {self.start} s"
+            )
         if not all(math.isfinite(x) for x in self.torque):
-            raise ValueError(f"ForceWindow torque = {list(self.torque)}: expected finite values [N·m]")
+            raise InvalidParameterError(
+                f"ForceWindow torque = {list(self.torque)}: expected finite values [N·m]"
+            )
 
     def check(self, n: int) -> None:
         """Raise if this window does not fit a robot with n joints."""
         if len(self.torque) != n:
-            raise ValueError(
+            raise InvalidParameterError(
                 f"ForceWindow on [{self.start:g}, {self.end:g}) s has {len(self.torque)} torques "
                 f"{list(self.torque)}; the robot has {n} joints"
             )
@@ -62,9 +67,9 @@ class MotionPush(ForceWindow):
     def check(self, n: int) -> None:
         """Raise if this push does not fit a robot with n joints."""
         if not math.isfinite(self.magnitude):
-            raise ValueError(f"MotionPush magnitude = {self.magnitude}: expected a finite value")
+            raise InvalidParameterError(f"MotionPush magnitude = {self.magnitude}: expected a finite value")
         if self.robot is not None and self.robot.nv != n:
-            raise ValueError(
+            raise InvalidParameterError(
                 f"MotionPush weighs by robot '{self.robot.name}' ({self.robot.nv} joints); the robot has {n}"
             )
 
@@ -80,7 +85,7 @@ class MotionPush(ForceWindow):
 def push(time: float, impulse: Sequence[float], duration: float = 0.1) -> ForceWindow:
     """A manual push: a force pulse of the given joint impulse ∫τ_e dt [N·m·s] spread over ``duration``."""
     if not duration > 0.0:
-        raise ValueError(f"push duration = {duration} s; expected > 0")
+        raise InvalidParameterError(f"push duration = {duration} s; expected > 0")
     return ForceWindow(time, time + duration, tuple(float(x) / duration for x in impulse))
 
 
@@ -97,63 +102,8 @@ class Outage:
 
     def __post_init__(self):
         if not self.end > self.start:
-            raise ValueError(f"Outage end = {self.end} s must be after start = {self.start} s")
+            raise InvalidParameterError(f"Outage end = {self.end} s must be after start = {self.start} s")
 
     def active(self, t: float) -> bool:
         """True while the torques are cut."""
         return self.start <= t < self.end
-
-
-@dataclass(frozen=True)
-class JointFriction:
-    """Plant friction ``τ_friction = −(c tanh(q̇/ε) + b q̇)``: Coulomb c and viscous b per joint.
-
-    The Coulomb term is regularized over ε [rad/s] so the plant's ODE stays smooth for the adaptive
-    integrator (a sign function would make it stiff at every velocity reversal).
-    """
-
-    coulomb: tuple[float, ...]
-    viscous: tuple[float, ...]
-    smoothing: float = 0.01
-
-    def __post_init__(self):
-        object.__setattr__(self, "coulomb", tuple(float(x) for x in self.coulomb))
-        object.__setattr__(self, "viscous", tuple(float(x) for x in self.viscous))
-        if any(c < 0 for c in self.coulomb) or any(b < 0 for b in self.viscous):
-            raise ValueError(
-                f"friction coefficients must be >= 0; got coulomb={self.coulomb}, viscous={self.viscous}"
-            )
-        if not self.smoothing > 0:
-            raise ValueError(f"friction smoothing ε = {self.smoothing}; expected > 0")
-
-    def torque(self, v: np.ndarray) -> np.ndarray:
-        """The friction torque at joint velocity v [N·m]."""
-        return -(np.asarray(self.coulomb) * np.tanh(v / self.smoothing) + np.asarray(self.viscous) * v)
-
-
-@dataclass(frozen=True)
-class Plant:
-    """The robot being driven, which may differ from the controller's model.
-
-    Attributes:
-        robot: the true dynamics (its gravity included).
-        friction: joint friction, or None.
-        torque_limit: per-joint actuator saturation |τᵢ| ≤ limitᵢ [N·m], or None. An actuator clips
-            each joint's torque on its own.
-    """
-
-    robot: Robot
-    friction: JointFriction | None = None
-    torque_limit: tuple[float, ...] | None = field(default=None)
-
-    def __post_init__(self):
-        n = self.robot.nv
-        if self.friction is not None and (len(self.friction.coulomb) != n or len(self.friction.viscous) != n):
-            raise ValueError(
-                f"plant friction needs {n} coefficients per kind, one per joint of '{self.robot.name}'"
-            )
-        if self.torque_limit is not None:
-            limit = tuple(float(x) for x in self.torque_limit)
-            if len(limit) != n or any(not x > 0 for x in limit):
-                raise ValueError(f"torque_limit {limit}: expected {n} positive limits")
-            object.__setattr__(self, "torque_limit", limit)

@@ -1,0 +1,32 @@
+"""The control layer: the Controller contract, the PVFC law and its fixed-rate flywheel, the baselines."""
+
+from .controller import ControlAction, Controller
+from .dccl import DCCL
+from .energy import EnergySuggestion, field_energy, suggest_energy
+from .fixed_rate import EnergyLedger, FixedRateFlywheel
+from .friction import FrictionCompensation
+from .law import AugmentedQuantities, PVFCLaw, TorqueParts, TorqueTerms
+from .pvfc_controller import PVFC
+from .reference_velocity import ReferenceVelocityControl
+from .schedule import PiecewiseConstant
+from .static import StaticController
+
+__all__ = [
+    "DCCL",
+    "PVFC",
+    "AugmentedQuantities",
+    "ControlAction",
+    "Controller",
+    "EnergyLedger",
+    "EnergySuggestion",
+    "FixedRateFlywheel",
+    "FrictionCompensation",
+    "PVFCLaw",
+    "PiecewiseConstant",
+    "ReferenceVelocityControl",
+    "StaticController",
+    "TorqueParts",
+    "TorqueTerms",
+    "field_energy",
+    "suggest_energy",
+]

@@ -1,0 +1,113 @@
+"""The controller contract: what a simulation loop, or a robot's fixed-rate loop, drives.
+
+A controller may own fictitious mechanical coordinates of its own, the *controller state*: PVFC's
+flywheel (eq. 6) is one, with inertia M_F. Each has a velocity, an inertia and a torque on it, so
+the augmented kinetic energy k̄ = ½q̇ᵀMq̇ + ½Σ Iᵢ ẋᵢ² (eq. 8) is the robot's plus the controller
+state's. A controller without such a state (DCCL, law (20)) has none: no fake flywheel.
+
+Two ways to drive one:
+
+- continuous time, :meth:`Controller.action`: a pure function of (q, q̇, the state's velocity, t)
+  giving the joint torque and the torque on the controller state (the adaptive simulator
+  integrates the state itself);
+- fixed rate, :meth:`Controller.step`: the controller advances the state it owns between
+  samples, as a robot's 1 kHz loop would call it; :meth:`Controller.settle` accounts the held
+  torque's work once the next measured q is known (a no-op for controllers that do not need it).
+"""
+
+from __future__ import annotations
+
+import abc
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from ..model.robot import Robot
+
+if TYPE_CHECKING:
+    from pvfc.fields import ContourField
+
+    from .fixed_rate import EnergyLedger
+
+__all__ = ["ControlAction", "Controller"]
+
+_EMPTY = np.zeros(0)
+_EMPTY.setflags(write=False)
+
+
+class ControlAction(NamedTuple):
+    """What a controller applies at one instant.
+
+    Attributes:
+        torque: τ ∈ Rⁿ on the robot's joints [N·m or N].
+        state_torque: the torque on each coordinate of the controller state, ∈ Rᵐ (PVFC: the
+            flywheel's τ̄[-1] of eq. 16) [N·m]; empty for controllers without one.
+    """
+
+    torque: np.ndarray
+    state_torque: np.ndarray
+
+
+class Controller(abc.ABC):
+    """A joint-torque controller for one robot, possibly with a state of its own (see the module docstring).
+
+    Attributes:
+        robot: the controller's model of the robot.
+        state_names: one name per coordinate of the controller state (PVFC: ``("flywheel",)``).
+        state_inertia: the inertia of each, Iᵢ > 0 [kg·m²]; ``state_torque / state_inertia`` is
+            the state's acceleration.
+        energy: Ē [J] for controllers whose closed loop converges to a multiple β = √(k̄/Ē) of a
+            field (eq. 34), else None.
+        contour: a contour the run is judged against (contour error, contouring speed), or None.
+        switch_times: times at which the law changes discontinuously (gain switches) [s]; an
+            adaptive integrator breaks its steps there.
+    """
+
+    robot: Robot
+    state_names: tuple[str, ...] = ()
+    state_inertia: np.ndarray = _EMPTY
+    energy: float | None = None
+    contour: ContourField | None = None
+    switch_times: tuple[float, ...] = ()
+
+    # ---------------------------------------------------------------- continuous time
+    @abc.abstractmethod
+    def action(self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float = 0.0) -> ControlAction:
+        """Torques at one state: a pure function of q, q̇ ∈ Rⁿ, the state's velocity ∈ Rᵐ and t [s]."""
+
+    def state_energy(self, state: np.ndarray) -> float:
+        """½Σ Iᵢ ẋᵢ², the kinetic energy stored in the controller state [J]."""
+        if not self.state_names:
+            return 0.0
+        return 0.5 * float(self.state_inertia @ (state * state))
+
+    # ---------------------------------------------------------------- fixed rate
+    @abc.abstractmethod
+    def reset(self, state: np.ndarray | None = None) -> None:
+        """Start a fixed-rate run with the controller state at ``state`` (velocities ∈ Rᵐ)."""
+
+    @abc.abstractmethod
+    def step(self, q: np.ndarray, v: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
+        """One sample of a fixed-rate loop at the measured (q, q̇): the torque τ ∈ Rⁿ to hold for dt [N·m]."""
+
+    def settle(self, q: np.ndarray) -> None:  # noqa: B027 - a hook: most controllers have nothing to settle
+        """Account the held torque's work up to the measured q (idempotent); nothing to do by default."""
+
+    @property
+    def state(self) -> np.ndarray:
+        """The controller state's velocity in the fixed-rate loop, ∈ Rᵐ."""
+        return _EMPTY
+
+    @property
+    def last_state_torque(self) -> np.ndarray:
+        """The state torque of the last :meth:`step`, ∈ Rᵐ [N·m]."""
+        return _EMPTY
+
+    @property
+    def ledger(self) -> EnergyLedger | None:
+        """Where the fixed-rate loop's energy came from, for controllers that keep the account."""
+        return None
+
+    def describe(self) -> dict[str, object]:
+        """Settings worth recording beside a run (``result.meta``)."""
+        return {"controller": type(self).__name__}

@@ -1,0 +1,191 @@
+"""PVFC as a :class:`~pvfc.control.Controller`: the pure law and the flywheel a fixed-rate loop owns."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pvfc.fields import ContourField, VelocityField
+
+from ..model.robot import Robot
+from .controller import ControlAction, Controller
+from .fixed_rate import EnergyLedger, FixedRateFlywheel
+from .law import AugmentedQuantities, PVFCLaw, TorqueParts, TorqueTerms
+from .schedule import PiecewiseConstant
+
+__all__ = ["PVFC"]
+
+
+class PVFC(Controller):
+    """Passive velocity field controller for a robot and a velocity field.
+
+    The law (:class:`~pvfc.control.law.PVFCLaw`, available as :attr:`law`) is a pure function of
+    the state; its state, the flywheel, is :attr:`flywheel` in a fixed-rate loop
+    (:class:`~pvfc.control.fixed_rate.FixedRateFlywheel`) and the integrator's in continuous time.
+
+    Args:
+        robot, field, flywheel_inertia, energy, gamma, speed_gain, desired_speed,
+            friction_compensation, friction_smoothing, gravity_compensation, torque_limit: the
+            law's settings, see :class:`~pvfc.control.law.PVFCLaw`.
+        flywheel_velocity: the flywheel's velocity at the start of :meth:`step` [rad/s].
+        flywheel_update: how :meth:`step` advances the flywheel between samples:
+            ``"energy-consistent"`` (the flywheel pays exactly the work the held torque did,
+            lossless in discrete time, :mod:`pvfc.control.fixed_rate`) or ``"explicit"`` (explicit
+            Euler on M_F ẍ_F = τ_F, which creates energy at first order in the period).
+    """
+
+    state_names = ("flywheel",)
+
+    def __init__(
+        self,
+        robot: Robot,
+        field: VelocityField,
+        *,
+        flywheel_inertia: float = 1.0,
+        energy: float,
+        gamma: float | PiecewiseConstant = 1.0,
+        speed_gain: float = 0.0,
+        desired_speed: float = 1.0,
+        friction_compensation: ArrayLike | None = None,
+        friction_smoothing: float = 0.0,
+        gravity_compensation: bool | None = None,
+        flywheel_velocity: float = 0.0,
+        torque_limit: ArrayLike | str | None = None,
+        flywheel_update: str = "energy-consistent",
+    ):
+        self.law = PVFCLaw(
+            robot,
+            field,
+            flywheel_inertia=flywheel_inertia,
+            energy=energy,
+            gamma=gamma,
+            speed_gain=speed_gain,
+            desired_speed=desired_speed,
+            friction_compensation=friction_compensation,
+            friction_smoothing=friction_smoothing,
+            gravity_compensation=gravity_compensation,
+            torque_limit=torque_limit,
+        )
+        self.flywheel = FixedRateFlywheel(self.law, flywheel_velocity, flywheel_update)
+        self.robot = robot
+        self.energy = self.law.energy
+        self.state_inertia = np.array([self.law.flywheel_inertia])
+        self.switch_times = self.law.gamma.switch_times
+
+    # ------------------------------------------------------------------ the law's settings
+    @property
+    def field(self) -> VelocityField:
+        """The velocity field V(q[, t])."""
+        return self.law.field
+
+    @property
+    def contour(self) -> ContourField | None:  # type: ignore[override]
+        """The field, when it is a contour (the runs are judged by its contour error)."""
+        return self.law.field if isinstance(self.law.field, ContourField) else None
+
+    @property
+    def flywheel_inertia(self) -> float:
+        """M_F [kg·m²]."""
+        return self.law.flywheel_inertia
+
+    @property
+    def gamma(self) -> PiecewiseConstant:
+        """γ(t), eq. (18)."""
+        return self.law.gamma
+
+    @property
+    def torque_limit(self) -> np.ndarray | None:
+        """|τᵢ| ≤ limitᵢ the law respects [N·m or N], or None."""
+        return self.law.torque_limit
+
+    @property
+    def gravity_compensation(self) -> bool:
+        """Whether g(q) is added to τ."""
+        return self.law.gravity_compensation
+
+    # ------------------------------------------------------------------ the law (pure)
+    def torque(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
+        """τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m]; see :meth:`PVFCLaw.torque`."""
+        return self.law.torque(q, v, flywheel_velocity, t)
+
+    def split_torque(
+        self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
+    ) -> TorqueParts:
+        """The parts of τ̄ before saturation; see :meth:`PVFCLaw.split_torque`."""
+        return self.law.split_torque(q, v, flywheel_velocity, t)
+
+    def terms(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
+        """The parts of :meth:`torque`, each in Rⁿ⁺¹; see :meth:`PVFCLaw.terms`."""
+        return self.law.terms(q, v, flywheel_velocity, t)
+
+    def augmented(
+        self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
+    ) -> AugmentedQuantities:
+        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15)."""
+        return self.law.augmented(q, v, flywheel_velocity, t)
+
+    def kinetic_energy(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float) -> float:
+        """Augmented kinetic energy k̄ = ½q̇ᵀMq̇ + ½M_F ẋ_F², eq. (8) [J]."""
+        return self.law.kinetic_energy(q, v, flywheel_velocity)
+
+    def flywheel_velocity_on_field(self, q: ArrayLike, t: float = 0.0) -> float:
+        """V_F(q), eq. (11): the flywheel's share of the augmented field [rad/s]."""
+        return self.law.flywheel_velocity_on_field(q, t)
+
+    def action(self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float = 0.0) -> ControlAction:
+        """τ̄ split into the joints' torque and the flywheel's, at flywheel velocity ``state[0]``."""
+        tau_bar = self.law.torque(q, v, state[0], t)
+        return ControlAction(tau_bar[:-1], tau_bar[-1:])
+
+    # ------------------------------------------------------------------ fixed-rate loop
+    @property
+    def flywheel_velocity(self) -> float:
+        """The flywheel state of the fixed-rate loop (:meth:`step`) [rad/s]."""
+        return self.flywheel.flywheel_velocity
+
+    @property
+    def flywheel_update(self) -> str:
+        """``"energy-consistent"`` or ``"explicit"`` (see the constructor)."""
+        return self.flywheel.update
+
+    @property
+    def state(self) -> np.ndarray:
+        """[ẋ_F], the flywheel's velocity in the fixed-rate loop [rad/s]."""
+        return np.array([self.flywheel.flywheel_velocity])
+
+    @property
+    def last_flywheel_torque(self) -> float:
+        """τ̄[-1] of the last :meth:`step` [N·m]."""
+        return self.flywheel.last_flywheel_torque
+
+    @property
+    def last_state_torque(self) -> np.ndarray:
+        """[τ̄[-1]] of the last :meth:`step` [N·m]."""
+        return np.array([self.flywheel.last_flywheel_torque])
+
+    @property
+    def ledger(self) -> EnergyLedger:
+        """Where the energy of the fixed-rate loop came from (:class:`~pvfc.control.fixed_rate.EnergyLedger`)."""
+        return self.flywheel.ledger
+
+    def reset(self, state: np.ndarray | float | None = None) -> None:
+        """Set the flywheel's velocity for :meth:`step` (default 0) and clear its energy ledger."""
+        velocity = 0.0 if state is None else float(np.asarray(state, dtype=float).reshape(-1)[0])
+        self.flywheel.reset(velocity)
+
+    def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
+        """One sample of a fixed-rate loop: the robot torque τ ∈ Rⁿ to hold for dt [N·m].
+
+        Settles the previous sample's torque against the measured q (the flywheel pays the work
+        it did), then computes τ̄ at the measured (q, q̇) and the flywheel state. See
+        :class:`~pvfc.control.fixed_rate.FixedRateFlywheel`.
+        """
+        return self.flywheel.step(q, v, dt, t)
+
+    def settle(self, q: ArrayLike) -> None:
+        """Pay the held torque's work up to the measured q (idempotent); see :meth:`step`."""
+        self.flywheel.settle(q)
+
+    def describe(self) -> dict[str, object]:
+        """The controller's name and its flywheel update."""
+        return {"controller": "PVFC", "flywheel_update": self.flywheel.update}

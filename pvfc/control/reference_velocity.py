@@ -1,0 +1,73 @@
+"""The passivity-based reference-velocity law (20) (Slotine–Li form), a second baseline."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pvfc.fields import VelocityField
+
+from ..errors import InvalidParameterError
+from ..model.robot import Robot
+from .friction import FrictionCompensation
+from .static import StaticController
+
+__all__ = ["ReferenceVelocityControl"]
+
+
+class ReferenceVelocityControl(StaticController):
+    """Passivity-based velocity-field tracking, eq. (20) without the augmented state (footnote 1).
+
+    ``τ = M(q)V̇ + C(q, q̇)V + K(V(q, t) − q̇) + g(q)`` (+ c sgn(q̇)): drives q̇ → V(q, t), at the
+    field's own speed, whatever the energy; the closed loop is not passive w.r.t. τ_eᵀq̇.
+
+    Args:
+        robot: the controller's model.
+        field: the velocity field (time-varying fields give the Slotine–Li law with eq. 2).
+        gain: K, positive definite [N·m·s/rad] (scalar, per joint, or a matrix).
+        gravity_compensation: add g(q); default when gravity does work.
+        friction_compensation, friction_smoothing: as for :class:`DCCL`.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        field: VelocityField,
+        *,
+        gain: ArrayLike = 20.0,
+        gravity_compensation: bool | None = None,
+        friction_compensation: ArrayLike | None = None,
+        friction_smoothing: float = 0.0,
+    ):
+        n = robot.nv
+        K = np.asarray(gain, dtype=float)
+        self.gain = K * np.eye(n) if K.ndim < 2 else K
+        if (
+            self.gain.shape != (n, n)
+            or not np.all(np.isfinite(self.gain))
+            or np.linalg.eigvalsh(0.5 * (self.gain + self.gain.T)).min() <= 0
+        ):
+            raise InvalidParameterError(
+                f"gain K = {np.asarray(gain).tolist()}; expected a positive definite ({n}, {n}) matrix, "
+                "a positive number or one per joint"
+            )
+        self.robot = robot
+        self.field = field
+        self.gravity_compensation = (
+            robot.gravity_does_work if gravity_compensation is None else bool(gravity_compensation)
+        )
+        self.friction = FrictionCompensation.for_robot(robot, friction_compensation, friction_smoothing)
+
+    def torque(self, q: ArrayLike, v: ArrayLike, t: float = 0.0) -> np.ndarray:
+        """τ ∈ Rⁿ of eq. (20) [N·m]."""
+        robot = self.robot
+        q = robot.check_vector(q, "q")
+        v = robot.check_vector(v, "v")
+        V = self.field.value(q, t)
+        tau = robot.mass_matrix(q) @ self.field.rate(q, v, t) + robot.coriolis_matrix(q, v) @ V
+        tau += self.gain @ (V - v)
+        if self.friction is not None:
+            tau += self.friction.torque(v)
+        if self.gravity_compensation:
+            tau += robot.gravity(q)
+        return tau

@@ -1,0 +1,162 @@
+"""Section V, the two-task example: one field, two tasks, the sign of γ choosing between them."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from pvfc.fields import TwoTaskField
+
+from ..control import PVFC, PiecewiseConstant
+from ..errors import InvalidParameterError
+from ..model.robot import Robot
+from ..simulation import ForceWindow, Plant, SimulationResult, format_energy_report, simulate
+from .output import ScenarioOutput, comparison_scene
+from .two_task_figures import two_task_figures
+
+__all__ = ["TWO_TASK", "TwoTaskSetting", "two_task", "two_task_metrics"]
+
+
+@dataclass(frozen=True)
+class TwoTaskSetting:
+    """Section V's setting: start, force, γ schedule and energy.
+
+    Ē and M_F are not given in the paper; Ē = 20 J is about 11.5 times the field's peak
+    ½VᵀMV = 1.73 J on the shipped SCARA, so β = √(k̄/Ē) ≈ 2.4 at the start.
+    """
+
+    q0: tuple[float, float] = (math.pi, 0.0)  # [rad]
+    v0: tuple[float, float] = (10.0, 0.0)  # [rad/s]
+    force: ForceWindow = ForceWindow(8.0, 12.0, (20.0, 0.0))  # τ_e [N·m] on [8, 12) s
+    gamma: PiecewiseConstant = PiecewiseConstant(values=(0.1, -0.1), switch_times=(20.0,))
+    energy: float = 20.0  # Ē [J]
+    flywheel_inertia: float = 1.0  # M_F [kg·m²]
+    duration: float = 30.0  # [s]
+
+
+TWO_TASK = TwoTaskSetting()
+
+
+def two_task(
+    *,
+    duration: float = TWO_TASK.duration,
+    mode: str = "adaptive",
+    control_rate: float = 1000.0,
+    energy: float = TWO_TASK.energy,
+    flywheel_update: str = "energy-consistent",
+    plant: str = "pinocchio",
+    progress: bool = True,
+) -> ScenarioOutput:
+    """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8).
+
+    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.fixed_rate`);
+    ``plant="mujoco"`` steps the same URDF in MuJoCo instead (sampled mode only).
+    """
+    from pvfc.robots import scara
+
+    robot = scara()
+    field_ = TwoTaskField()
+    controller = PVFC(
+        robot,
+        field_,
+        energy=energy,
+        gamma=TWO_TASK.gamma,
+        flywheel_inertia=TWO_TASK.flywheel_inertia,
+        flywheel_update=flywheel_update,
+    )
+    force = TWO_TASK.force
+    if plant not in ("pinocchio", "mujoco"):
+        raise InvalidParameterError(f"two-task: plant {plant!r}; expected 'pinocchio' or 'mujoco'")
+    if plant == "mujoco" and mode != "sampled":
+        raise InvalidParameterError("two-task: the MuJoCo plant runs in sampled mode (--mode sampled)")
+    result = simulate(
+        controller,
+        TWO_TASK.q0,
+        TWO_TASK.v0,
+        duration,
+        forces=[force],
+        plant=_plant(robot, plant),
+        mode=mode,
+        control_rate=control_rate,
+        progress=progress,
+        meta={
+            "scenario": "two-task",
+            "plant": plant,
+            "energy": energy,
+            "gamma": [0.1, -0.1],
+            "gamma_switch": 20.0,
+        },
+    )
+    metrics = two_task_metrics(result, field_, force.start, force.end, 20.0)
+    summary = [
+        f"two-task (Section V), {mode} mode, {plant} plant, {duration:g} s, Ē = {energy:g} J",
+        f"  link 1 before the force (t = 8 s):  q1 = {metrics['link1_before_force_over_pi']:.4f} π  (Task 1: 1.5 π)",
+        f"  link 1 before the switch (t = 20 s): q1 = {metrics['link1_before_switch_over_pi']:.4f} π  (Task 1: 1.5 π)",
+        f"  link 1 at the end:                  q1 = {metrics['link1_end_over_pi']:.4f} π  (Task 2: 0.5 π)",
+        f"  q̇2/|β| − V2 before the force: {metrics['task1_velocity_error']:.2e};  q̇2/|β| + V2 at the end: "
+        f"{metrics['task2_velocity_error']:.2e}",
+        f"  energy k̄: {result.energy[0]:.6f} J → {result.energy[-1]:.6f} J; external work {result.external_work[-1]:.6f} J",
+        f"  energy balance residual max |k̄ − k̄(0) − ∫τ_eᵀq̇| = {metrics['balance_residual']:.3e} J "
+        f"({metrics['balance_residual_relative']:.2e} relative)",
+        f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
+    ]
+    if "energy_report" in result.meta:
+        summary += format_energy_report(result.meta["energy_report"], flywheel_update)
+        metrics.update({f"energy_{key}": value for key, value in result.meta["energy_report"].items()})
+    return ScenarioOutput(
+        name="two-task",
+        result=result,
+        metrics=metrics,
+        summary=summary,
+        plot=lambda folder: two_task_figures(result, robot, field_, folder),
+        scene=comparison_scene(robot, {"PVFC": result}),
+    )
+
+
+def _plant(robot: Robot, kind: str) -> Plant | None:
+    if kind == "mujoco":
+        from ..simulation.mujoco_plant import MuJoCoPlant
+
+        return MuJoCoPlant(robot)
+    return None
+
+
+def two_task_metrics(
+    result: SimulationResult, field_: TwoTaskField, force_start: float, force_end: float, switch: float
+) -> dict[str, float]:
+    """The numbers of Section V's claims, read off a run."""
+    t, q, v = result.t, result.q, result.v
+
+    def at(time: float) -> int:
+        return int(np.searchsorted(t, time, side="left")) - 1
+
+    def over_pi(angle: float) -> float:
+        return float(np.remainder(angle, 2 * math.pi) / math.pi)
+
+    normalized = v[:, 1] / result.beta
+    V2 = field_.link2_speed(q[:, 1])
+    task1 = (t > force_start - 3.0) & (t < force_start)
+    task2 = t > t[-1] - 3.0
+    before, after = t < force_start, t > force_end
+    residual = np.abs(result.balance_residual)
+
+    def largest(values: np.ndarray) -> float:  # NaN when a short run never reached that phase
+        return float(np.abs(values).max()) if values.size else math.nan
+
+    return {
+        "link1_before_force_over_pi": over_pi(q[at(force_start), 0]),
+        "link1_before_switch_over_pi": over_pi(q[at(switch), 0]),
+        "link1_end_over_pi": over_pi(q[-1, 0]),
+        "task1_velocity_error": largest(normalized[task1] - V2[task1]),
+        "task2_velocity_error": largest(normalized[task2] + V2[task2]),
+        "energy_drift_before_force": largest(result.energy[before] - result.energy[0]),
+        "energy_drift_after_force": largest(result.energy[after] - result.energy[after][:1]),
+        "energy_jump": float(result.energy[after][0] - result.energy[before][-1])
+        if after.any()
+        else math.nan,
+        "external_work": float(result.external_work[-1]),
+        "balance_residual": float(residual.max()),
+        "balance_residual_relative": float(residual.max() / result.energy.max()),
+    }

@@ -1,0 +1,32 @@
+"""The simulation layer: the closed loop, the plants, the disturbances and the recorded results.
+
+``simulate(controller, q0, v0, duration, plant=..., forces=..., outages=...)`` drives any
+:class:`~pvfc.control.Controller` against any :class:`Plant`, and returns a
+:class:`SimulationResult`. The MuJoCo plant lives in :mod:`pvfc.simulation.mujoco_plant` (an
+optional extra).
+"""
+
+from .disturbances import ForceWindow, MotionPush, Outage, push
+from .energy_report import energy_report, format_energy_report
+from .loop import MODES, simulate
+from .plant import ContinuousPlant, JointFriction, PinocchioPlant, Plant, PlantDynamics, PlantStep
+from .result import UNITS, SimulationResult
+
+__all__ = [
+    "MODES",
+    "UNITS",
+    "ContinuousPlant",
+    "ForceWindow",
+    "JointFriction",
+    "MotionPush",
+    "Outage",
+    "PinocchioPlant",
+    "Plant",
+    "PlantDynamics",
+    "PlantStep",
+    "SimulationResult",
+    "energy_report",
+    "format_energy_report",
+    "push",
+    "simulate",
+]

@@ -1,0 +1,401 @@
+"""The closed loop: a :class:`~pvfc.control.Controller` driving a :class:`~pvfc.simulation.Plant`.
+
+Two modes:
+
+- ``"adaptive"``: the controller acts continuously; scipy's DOP853 integrates the robot, the
+  controller state (PVFC's flywheel) and the work integrals together, broken at every event (force windows, outages, gain switches) so
+  each switch is exact. For checking the theory: the energy balance holds to ~1e-9 relative.
+- ``"sampled"``: the controller runs at a fixed rate through its stateful ``step`` (as on
+  hardware), its torque held between samples (zero-order hold), the plant stepped by
+  :meth:`Plant.step <pvfc.simulation.Plant.step>` (Pinocchio: classic RK4) with ``plant_substeps``
+  steps per sample.
+
+Work integrals recorded along every run (each ∫ ... dt, [J]):
+
+- ``external_work`` = ∫τ_eᵀq̇, the environment's supply (Theorem 1: ``k̄(t) − k̄(0)`` equals it
+  for PVFC on an exact, frictionless plant);
+- ``friction_work`` = ∫τ_frictionᵀq̇ ≤ 0, the plant's friction;
+- ``control_work`` = ∫(τᵀq̇ + τ_stateᵀẋ_state − g_plantᵀq̇), what the controller (with gravity) put into
+  the augmented system: zero for the coupling law; regulation, friction compensation, gravity
+  mismatch, saturation and sampling show up here. So ``k̄(t) − k̄(0) = external + friction + control``
+  up to integration error.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike
+from tqdm import tqdm
+
+from ..control.controller import Controller
+from ..errors import DimensionError, IntegrationError, InvalidParameterError
+from .disturbances import ForceWindow, Outage
+from .energy_report import energy_report
+from .plant import ContinuousPlant, PinocchioPlant, Plant
+from .result import SimulationResult
+
+__all__ = ["MODES", "simulate"]
+
+MODES = ("adaptive", "sampled")
+_SEGMENT_LENGTH = 1.0  # [s] adaptive integration is also cut here, to report progress
+
+
+class _Samples(NamedTuple):
+    """The loop's record at the output samples (time-major)."""
+
+    t: np.ndarray
+    q: np.ndarray  # (N, n)
+    v: np.ndarray  # (N, n)
+    state: np.ndarray  # (N, m) the controller state's velocity
+    tau: np.ndarray  # (N, n)
+    state_torque: np.ndarray  # (N, m)
+    works: np.ndarray  # (N, 3): external, friction, control
+
+
+def simulate(
+    controller: Controller,
+    q0: ArrayLike,
+    v0: ArrayLike,
+    duration: float,
+    *,
+    flywheel_velocity: float | ArrayLike = 0.0,
+    plant: Plant | None = None,
+    forces: Sequence[ForceWindow] = (),
+    outages: Sequence[Outage] = (),
+    mode: str = "adaptive",
+    control_rate: float = 1000.0,
+    output_rate: float = 100.0,
+    rtol: float = 1e-11,
+    atol: float = 1e-11,
+    plant_substeps: int = 1,
+    progress: bool = True,
+    meta: dict[str, Any] | None = None,
+) -> SimulationResult:
+    """Run the closed loop from (q0, q̇0, the controller state) for ``duration`` seconds.
+
+    Args:
+        controller: any :class:`~pvfc.control.Controller` (PVFC, DCCL, law (20), your own).
+        q0, v0: initial joint positions and velocities.
+        duration: simulated time [s].
+        flywheel_velocity: the controller state's initial velocity: PVFC's flywheel [rad/s]
+            (ignored by controllers without a state).
+        plant: the robot driven (default: a :class:`~pvfc.simulation.PinocchioPlant` of the
+            controller's own model, frictionless, unlimited).
+        forces: external force windows (and pushes).
+        outages: intervals with the controller's torques cut.
+        mode: ``"adaptive"`` (needs a :class:`~pvfc.simulation.ContinuousPlant`) or ``"sampled"``.
+        control_rate: sampled mode's controller rate [Hz].
+        output_rate: recording rate [Hz] (sampled mode: rounded to a divisor of control_rate).
+        rtol, atol: adaptive mode's integrator tolerances.
+        plant_substeps: sampled mode's plant steps per control period.
+        progress: show a progress bar (it appears only for runs longer than a second).
+        meta: extra entries for ``result.meta``.
+    """
+    robot = controller.robot
+    plant = plant or PinocchioPlant(robot)
+    if plant.robot.nv != robot.nv:
+        raise DimensionError(
+            f"plant '{plant.robot.name}' has {plant.robot.nv} joints; the controller's model has {robot.nv}"
+        )
+    q0 = robot.check_vector(q0, "q0")
+    v0 = robot.check_vector(v0, "v0")
+    m = len(controller.state_names)
+    state0 = np.broadcast_to(np.asarray(flywheel_velocity, dtype=float), (m,)).copy()
+    if not duration > 0:
+        raise InvalidParameterError(f"duration = {duration} s; expected > 0")
+    if mode not in MODES:
+        raise InvalidParameterError(f"mode = {mode!r}; expected one of {MODES}")
+    if mode == "adaptive" and not isinstance(plant, ContinuousPlant):
+        raise InvalidParameterError(
+            f"{type(plant).__name__} steps itself at a fixed rate: use mode='sampled'"
+        )
+    for window in forces:
+        window.check(robot.nv)
+    loop = _Loop(controller, plant, list(forces), list(outages))
+    bar = tqdm(
+        total=duration,
+        desc=f"simulating ({mode})",
+        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
+        delay=1.0,
+        disable=not progress,
+        leave=False,
+    )
+    try:
+        if mode == "adaptive":
+            samples = loop.run_adaptive(q0, v0, state0, duration, output_rate, rtol, atol, bar)
+        else:
+            samples = loop.run_sampled(
+                q0, v0, state0, duration, control_rate, output_rate, plant_substeps, bar
+            )
+    finally:
+        bar.close()
+    info: dict[str, Any] = {
+        **controller.describe(),
+        "mode": mode,
+        "robot": robot.name,
+        "plant": plant.robot.name,
+        "duration": duration,
+        "output_rate": output_rate,
+    }
+    if mode == "sampled":
+        info.update(control_rate=control_rate, plant_substeps=plant_substeps)
+    else:
+        info.update(rtol=rtol, atol=atol)
+    info.update(meta or {})
+    result = loop.result(samples, info)
+    ledger = controller.ledger
+    if mode == "sampled" and ledger is not None:
+        result.meta["energy_report"] = energy_report(
+            ledger,
+            energy_change=float(result.energy[-1] - result.energy[0]),
+            external_work=float(result.external_work[-1]),
+            friction_work=float(result.friction_work[-1]),
+            control_work=float(result.control_work[-1]),
+            potential_change=plant.potential_energy(result.q[-1]) - plant.potential_energy(result.q[0]),
+        )
+    return result
+
+
+def _clamp(t: float, start: float, end: float) -> float:
+    """T moved just inside (start, end), so modes switching at the ends are seen on the right side."""
+    tiny = 1e-12 * max(1.0, abs(end))
+    return min(max(t, start + tiny), end - tiny)
+
+
+def _pieces(start: float, end: float, edges: list[float]) -> list[tuple[float, float]]:
+    """[start, end] cut at the edges strictly inside it."""
+    cuts = [start, *(e for e in edges if start < e < end), end]
+    return list(zip(cuts[:-1], cuts[1:], strict=True))
+
+
+class _Loop:
+    """The closed loop's pieces, shared by both integration modes; it talks to a Controller and a Plant only."""
+
+    def __init__(
+        self, controller: Controller, plant: Plant, forces: list[ForceWindow], outages: list[Outage]
+    ):
+        self.controller = controller
+        self.plant = plant
+        self.forces = forces
+        self.outages = outages
+        self.n = controller.robot.nv
+        self.m = len(controller.state_names)
+        self.state_inertia = np.asarray(controller.state_inertia, dtype=float)
+        self.plant_gravity = plant.robot.gravity_does_work
+        self._zero_torque = np.zeros(self.n)
+        self._zero_state = np.zeros(self.m)
+
+    # ---- the pieces at one instant
+    def external(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        tau_e = np.zeros(self.n)
+        for window in self.forces:
+            if window.active(t):
+                tau_e += window.torque_at(q, v)
+        return tau_e
+
+    def powered(self, t: float) -> bool:
+        return not any(outage.active(t) for outage in self.outages)
+
+    def event_times(self, duration: float) -> list[float]:
+        times = {0.0, duration}
+        for window in self.forces:
+            times.update((window.start, window.end))
+        for outage in self.outages:
+            times.update((outage.start, outage.end))
+        times.update(self.controller.switch_times)
+        times.update(np.arange(_SEGMENT_LENGTH, duration, _SEGMENT_LENGTH).tolist())
+        return sorted(t for t in times if 0.0 <= t <= duration)
+
+    # ---- adaptive mode
+    def run_adaptive(
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        state0: np.ndarray,
+        duration: float,
+        output_rate: float,
+        rtol: float,
+        atol: float,
+        bar: tqdm,
+    ) -> _Samples:
+        from scipy.integrate import solve_ivp  # not at import time: `import pvfc` stays light
+
+        n, m = self.n, self.m
+        plant = self.plant
+        assert isinstance(plant, ContinuousPlant)  # simulate() checked
+        controller, inertia = self.controller, self.state_inertia
+        t_out = np.linspace(0.0, duration, int(round(duration * output_rate)) + 1)
+        y = np.concatenate([q0, v0, state0, [0.0, 0.0, 0.0]])  # q, q̇, controller state, work integrals
+        times = self.event_times(duration)
+        ts, ys = [], []
+        for start, end in zip(times[:-1], times[1:], strict=True):
+            middle = 0.5 * (start + end)
+            pushing = [window for window in self.forces if window.active(middle)]
+            powered = self.powered(middle)
+
+            def rhs(t, y, start=start, end=end, pushing=pushing, powered=powered):
+                q, v, state = y[:n], y[n : 2 * n], y[2 * n : 2 * n + m]
+                tau_e = sum((window.torque_at(q, v) for window in pushing), self._zero_torque)
+                if powered:
+                    action = controller.action(q, v, state, _clamp(t, start, end))
+                    tau, state_torque = plant.saturate(action.torque), action.state_torque
+                else:
+                    tau, state_torque = self._zero_torque, self._zero_state
+                a, tau_friction, gravity_power = plant.dynamics(q, v, tau + tau_e)
+                dy = np.empty_like(y)
+                dy[:n] = v
+                dy[n : 2 * n] = a
+                dy[2 * n : 2 * n + m] = state_torque / inertia
+                dy[2 * n + m] = tau_e @ v
+                dy[2 * n + m + 1] = tau_friction @ v
+                dy[2 * n + m + 2] = tau @ v + state_torque @ state - gravity_power
+                return dy
+
+            inside = t_out[(t_out >= start) & (t_out < end)]
+            t_eval = np.append(
+                inside, end
+            )  # the segment's end carries the state on; recorded only at the run's end
+            solution = solve_ivp(rhs, (start, end), y, method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol)
+            if not solution.success:
+                raise IntegrationError(f"integration failed on [{start}, {end}] s: {solution.message}")
+            keep = solution.t.size if end == duration else solution.t.size - 1
+            ts.append(solution.t[:keep])
+            ys.append(solution.y.T[:keep])
+            y = solution.y[:, -1]
+            bar.update(end - start)
+        t = np.concatenate(ts)
+        Y = np.concatenate(ys)
+        q, v, state = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n : 2 * n + m]
+        applied = [self._applied_action(q[k], v[k], state[k], t[k], times) for k in range(t.size)]
+        tau = np.array([torque for torque, _ in applied])
+        state_torque = np.array([torque for _, torque in applied]).reshape(t.size, m)
+        return _Samples(t, q, v, state, tau, state_torque, Y[:, 2 * n + m :])
+
+    def _applied_action(
+        self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float, times: list[float]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        index = max(0, min(int(np.searchsorted(times, t, side="right")) - 1, len(times) - 2))
+        start, end = times[index], times[index + 1]
+        if not self.powered(0.5 * (start + end)):
+            return self._zero_torque, self._zero_state
+        action = self.controller.action(q, v, state, _clamp(t, start, end))
+        return self.plant.saturate(action.torque), action.state_torque
+
+    # ---- sampled mode
+    def run_sampled(
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        state0: np.ndarray,
+        duration: float,
+        control_rate: float,
+        output_rate: float,
+        substeps: int,
+        bar: tqdm,
+    ) -> _Samples:
+        steps = int(round(duration * control_rate))
+        every = max(1, int(round(control_rate / output_rate)))
+        dt = 1.0 / control_rate
+        controller, plant = self.controller, self.plant
+        controller.reset(state0)
+        q, v = q0.copy(), v0.copy()
+        external_work = friction_work = control_work = 0.0  # plain floats: this loop is the hot path
+        potential = plant.potential_energy(q)
+        edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
+        # the periods a force window touches, found once: the others skip the window logic
+        touched = {
+            k
+            for window in self.forces
+            for k in range(
+                max(0, int(window.start * control_rate) - 1),
+                min(steps, int(window.end * control_rate) + 1) + 1,
+            )
+        }
+        record = []
+        state_energy = controller.state_energy
+        stored = state_energy(controller.state)
+        zero, no_state = self._zero_torque, self._zero_state
+        for k in range(steps + 1):
+            t = k / control_rate
+            controller.settle(q)  # PVFC: the flywheel pays the held torque's work (pvfc.control.fixed_rate)
+            state = controller.state
+            stored, previous = state_energy(state), stored
+            control_work += stored - previous
+            powered = not self.outages or self.powered(t + 0.5 * dt)
+            state_torque = no_state
+            if k == steps:  # the last sample: record the torque without advancing the controller
+                if powered:
+                    action = controller.action(q, v, state, t)
+                    tau, state_torque = plant.saturate(action.torque), action.state_torque
+                else:
+                    tau = zero
+            elif powered:
+                tau = plant.saturate(controller.step(q, v, dt, t))
+                state_torque = controller.last_state_torque
+            else:
+                tau = zero
+            if k % every == 0:
+                record.append(
+                    (t, q, v, state, tau, state_torque, (external_work, friction_work, control_work))
+                )
+                if k % (10 * every) == 0 and k:
+                    bar.update(10 * every * dt)
+            if k == steps:
+                break
+            # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
+            if k not in touched:
+                q_next, v, friction_piece = plant.step(q, v, tau, dt, substeps)
+                friction_work += friction_piece
+                control_work += float(tau @ (q_next - q))
+                q = q_next
+            else:
+                for start, end in _pieces(t, t + dt, edges):
+                    tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
+                    pieces = max(1, int(round(substeps * (end - start) / dt)))
+                    q_next, v, friction_piece = plant.step(q, v, tau + tau_e, end - start, pieces)
+                    dq = q_next - q
+                    external_work += float(tau_e @ dq)
+                    friction_work += friction_piece
+                    control_work += float(tau @ dq)
+                    q = q_next
+            if self.plant_gravity:
+                potential, previous = plant.potential_energy(q), potential
+                control_work -= potential - previous
+        columns = [np.array(column) for column in zip(*record, strict=True)]
+        t_out, qs, vs, states, taus, state_torques, works = columns
+        count = t_out.size
+        return _Samples(
+            t_out, qs, vs, states.reshape(count, self.m), taus, state_torques.reshape(count, self.m), works
+        )
+
+    # ---- the record
+    def result(self, samples: _Samples, info: dict[str, Any]) -> SimulationResult:
+        t, q, v = samples.t, samples.q, samples.v
+        controller, plant = self.controller, self.plant
+        energy = np.array([plant.kinetic_energy(q[k], v[k]) for k in range(t.size)])
+        if self.m:
+            energy = energy + 0.5 * (samples.state**2) @ self.state_inertia
+        E = controller.energy
+        beta = np.sqrt(energy / E) if E else np.full(t.size, np.nan)
+        contour = controller.contour
+        names = controller.state_names
+        return SimulationResult(
+            t=t,
+            q=q,
+            v=v,
+            tau=samples.tau,
+            tau_e=np.array([self.external(_clamp(tk, tk, tk + 1e-9), q[k], v[k]) for k, tk in enumerate(t)]),
+            energy=energy,
+            external_work=samples.works[:, 0],
+            friction_work=samples.works[:, 1],
+            control_work=samples.works[:, 2],
+            beta=beta,
+            state_velocity={name: samples.state[:, i] for i, name in enumerate(names)},
+            state_torque={name: samples.state_torque[:, i] for i, name in enumerate(names)},
+            contour_error=None if contour is None else contour.contour_error(q),
+            contouring_speed=None if contour is None else contour.contouring_speed(q, v),
+            meta=info,
+        )

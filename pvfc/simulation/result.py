@@ -1,0 +1,134 @@
+"""A recorded run: named, time-major arrays with their units, saved to and loaded from ``.npz``."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["UNITS", "SimulationResult"]
+
+#: Units of the recorded arrays (a controller state named ``flywheel`` gives ``flywheel_velocity``
+#: and ``flywheel_torque``).
+UNITS = {
+    "t": "s",
+    "q": "rad (m for prismatic joints)",
+    "v": "rad/s (m/s)",
+    "flywheel_velocity": "rad/s",
+    "tau": "N·m (N)",
+    "flywheel_torque": "N·m",
+    "tau_e": "N·m (N)",
+    "energy": "J",
+    "external_work": "J",
+    "friction_work": "J",
+    "control_work": "J",
+    "beta": "1",
+    "contour_error": "rad",
+    "contouring_speed": "rad/s",
+}
+
+_ARRAYS = (
+    "t",
+    "q",
+    "v",
+    "tau",
+    "tau_e",
+    "energy",
+    "external_work",
+    "friction_work",
+    "control_work",
+    "beta",
+    "contour_error",
+    "contouring_speed",
+)
+
+
+@dataclass
+class SimulationResult:
+    """A recorded run; arrays are time-major (``q`` has shape ``(len(t), n)``), units in :data:`UNITS`.
+
+    Attributes:
+        t, q, v: time and the robot's state at the output samples.
+        tau: torque applied to the robot (after outages and saturation).
+        tau_e: external torque.
+        energy: augmented kinetic energy k̄ = ½q̇ᵀM_plant q̇ + the controller state's, eq. (8).
+        external_work, friction_work, control_work: the work integrals
+            (:mod:`pvfc.simulation.loop`).
+        beta: |β| = √(k̄/Ē), eq. (34) (NaN for controllers without Ē).
+        state_velocity, state_torque: the controller state's velocity and the torque on it, by
+            the state's name (PVFC: ``"flywheel"``); empty for controllers without a state.
+        contour_error, contouring_speed: for runs judged against a contour (else None).
+        meta: how the run was made (mode, rates, controller, scenario parameters).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    tau: np.ndarray
+    tau_e: np.ndarray
+    energy: np.ndarray
+    external_work: np.ndarray
+    friction_work: np.ndarray
+    control_work: np.ndarray
+    beta: np.ndarray
+    state_velocity: dict[str, np.ndarray] = field(default_factory=dict)
+    state_torque: dict[str, np.ndarray] = field(default_factory=dict)
+    contour_error: np.ndarray | None = None
+    contouring_speed: np.ndarray | None = None
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def flywheel_velocity(self) -> np.ndarray | None:
+        """ẋ_F at the output samples [rad/s], or None for a controller without a flywheel."""
+        return self.state_velocity.get("flywheel")
+
+    @property
+    def flywheel_torque(self) -> np.ndarray | None:
+        """τ̄[-1] at the output samples [N·m], or None for a controller without a flywheel."""
+        return self.state_torque.get("flywheel")
+
+    @property
+    def balance_residual(self) -> np.ndarray:
+        """k̄(t) − k̄(0) − ∫τ_eᵀq̇ − ∫τ_frictionᵀq̇ [J]: the energy the controller and discretization made."""
+        return self.energy - self.energy[0] - self.external_work - self.friction_work
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The recorded arrays by name (those that exist); the state's as ``{name}_velocity``, ``{name}_torque``."""
+        named = {name: getattr(self, name) for name in _ARRAYS if getattr(self, name) is not None}
+        for name in self.state_velocity:
+            named[f"{name}_velocity"] = self.state_velocity[name]
+            named[f"{name}_torque"] = self.state_torque[name]
+        return named
+
+    def save(self, path: str | Path, extras: dict[str, np.ndarray] | None = None) -> Path:
+        """Write the arrays to ``path`` (.npz) under their names, with ``meta`` and ``units`` as JSON.
+
+        ``extras`` adds further named arrays (e.g. a comparison run's, prefixed by its label).
+        """
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        meta = {**self.meta, "state_names": list(self.state_velocity)}
+        payload: dict[str, Any] = {
+            **self.arrays(),
+            **(extras or {}),
+            "meta": json.dumps(meta),
+            "units": json.dumps(UNITS),
+        }
+        np.savez(path, **payload)
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> SimulationResult:
+        """Read a result written by :meth:`save`."""
+        with np.load(path) as data:
+            arrays = {name: data[name] for name in data.files if name not in ("meta", "units")}
+            meta = json.loads(str(data["meta"])) if "meta" in data.files else {}
+        names = meta.pop("state_names", ["flywheel"] if "flywheel_velocity" in arrays else [])
+        state_velocity = {name: arrays.pop(f"{name}_velocity") for name in names}
+        state_torque = {name: arrays.pop(f"{name}_torque") for name in names}
+        known = {name: arrays.pop(name, None) for name in _ARRAYS}
+        meta.setdefault("extras", sorted(arrays))
+        return cls(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)  # type: ignore[arg-type]
