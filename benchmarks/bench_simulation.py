@@ -11,10 +11,10 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from common import panda, panda_circle_field
 
 import pvfc
 from pvfc.experiments.two_task import two_task
-from pvfc.fields import JointCircleField
 from pvfc.simulation import simulate
 
 
@@ -39,14 +39,10 @@ def main() -> None:
     for name, options in runs.items():
         wall = best_of(3, lambda options=options: two_task(duration=duration, progress=False, **options))
         rows.append((name, duration / wall))
-    panda = pvfc.Robot.from_example_robot_data(
-        "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
-    )
-    field = JointCircleField(
-        dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.4, rest=[0.0, 0.0, 1.5, 0.7, 0.0]
-    )
+    robot = panda()
+    field = panda_circle_field()
     q0 = np.array([0.0, 0.4, 0.0, -1.5, 0.0, 1.5, 0.7])
-    controller = pvfc.PVFC(panda, field, energy=20.0, gamma=0.5)
+    controller = pvfc.PVFC(robot, field, energy=20.0, gamma=0.5)
     short = 2.0
     for mode in ("adaptive", "sampled"):
         wall = best_of(

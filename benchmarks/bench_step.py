@@ -10,29 +10,16 @@ field's value and rate, in the same run; the plain explicit update is timed besi
 
 from __future__ import annotations
 
-import timeit
-
 import numpy as np
 import pinocchio as pin
+from common import best, panda, panda_circle_field
 
 import pvfc
-from pvfc.fields import JointCircleField
-
-NUMBER = 5000
-REPEAT = 7
-
-
-def best(fn) -> float:
-    return min(timeit.repeat(fn, number=NUMBER, repeat=REPEAT)) / NUMBER
 
 
 def main() -> None:
-    robot = pvfc.Robot.from_example_robot_data(
-        "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
-    )
-    field = JointCircleField(
-        dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.4, rest=[0.0, 0.0, 1.5, 0.7, 0.0]
-    )
+    robot = panda()
+    field = panda_circle_field()
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     v = 0.3 * rng.normal(size=7)

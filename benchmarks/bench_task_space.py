@@ -9,21 +9,13 @@ computeJointJacobiansTimeVariation + frame placement + the frame Jacobian and it
 
 from __future__ import annotations
 
-import timeit
-
 import numpy as np
 import pinocchio as pin
+from common import best
 
 import pvfc
 from pvfc.experiments.task_circle import ARMS
 from pvfc.fields import CircleContour, TaskSpaceField
-
-NUMBER = 3000
-REPEAT = 7
-
-
-def best(fn) -> float:
-    return min(timeit.repeat(fn, number=NUMBER, repeat=REPEAT)) / NUMBER
 
 
 def main() -> None:
@@ -60,7 +52,7 @@ def main() -> None:
             controller.step(q, v, 1e-3)
             controller.settle(q + 1e-3 * v)
 
-        t_step, t_raw = best(step), best(raw)
+        t_step, t_raw = best(step, 3000), best(raw, 3000)
         name = "orientation held (6-row task)" if hold else "orientation free (3-row task)"
         print(f"{name:44s} {t_step * 1e6:8.2f} {t_raw * 1e6:9.2f} {t_step / t_raw:6.2f}")
 

@@ -9,31 +9,18 @@ Reports the best-of-repeats time per call and the ratio; target ratio ≤ 3.
 
 from __future__ import annotations
 
-import timeit
-
 import numpy as np
 import pinocchio as pin
+from common import best, panda, panda_circle_field
 
 import pvfc
-from pvfc.fields import FunctionField, JointCircleField
-
-NUMBER = 5000
-REPEAT = 7
-
-
-def best(fn) -> float:
-    return min(timeit.repeat(fn, number=NUMBER, repeat=REPEAT)) / NUMBER
+from pvfc.fields import FunctionField
 
 
 def main() -> None:
-    robot = pvfc.Robot.from_example_robot_data(
-        "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
-    )
-    rest = np.array([0.0, 0.0, 1.5, 0.7, 0.0])
+    robot = panda()
     fields = {
-        "analytic JointCircleField": JointCircleField(
-            dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.4, rest=rest
-        ),
+        "analytic JointCircleField": panda_circle_field(),
         "FunctionField (central difference)": FunctionField(lambda q: np.tanh(q[::-1] - q)),
     }
     rng = np.random.default_rng(0)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
 
@@ -43,13 +44,13 @@ class JointCircleField(ContourField):
         self,
         dimension: int = 2,
         joints: tuple[int, int] = (0, 1),
-        centre=(0.0, 0.0),
+        centre: ArrayLike = (0.0, 0.0),
         radius: float = 1.0,
         speed: float = 1.0,
         normal_gain: float = 1.0,
-        rest=None,
+        rest: ArrayLike | None = None,
         rest_gain: float = 1.0,
-    ):
+    ) -> None:
         if dimension < 2 or len(set(joints)) != 2 or not all(0 <= j < dimension for j in joints):
             raise InvalidParameterError(
                 f"joints {joints} must be two distinct coordinates of 0..{dimension - 1}"
@@ -111,7 +112,8 @@ class JointCircleField(ContourField):
         """Distance |q_ij − c| from the centre [rad]; q may be one configuration or time-major (T, n)."""
         q = np.asarray(q, dtype=float)
         d = q[..., list(self.joints)] - self.centre
-        return np.sqrt(np.sum(d * d, axis=-1))
+        radius: np.ndarray = np.sqrt(np.sum(d * d, axis=-1))
+        return radius
 
     def contour_error(self, q: np.ndarray) -> np.ndarray:
         """Contour (radial) error |q_ij − c| − r [rad], Fig. 1's contouring error."""
@@ -121,4 +123,5 @@ class JointCircleField(ContourField):
         """ω = |q̇_ij| / |q_ij − c| [rad/s]; the paper's √(q̇ᵀq̇ / qᵀq) for a circle at the origin."""
         v = np.asarray(v, dtype=float)
         vij = v[..., list(self.joints)]
-        return np.sqrt(np.sum(vij * vij, axis=-1)) / self.contour_radius(q)
+        speed: np.ndarray = np.sqrt(np.sum(vij * vij, axis=-1)) / self.contour_radius(q)
+        return speed

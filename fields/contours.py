@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.interpolate import CubicSpline
 
 from pvfc.errors import InvalidParameterError
@@ -74,14 +75,14 @@ class CircleContour(CartesianContour):
 
     def __init__(
         self,
-        centre,
+        centre: ArrayLike,
         radius: float,
-        normal=(0.0, 0.0, 1.0),
+        normal: ArrayLike = (0.0, 0.0, 1.0),
         *,
         speed: float = 1.0,
         normal_gain: float = 2.0,
         plane_gain: float = 2.0,
-    ):
+    ) -> None:
         if not radius > 0.0 or speed == 0.0:
             raise InvalidParameterError(
                 f"radius = {radius} m and speed = {speed} rad/s: expected radius > 0, speed != 0"
@@ -101,7 +102,7 @@ class CircleContour(CartesianContour):
         self.plane_gain = float(plane_gain)
         self._sense = math.copysign(1.0, speed)
 
-    def velocity_and_jacobian(self, x):  # noqa: D102
+    def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
         # in the plane's frame (B orthonormal, so |u| is the same there), with plain floats: this
         # runs at every control step and numpy's per-call cost dominates 3-vectors
         y1, y2, z = ((self.basis @ (np.asarray(x, dtype=float) - self.centre)) / self.radius).tolist()
@@ -125,21 +126,22 @@ class CircleContour(CartesianContour):
         velocity = B.T @ np.array((factor * u1, factor * u2, factor * u3))
         return velocity, (factor / self.radius) * (B.T @ g @ B)
 
-    def error(self, x):  # noqa: D102
+    def error(self, x: np.ndarray) -> float:  # noqa: D102
         y1, y2, z = self.basis @ (np.asarray(x, dtype=float) - self.centre)
         return math.hypot(math.hypot(y1, y2) - self.radius, z)
 
-    def speed_along(self, x, x_dot):
+    def speed_along(self, x: np.ndarray, x_dot: np.ndarray) -> float:
         """Angular speed about the centre, in the plane [rad/s] (the paper's ω of Section VI)."""
         d = self.basis[:2] @ (np.asarray(x, dtype=float) - self.centre)
         d_dot = self.basis[:2] @ np.asarray(x_dot, dtype=float)
         return float(d[0] * d_dot[1] - d[1] * d_dot[0]) / float(d @ d) * self._sense
 
-    def points(self, count: int = 200):  # noqa: D102
+    def points(self, count: int = 200) -> np.ndarray:  # noqa: D102
         angle = np.linspace(0.0, 2.0 * math.pi, count)
-        return self.centre + self.radius * (
+        points: np.ndarray = self.centre + self.radius * (
             np.outer(np.cos(angle), self.basis[0]) + np.outer(np.sin(angle), self.basis[1])
         )
+        return points
 
 
 class ClosedCurveContour(CartesianContour):
@@ -155,7 +157,9 @@ class ClosedCurveContour(CartesianContour):
         normal_gain: k [1/m].
     """
 
-    def __init__(self, points, *, speed: float = 0.1, normal_gain: float = 20.0, samples: int = 400):
+    def __init__(
+        self, points: ArrayLike, *, speed: float = 0.1, normal_gain: float = 20.0, samples: int = 400
+    ) -> None:
         points = np.asarray(points, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
             raise InvalidParameterError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
@@ -188,7 +192,7 @@ class ClosedCurveContour(CartesianContour):
                 break
         return s
 
-    def velocity_and_jacobian(self, x):  # noqa: D102
+    def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
         x = np.asarray(x, dtype=float)
         s = self.nearest(x)
         p, p1, p2 = self.spline(s), self._d1(s), self._d2(s)
@@ -201,20 +205,27 @@ class ClosedCurveContour(CartesianContour):
         du_dx = np.outer(dt_ds, ds_dx) + k * (np.outer(p1, ds_dx) - np.eye(3))
         return _bounded(u, du_dx, abs(self.speed))
 
-    def error(self, x):  # noqa: D102
+    def error(self, x: np.ndarray) -> float:  # noqa: D102
         return float(np.linalg.norm(self.spline(self.nearest(x)) - np.asarray(x, dtype=float)))
 
-    def speed_along(self, x, x_dot):
+    def speed_along(self, x: np.ndarray, x_dot: np.ndarray) -> float:
         """Path speed along the curve's tangent at the nearest point [m/s]."""
         p1 = self._d1(self.nearest(x))
         return self._sense * float(p1 @ np.asarray(x_dot, dtype=float)) / float(np.linalg.norm(p1))
 
-    def points(self, count: int = 200):  # noqa: D102
-        return self.spline(np.linspace(0.0, 1.0, count))
+    def points(self, count: int = 200) -> np.ndarray:  # noqa: D102
+        points: np.ndarray = self.spline(np.linspace(0.0, 1.0, count))
+        return points
 
 
 def segment_loop(
-    start, end, *, width: float = 0.02, normal=(0.0, 0.0, 1.0), speed: float = 0.1, normal_gain: float = 20.0
+    start: ArrayLike,
+    end: ArrayLike,
+    *,
+    width: float = 0.02,
+    normal: ArrayLike = (0.0, 0.0, 1.0),
+    speed: float = 0.1,
+    normal_gain: float = 20.0,
 ) -> ClosedCurveContour:
     """A line segment back and forth, as a closed curve: a flat ellipse of half-width ``width`` [m].
 

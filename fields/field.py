@@ -101,9 +101,12 @@ class FunctionField(VelocityField):
         if reach == 0.0:
             return np.zeros(np.shape(q))
         h = _CENTRAL_STEP * scale / reach
+        rate: np.ndarray
         if self.time_varying:
-            return (np.asarray(fn(q + h * v, t + h)) - np.asarray(fn(q - h * v, t - h))) / (2.0 * h)
-        return (np.asarray(fn(q + h * v)) - np.asarray(fn(q - h * v))) / (2.0 * h)
+            rate = (np.asarray(fn(q + h * v, t + h)) - np.asarray(fn(q - h * v, t - h))) / (2.0 * h)
+        else:
+            rate = (np.asarray(fn(q + h * v)) - np.asarray(fn(q - h * v))) / (2.0 * h)
+        return rate
 
     def __repr__(self) -> str:
         return f"FunctionField({getattr(self.fn, '__name__', self.fn)!r}, method={self.method!r})"

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .field import VelocityField
 
@@ -24,7 +25,7 @@ class RegulationField(VelocityField):
         max_speed: v_max [rad/s or m/s], or None.
     """
 
-    def __init__(self, target, gain: float = 1.0, max_speed: float | None = 1.0):
+    def __init__(self, target: ArrayLike, gain: float = 1.0, max_speed: float | None = 1.0) -> None:
         self.target = np.array(target, dtype=float)
         self.dimension = self.target.size
         self.gain = float(gain)
@@ -32,16 +33,17 @@ class RegulationField(VelocityField):
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = −k e s(e), s = (1 + k²|e|²/v_max²)^(−½)."""
-        y = self.gain * (q - self.target)
+        y: np.ndarray = self.gain * (q - self.target)
         if self.max_speed is None:
             return -y
         return -y / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = −ẏ s + y s³ (y·ẏ)/v_max², with y = k e and ẏ = k v."""
-        y_dot = self.gain * v
+        y_dot: np.ndarray = self.gain * v
         if self.max_speed is None:
             return -y_dot
         y = self.gain * (q - self.target)
         s = 1.0 / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
-        return -s * y_dot + (s**3 * (y @ y_dot) / self.max_speed**2) * y
+        V_dot: np.ndarray = -s * y_dot + (s**3 * (y @ y_dot) / self.max_speed**2) * y
+        return V_dot

@@ -19,13 +19,19 @@ d(J⁺)/dt = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, overload
+
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
 
 from .contours import CartesianContour
 from .field import ContourField
+
+if TYPE_CHECKING:
+    from pvfc.model.robot import Robot
 
 __all__ = ["TaskSpaceField"]
 
@@ -48,17 +54,17 @@ class TaskSpaceField(ContourField):
 
     def __init__(
         self,
-        robot,
+        robot: Robot,
         frame: str,
         contour: CartesianContour,
         *,
-        orientation=None,
+        orientation: ArrayLike | None = None,
         orientation_gain: float = 2.0,
         damping: float = 0.01,
-        posture=None,
+        posture: ArrayLike | None = None,
         posture_gain: float = 1.0,
         posture_speed: float = 0.5,
-    ):
+    ) -> None:
         if not damping > 0.0:
             raise InvalidParameterError(
                 f"damping λ = {damping}; expected > 0 (it keeps J⁺ bounded at singularities)"
@@ -86,7 +92,13 @@ class TaskSpaceField(ContourField):
         self._damping_matrix = self.damping**2 * np.eye(self._rows)
 
     # ---- pieces
-    def _kinematics(self, q: np.ndarray, v: np.ndarray | None):
+    @overload
+    def _kinematics(self, q: np.ndarray, v: None) -> tuple[pin.SE3, np.ndarray, None]: ...
+    @overload
+    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]: ...
+    def _kinematics(
+        self, q: np.ndarray, v: np.ndarray | None
+    ) -> tuple[pin.SE3, np.ndarray, np.ndarray | None]:
         model, data = self.robot.model, self._data
         q_pin = self.robot.to_pinocchio(q)
         if v is None:
@@ -102,7 +114,7 @@ class TaskSpaceField(ContourField):
         )
         return data.oMf[self.frame_id], J, J_dot
 
-    def _task(self, placement):
+    def _task(self, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
         """W (and the pieces of ẇ) at the frame's placement."""
         x = placement.translation
         v_x, dv_dx = self.contour.velocity_and_jacobian(x)
@@ -112,7 +124,7 @@ class TaskSpaceField(ContourField):
         w = np.concatenate((v_x, self.orientation_gain * pin.log3(error_rotation)))
         return w, dv_dx, error_rotation
 
-    def _null(self, q: np.ndarray):
+    def _null(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s, g = self.posture_speed, self.posture_gain
         z = np.tanh(g * (q - self.posture) / s)
         return -s * z, -g * (1.0 - z * z)  # v_null and its diagonal ∂v_null/∂q
@@ -124,7 +136,8 @@ class TaskSpaceField(ContourField):
         w, _, _ = self._task(placement)
         v_null, _ = self._null(q)
         c = np.linalg.solve(J @ J.T + self._damping_matrix, w - J @ v_null)
-        return v_null + J.T @ c
+        V: np.ndarray = v_null + J.T @ c
+        return V
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """(∂V/∂q) q̇, exact (module docstring)."""
@@ -192,4 +205,5 @@ def _inverse(A: np.ndarray) -> np.ndarray:
     co_a, co_b, co_c = d * f - e * e, c * e - b * f, b * e - c * d
     det = a * co_a + b * co_b + c * co_c
     co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
-    return np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]) / det
+    inverse: np.ndarray = np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]) / det
+    return inverse

@@ -122,8 +122,10 @@ class TrajectoryField(VelocityField):
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q, t) = Q̇(t) − ζ(q − Q(t)), eq. (2)."""
-        return self.trajectory.velocity(t) - self.gain * (q - self.trajectory.position(t))
+        V: np.ndarray = self.trajectory.velocity(t) - self.gain * (q - self.trajectory.position(t))
+        return V
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = Q̈(t) − ζ(v − Q̇(t)), eq. (43)."""
-        return self.trajectory.acceleration(t) - self.gain * (v - self.trajectory.velocity(t))
+        V_dot: np.ndarray = self.trajectory.acceleration(t) - self.gain * (v - self.trajectory.velocity(t))
+        return V_dot

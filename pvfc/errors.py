@@ -80,7 +80,11 @@ class EnergyTooLowError(InvalidParameterError):
     """
 
     def __init__(
-        self, configuration: Sequence[float] | np.ndarray, field_energy: float, energy: float, time: float | None = None
+        self,
+        configuration: Sequence[float] | np.ndarray,
+        field_energy: float,
+        energy: float,
+        time: float | None = None,
     ):
         self.configuration = configuration
         self.field_energy = float(field_energy)

@@ -21,6 +21,17 @@ def pvfc_command(*args, cwd=None):
     return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
+def run_scenario(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict, Path]:
+    """``pvfc run ARGS`` writing into tmp_path: the process, the .npz arrays (documented keys checked), the figures."""
+    out, figures = tmp_path / "run.npz", tmp_path / "figs"
+    result = pvfc_command("run", *args, "--out", str(out), "--plot", str(figures), "--no-progress")
+    assert result.returncode == 0, result.stderr
+    with np.load(out) as data:
+        arrays = {name: data[name] for name in data.files}
+    assert set(KEYS) <= set(arrays)
+    return result, arrays, figures
+
+
 def assert_png(path: Path):
     image = matplotlib.image.imread(path)
     assert image.ndim == 3 and image.shape[0] > 100 and image.shape[1] > 100
@@ -28,17 +39,11 @@ def assert_png(path: Path):
 
 
 def test_run_two_task_writes_the_documented_arrays_and_figures(tmp_path):
-    out, figures = tmp_path / "two_task.npz", tmp_path / "figs"
-    result = pvfc_command(
-        "run", "two-task", "--duration", "4", "--out", str(out), "--plot", str(figures), "--no-progress"
-    )
-    assert result.returncode == 0, result.stderr
+    result, data, figures = run_scenario(tmp_path, "two-task", "--duration", "4")
     assert "link 1 before the force" in result.stdout and "energy balance residual" in result.stdout
-    with np.load(out) as data:
-        assert set(KEYS) <= set(data.files)
-        n = len(data["t"])
-        assert data["q"].shape == (n, 2) and data["tau"].shape == (n, 2) and data["energy"].shape == (n,)
-        assert data["t"][-1] == pytest.approx(4.0)
+    n = len(data["t"])
+    assert data["q"].shape == (n, 2) and data["tau"].shape == (n, 2) and data["energy"].shape == (n,)
+    assert data["t"][-1] == pytest.approx(4.0)
     names = sorted(p.name for p in figures.glob("*.png"))
     assert names == [
         "fig5_field_and_path.png",
@@ -140,27 +145,12 @@ def test_list_and_usage_errors():
 
 
 def test_run_contour_speed_writes_both_controllers_runs_and_the_table(tmp_path):
-    out, figures = tmp_path / "cs.npz", tmp_path / "figs"
-    result = pvfc_command(
-        "run",
-        "contour-speed",
-        "--plant",
-        "exact",
-        "--duration",
-        "2",
-        "--out",
-        str(out),
-        "--plot",
-        str(figures),
-        "--no-progress",
-    )
-    assert result.returncode == 0, result.stderr
+    result, data, figures = run_scenario(tmp_path, "contour-speed", "--plant", "exact", "--duration", "2")
     assert "PVFC" in result.stdout and "DCCL" in result.stdout and "mean ω" in result.stdout
-    with np.load(out) as data:
-        assert set(KEYS) <= set(data.files)
-        for label in ("pvfc_w1", "dccl_w1", "pvfc_w2", "dccl_w3"):
-            assert data[f"{label}_q"].shape == (len(data[f"{label}_t"]), 2)
-            assert f"{label}_contour_error" in data.files
+    for label in ("pvfc_w1", "dccl_w1", "pvfc_w2", "dccl_w3"):
+        assert data[f"{label}_q"].shape == (len(data[f"{label}_t"]), 2)
+        assert f"{label}_contour_error" in data
+    assert "pvfc_w1_flywheel_velocity" in data and "dccl_w1_flywheel_velocity" not in data  # DCCL has none
     assert (tmp_path / "contour-speed_table.txt").read_text().count("\n") == 7
     names = sorted(p.name for p in figures.glob("*.png"))
     assert names == ["fig11_speed_1.png", "fig12_speed_2.png", "fig13_speed_3.png", "table_speed.png"]
@@ -176,14 +166,10 @@ def test_run_contour_speed_writes_both_controllers_runs_and_the_table(tmp_path):
     ],
 )
 def test_run_section_vi_scenarios_write_their_figures(tmp_path, scenario, figure_names):
-    out, figures = tmp_path / "run.npz", tmp_path / "figs"
-    result = pvfc_command("run", scenario, "--out", str(out), "--plot", str(figures), "--no-progress")
-    assert result.returncode == 0, result.stderr
+    _, data, figures = run_scenario(tmp_path, scenario)
     assert sorted(p.name for p in figures.glob("*.png")) == figure_names
-    with np.load(out) as data:
-        assert set(KEYS) <= set(data.files)
-        if scenario == "outage":
-            assert "dccl_q" in data.files
+    if scenario == "outage":
+        assert "dccl_q" in data
 
 
 def test_run_writes_a_standalone_html_animation_and_leaves_no_server(tmp_path):
@@ -211,13 +197,7 @@ def meshcat_servers_running() -> list[str]:
 
 
 def test_run_panda_circle_writes_tool_path_and_figure(tmp_path):
-    out, figures = tmp_path / "pc.npz", tmp_path / "figs"
-    result = pvfc_command(
-        "run", "panda-circle", "--duration", "3", "--out", str(out), "--plot", str(figures), "--no-progress"
-    )
-    assert result.returncode == 0, result.stderr
+    result, data, figures = run_scenario(tmp_path, "panda-circle", "--duration", "3")
     assert "contour error max" in result.stdout and "contouring speed" in result.stdout
-    with np.load(out) as data:
-        assert set(KEYS) <= set(data.files)
-        assert data["q"].shape[1] == 7 and data["tool_position"].shape == (len(data["t"]), 3)
+    assert data["q"].shape[1] == 7 and data["tool_position"].shape == (len(data["t"]), 3)
     assert_png(figures / "task_circle.png")

@@ -6,18 +6,24 @@ of ½VᵀMV over every configuration the robot may be pushed or coast to.
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize
 
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
 
+if TYPE_CHECKING:
+    from pvfc.fields import VelocityField
+
 __all__ = ["EnergySuggestion", "field_energy", "suggest_energy"]
 
 
-def field_energy(robot: Robot, field, q, t: float = 0.0) -> float:
+def field_energy(robot: Robot, field: VelocityField, q: ArrayLike, t: float = 0.0) -> float:
     """½V(q, t)ᵀM(q)V(q, t), the robot's kinetic energy on the field [J]."""
     q = robot.check_vector(q, "q")
     V = field.value(q, t)
@@ -43,13 +49,13 @@ class EnergySuggestion:
 
 def suggest_energy(
     robot: Robot,
-    field,
-    lower=None,
-    upper=None,
+    field: VelocityField,
+    lower: ArrayLike | None = None,
+    upper: ArrayLike | None = None,
     *,
     margin: float = 1.5,
     samples: int = 2000,
-    times=(0.0,),
+    times: Iterable[float] = (0.0,),
     rng: np.random.Generator | None = None,
 ) -> EnergySuggestion:
     """Propose Ē for the box ``lower ≤ q ≤ upper``: margin × the peak of ½VᵀMV there.

@@ -6,6 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
@@ -29,7 +30,9 @@ class FrictionCompensation:
     smoothing: float = 0.0
 
     @classmethod
-    def for_robot(cls, robot: Robot, coulomb: object, smoothing: float = 0.0) -> FrictionCompensation | None:
+    def for_robot(
+        cls, robot: Robot, coulomb: ArrayLike | None, smoothing: float = 0.0
+    ) -> FrictionCompensation | None:
         """Checked against the robot (one estimate per joint), or None when ``coulomb`` is None."""
         if not (isinstance(smoothing, int | float) and math.isfinite(smoothing) and smoothing >= 0.0):
             raise InvalidParameterError(f"friction_smoothing = {smoothing}; expected a finite ε >= 0 [rad/s]")
@@ -41,4 +44,5 @@ class FrictionCompensation:
         """C sgn(q̇) (or c tanh(q̇/ε)) ∈ Rⁿ [N·m]."""
         if self.smoothing > 0.0:
             return self.coulomb * np.tanh(v / self.smoothing)
-        return self.coulomb * np.sign(v)
+        tau: np.ndarray = self.coulomb * np.sign(v)
+        return tau

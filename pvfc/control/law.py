@@ -97,12 +97,16 @@ class TorqueTerms:
     @property
     def coupling(self) -> np.ndarray:
         """τ̄_c + τ̄_f, the coupling law (16)."""
-        return self.inverse_dynamics + self.feedback
+        coupling: np.ndarray = self.inverse_dynamics + self.feedback
+        return coupling
 
     @property
     def total(self) -> np.ndarray:
         """Everything the controller applies."""
-        return self.inverse_dynamics + self.feedback + self.regulation + self.friction + self.gravity
+        total: np.ndarray = (
+            self.inverse_dynamics + self.feedback + self.regulation + self.friction + self.gravity
+        )
+        return total
 
 
 class TorqueParts(NamedTuple):

@@ -64,7 +64,7 @@ class ReferenceVelocityControl(StaticController):
         q = robot.check_vector(q, "q")
         v = robot.check_vector(v, "v")
         V = self.field.value(q, t)
-        tau = robot.mass_matrix(q) @ self.field.rate(q, v, t) + robot.coriolis_matrix(q, v) @ V
+        tau: np.ndarray = robot.mass_matrix(q) @ self.field.rate(q, v, t) + robot.coriolis_matrix(q, v) @ V
         tau += self.gain @ (V - v)
         if self.friction is not None:
             tau += self.friction.torque(v)

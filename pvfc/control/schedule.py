@@ -23,7 +23,7 @@ class PiecewiseConstant:
     values: tuple[float, ...]
     switch_times: tuple[float, ...] = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "values", tuple(float(x) for x in self.values))
         object.__setattr__(self, "switch_times", tuple(float(x) for x in self.switch_times))
         if len(self.values) != len(self.switch_times) + 1:

@@ -146,7 +146,7 @@ def _field_from_spec(spec: dict[str, Any], robot: Robot, middle: np.ndarray) -> 
         others = [k for k in range(robot.nv) if k not in joints]
         return JointCircleField(
             dimension=robot.nv,
-            joints=joints,  # type: ignore[arg-type]
+            joints=joints,
             centre=spec.get("centre", middle[list(joints)]),
             radius=spec.get("radius", 0.5),
             speed=spec.get("speed", 1.0),

@@ -11,9 +11,11 @@ import math
 import os
 from collections.abc import Mapping, Sequence
 from os.path import join
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
 from .urdf_validation import URDFSource, read_urdf, validate_urdf
@@ -143,7 +145,12 @@ class Robot:
         )
 
     @classmethod
-    def _with_locked_joints(cls, model, locked_joints, **kwargs) -> Robot:
+    def _with_locked_joints(
+        cls,
+        model: pin.Model,
+        locked_joints: Sequence[str] | Mapping[str, float] | None,
+        **kwargs: Any,
+    ) -> Robot:
         if not locked_joints:
             return cls(model, **kwargs)
         positions = (
@@ -224,7 +231,7 @@ class Robot:
         samples = [np.zeros(self.nv)] + [rng.uniform(-math.pi, math.pi, self.nv) for _ in range(3)]
         return any(np.abs(self.gravity(q)).max() > GRAVITY_WORKLESS_TOL for q in samples)
 
-    def with_scaled_inertia(self, scale) -> Robot:
+    def with_scaled_inertia(self, scale: ArrayLike) -> Robot:
         """A copy whose links' masses and inertias are multiplied by ``scale`` (a float, or one per joint).
 
         For plant/model mismatch: the per-joint factor scales every link that joint moves directly
@@ -320,7 +327,7 @@ class Robot:
         q_pin = pin.integrate(self.model, self.to_pinocchio(q), self.check_vector(v, "v") * dt)
         return self.from_pinocchio(q_pin, reference=q + np.asarray(v) * dt)
 
-    def check_vector(self, x, name: str) -> np.ndarray:
+    def check_vector(self, x: ArrayLike, name: str) -> np.ndarray:
         """``x`` as a float array of shape (n,); DimensionError if the shape is wrong, NonFiniteError for NaN or inf."""
         try:
             array = np.asarray(x, dtype=float)
@@ -344,30 +351,35 @@ class Robot:
     # ------------------------------------------------------------------ dynamics, eq. (4)
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) ∈ Rⁿˣⁿ (CRBA) [kg·m² / kg]."""
-        return pin.crba(self.model, self.data, self.to_pinocchio(q))
+        M: np.ndarray = pin.crba(self.model, self.data, self.to_pinocchio(q))
+        return M
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, v) ∈ Rⁿˣⁿ of eq. (4), the Christoffel form (Ṁ = C + Cᵀ)."""
-        return pin.computeCoriolisMatrix(self.model, self.data, self.to_pinocchio(q), v).copy()
+        C: np.ndarray = pin.computeCoriolisMatrix(self.model, self.data, self.to_pinocchio(q), v).copy()
+        return C
 
     def coriolis_vector(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v = rnea(q, v, 0) − g(q) ∈ Rⁿ [N·m]."""
         q_pin = self.to_pinocchio(q)
-        return pin.rnea(self.model, self.data, q_pin, v, self._zero) - pin.computeGeneralizedGravity(
+        c: np.ndarray = pin.rnea(self.model, self.data, q_pin, v, self._zero) - pin.computeGeneralizedGravity(
             self.model, self.data, q_pin
         )
+        return c
 
     def christoffel_product(self, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """C(q, a) b, symmetric in a and b, by polarization: ¼[c(a + b) − c(a − b)] with c(x) = C(q, x)x."""
         q_pin = self.to_pinocchio(q)
-        return 0.25 * (
+        product: np.ndarray = 0.25 * (
             pin.rnea(self.model, self.data, q_pin, a + b, self._zero)
             - pin.rnea(self.model, self.data, q_pin, a - b, self._zero)
         )
+        return product
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity g(q) ∈ Rⁿ [N·m / N], gravity along the URDF world's −z."""
-        return pin.computeGeneralizedGravity(self.model, self.data, self.to_pinocchio(q))
+        g: np.ndarray = pin.computeGeneralizedGravity(self.model, self.data, self.to_pinocchio(q))
+        return g
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ vᵀ M(q) v [J]."""
@@ -375,11 +387,13 @@ class Robot:
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ = M⁻¹(τ − C(q, v)v − g(q)) by Pinocchio's ABA [rad/s² / m/s²]."""
-        return pin.aba(self.model, self.data, self.to_pinocchio(q), v, tau)
+        a: np.ndarray = pin.aba(self.model, self.data, self.to_pinocchio(q), v, tau)
+        return a
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ = M(q)a + C(q, v)v + g(q) by Pinocchio's RNEA [N·m / N]."""
-        return pin.rnea(self.model, self.data, self.to_pinocchio(q), v, a)
+        tau: np.ndarray = pin.rnea(self.model, self.data, self.to_pinocchio(q), v, a)
+        return tau
 
     def joint_origins(self, q: np.ndarray) -> np.ndarray:
         """World positions of the joint frames at q, shape (n_joints + 1, 3), the base first [m]."""
@@ -397,7 +411,8 @@ class Robot:
         """World position of a URDF link or frame at q [m]."""
         frame_id = self.frame_id(frame)
         pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
-        return self.data.oMf[frame_id].translation.copy()
+        position: np.ndarray = self.data.oMf[frame_id].translation.copy()
+        return position
 
     def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Translational Jacobian ∂x/∂q of a frame's origin, world-aligned (3 × n) [m/rad or m/m]."""
@@ -405,7 +420,8 @@ class Robot:
         J = pin.computeFrameJacobian(
             self.model, self.data, self.to_pinocchio(q), frame_id, pin.LOCAL_WORLD_ALIGNED
         )
-        return J[:3].copy()
+        linear: np.ndarray = J[:3].copy()
+        return linear
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
         """A configuration drawn uniformly within the position limits (continuous joints in [-π, π])."""

@@ -91,7 +91,7 @@ def validate_urdf(source: URDFSource) -> yourdfpy.URDF:
     return urdf
 
 
-def _check_joint_types(name: str, root) -> None:
+def _check_joint_types(name: str, root: etree._Element) -> None:
     for joint in root.iter("joint"):
         if joint.getparent() is not root:
             continue  # <joint> inside <transmission> is a reference, not a joint
@@ -114,7 +114,7 @@ def _check_joint_types(name: str, root) -> None:
             )
 
 
-def _check_tree(name: str, robot) -> None:
+def _check_tree(name: str, robot: yourdfpy.Robot) -> None:
     link_names = [link.name for link in robot.links]
     _check_unique(name, "link", link_names)
     _check_unique(name, "joint", [joint.name for joint in robot.joints])
@@ -146,7 +146,7 @@ def _check_unique(name: str, kind: str, names: list[str]) -> None:
         seen.add(item)
 
 
-def _check_joint(name: str, joint) -> None:
+def _check_joint(name: str, joint: yourdfpy.Joint) -> None:
     element = f"joint '{joint.name}'"
     if joint.type == "fixed":
         return
@@ -170,7 +170,7 @@ def _check_joint(name: str, joint) -> None:
         raise URDFError(name, element, f"limit velocity = {limit.velocity}; expected velocity >= 0")
 
 
-def _check_inertial(name: str, link) -> None:
+def _check_inertial(name: str, link: yourdfpy.Link) -> None:
     inertial = link.inertial
     if inertial is None:
         return

@@ -22,7 +22,7 @@ class ForceWindow:
     end: float
     torque: tuple[float, ...]
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         object.__setattr__(self, "torque", tuple(float(x) for x in self.torque))
         if not self.end > self.start:
             raise InvalidParameterError(
@@ -100,7 +100,7 @@ class Outage:
     start: float
     end: float
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not self.end > self.start:
             raise InvalidParameterError(f"Outage end = {self.end} s must be after start = {self.start} s")
 

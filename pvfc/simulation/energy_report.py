@@ -14,6 +14,11 @@ change of the augmented kinetic energy k̄ splits exactly into
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from ..control.fixed_rate import EnergyLedger
+
 __all__ = ["REPORT_LINES", "energy_report", "format_energy_report"]
 
 #: report key → how the summary names it
@@ -31,8 +36,14 @@ REPORT_LINES = {
 
 
 def energy_report(
-    ledger, *, energy_change, external_work, friction_work, control_work, potential_change
-) -> dict:
+    ledger: EnergyLedger,
+    *,
+    energy_change: float,
+    external_work: float,
+    friction_work: float,
+    control_work: float,
+    potential_change: float,
+) -> dict[str, float]:
     """The split of ``energy_change`` = k̄(T) − k̄(0); see the module docstring.
 
     ``control_work`` is the simulator's own ``Σ τ_appliedᵀΔq + ΔE_F − ΔU_plant`` and ``ledger``
@@ -57,7 +68,7 @@ def energy_report(
     return {key: float(value) for key, value in report.items()}
 
 
-def format_energy_report(report: dict, update: str) -> list[str]:
+def format_energy_report(report: dict[str, float], update: str) -> list[str]:
     """Summary lines for a report."""
     lines = [f"  energy report ({update} flywheel update) [J]:"]
     for key, label in REPORT_LINES.items():

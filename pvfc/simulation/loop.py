@@ -236,7 +236,14 @@ class _Loop:
             pushing = [window for window in self.forces if window.active(middle)]
             powered = self.powered(middle)
 
-            def rhs(t, y, start=start, end=end, pushing=pushing, powered=powered):
+            def rhs(
+                t: float,
+                y: np.ndarray,
+                start: float = start,
+                end: float = end,
+                pushing: list[ForceWindow] = pushing,
+                powered: bool = powered,
+            ) -> np.ndarray:
                 q, v, state = y[:n], y[n : 2 * n], y[2 * n : 2 * n + m]
                 tau_e = sum((window.torque_at(q, v) for window in pushing), self._zero_torque)
                 if powered:

@@ -50,7 +50,10 @@ class JointFriction:
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """The friction torque at joint velocity v [N·m]."""
-        return -(np.asarray(self.coulomb) * np.tanh(v / self.smoothing) + np.asarray(self.viscous) * v)
+        tau: np.ndarray = -(
+            np.asarray(self.coulomb) * np.tanh(v / self.smoothing) + np.asarray(self.viscous) * v
+        )
+        return tau
 
 
 class PlantStep(NamedTuple):
@@ -113,7 +116,8 @@ class Plant(abc.ABC):
         if self.torque_limit is None:
             return tau
         limit = np.asarray(self.torque_limit)
-        return np.clip(tau, -limit, limit)
+        applied: np.ndarray = np.clip(tau, -limit, limit)
+        return applied
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½q̇ᵀM_plant(q)q̇ [J]."""

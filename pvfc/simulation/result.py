@@ -93,7 +93,8 @@ class SimulationResult:
     @property
     def balance_residual(self) -> np.ndarray:
         """k̄(t) − k̄(0) − ∫τ_eᵀq̇ − ∫τ_frictionᵀq̇ [J]: the energy the controller and discretization made."""
-        return self.energy - self.energy[0] - self.external_work - self.friction_work
+        residual: np.ndarray = self.energy - self.energy[0] - self.external_work - self.friction_work
+        return residual
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The recorded arrays by name (those that exist); the state's as ``{name}_velocity``, ``{name}_torque``."""
@@ -131,4 +132,4 @@ class SimulationResult:
         state_torque = {name: arrays.pop(f"{name}_torque") for name in names}
         known = {name: arrays.pop(name, None) for name in _ARRAYS}
         meta.setdefault("extras", sorted(arrays))
-        return cls(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)  # type: ignore[arg-type]
+        return cls(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)

@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
         def make_app(self):
             app = super().make_app()
             listen = app.listen
-            app.listen = lambda port, **options: listen(port, address=LOOPBACK, **options)  # type: ignore[method-assign]
+            app.listen = lambda port, **options: listen(port, address=LOOPBACK, **options)
             return app
 
     bridge = LoopbackBridge(host=LOOPBACK)

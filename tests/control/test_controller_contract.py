@@ -1,0 +1,111 @@
+"""The Controller contract: every controller honours it, and the loop needs nothing else."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import load_robot
+
+import pvfc
+from pvfc.control import DCCL, ControlAction, Controller, ReferenceVelocityControl, StaticController
+from pvfc.fields import CircleTrajectory, JointCircleField, TwoTaskField
+from pvfc.simulation import PinocchioPlant, PlantStep, push, simulate
+
+
+def shipped_controllers() -> dict[str, Controller]:
+    robot = load_robot("scara")
+    return {
+        "PVFC": pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1, speed_gain=0.3),
+        "DCCL": DCCL(robot, CircleTrajectory(speed=1.0)),
+        "law (20)": ReferenceVelocityControl(robot, JointCircleField()),
+    }
+
+
+@pytest.mark.parametrize("name", ["PVFC", "DCCL", "law (20)"])
+def test_action_has_the_contracts_shapes(name, rng):
+    controller = shipped_controllers()[name]
+    n, m = controller.robot.nv, len(controller.state_names)
+    assert controller.state_inertia.shape == (m,)
+    q, v = rng.normal(size=n), rng.normal(size=n)
+    action = controller.action(q, v, np.full(m, 1.5), 0.3)
+    assert isinstance(action, ControlAction)
+    assert action.torque.shape == (n,) and action.state_torque.shape == (m,)
+    controller.reset(np.full(m, 1.5))
+    np.testing.assert_array_equal(controller.state, np.full(m, 1.5))
+    tau = controller.step(q, v, 1e-3, 0.3)
+    np.testing.assert_array_equal(tau, action.torque)  # the first sample holds the law's torque
+    np.testing.assert_array_equal(controller.last_state_torque, action.state_torque)
+
+
+def test_baselines_have_no_flywheel():
+    for name in ("DCCL", "law (20)"):
+        controller = shipped_controllers()[name]
+        assert isinstance(controller, StaticController)
+        assert controller.state_names == () and controller.state.shape == (0,)
+        assert controller.ledger is None and controller.state_energy(controller.state) == 0.0
+
+
+def test_pvfc_torque_is_pure_and_the_step_owns_the_flywheel(rng):
+    """torque() leaves no trace: it gives the same τ̄ before and after steps, which move only the flywheel."""
+    controller = shipped_controllers()["PVFC"]
+    q, v = np.array([2.0, 0.3]), np.array([1.0, 2.0])
+    before = controller.torque(q, v, 0.7)
+    controller.reset(0.7)
+    for _ in range(3):
+        controller.step(q, v, 1e-3)
+        controller.settle(q + 1e-3 * v)
+    assert controller.flywheel_velocity != 0.7  # the step moved its own state
+    np.testing.assert_array_equal(controller.torque(q, v, 0.7), before)
+    np.testing.assert_array_equal(controller.law.torque(q, v, 0.7), before)
+    assert controller.flywheel.law is controller.law  # the wrapper calls the law, not its owner
+
+
+class Damper(StaticController):
+    """A user's own law: τ = −D q̇, which can only take energy out."""
+
+    def __init__(self, robot: pvfc.Robot, damping: float):
+        self.robot, self.damping = robot, damping
+
+    def torque(self, q, v, t=0.0):
+        return -self.damping * np.asarray(v)
+
+
+@pytest.mark.parametrize("mode", ["adaptive", "sampled"])
+def test_a_users_controller_runs_in_the_loop(mode):
+    """Through the contract alone: k̄ − k̄(0) = ∫τ_eᵀq̇ + ∫τᵀq̇, the damper's share negative."""
+    robot = load_robot("scara")
+    controller = Damper(robot, damping=2.0)
+    result = simulate(
+        controller, [0.5, 0.0], [1.0, -1.0], 2.0, mode=mode, forces=[push(1.0, [0.5, 0.0])], progress=False
+    )
+    assert result.flywheel_velocity is None and result.state_velocity == {}
+    assert np.all(np.isnan(result.beta))
+    damper_work = result.energy[-1] - result.energy[0] - result.external_work[-1]
+    assert damper_work < 0.0  # the damper took energy out
+    np.testing.assert_allclose(damper_work, result.control_work[-1], rtol=1e-6, atol=1e-9)
+
+
+class CountingPlant(PinocchioPlant):
+    """A user's plant: the Pinocchio plant, counting the steps it is asked for."""
+
+    def step(self, q, v, tau, dt, substeps=1) -> PlantStep:
+        object.__setattr__(self, "calls", getattr(self, "calls", 0) + 1)
+        return super().step(q, v, tau, dt, substeps)
+
+
+def test_the_sampled_loop_steps_the_plant_once_per_period():
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
+    plant = CountingPlant(robot)
+    simulate(controller, [np.pi, 0.0], [1.0, 0.0], 0.5, plant=plant, mode="sampled", progress=False)
+    assert plant.calls == 500  # 0.5 s at 1 kHz, no force window to split a period
+
+
+def test_a_plant_that_only_steps_is_refused_in_adaptive_mode():
+    pytest.importorskip("mujoco")
+    from pvfc.simulation.mujoco_plant import MuJoCoPlant
+
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
+    with pytest.raises(pvfc.InvalidParameterError, match="MuJoCoPlant steps itself"):
+        simulate(controller, [np.pi, 0.0], [1.0, 0.0], 0.5, plant=MuJoCoPlant(robot), progress=False)

@@ -1,0 +1,95 @@
+"""The layers import downhill only, and `import pvfc` stays light."""
+
+from __future__ import annotations
+
+import ast
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: layer → the pvfc layers it may import (errors is below everything)
+ALLOWED = {
+    "errors": set(),
+    "model": {"errors"},
+    "fields": {"errors", "model"},
+    "robots": {"errors", "model"},
+    "control": {"errors", "model", "fields"},
+    "simulation": {"errors", "model", "fields", "control"},
+    "viz": {"errors", "model", "fields", "simulation"},
+    "experiments": {"errors", "model", "fields", "robots", "control", "simulation", "viz"},
+    "cli": {"errors", "experiments"},
+}
+LIBRARY = ("model", "fields", "robots", "control", "simulation")
+
+
+def layer_of(path: Path) -> str:
+    relative = path.relative_to(ROOT)
+    if relative.parts[0] in ("fields", "robots"):
+        return relative.parts[0]
+    if len(relative.parts) == 2:  # pvfc/errors.py, pvfc/cli.py, pvfc/__init__.py
+        return relative.stem if relative.stem != "__init__" else "package"
+    return relative.parts[1]
+
+
+def imported_layers(path: Path) -> set[str]:
+    """The pvfc layers a module imports, at any depth of the file (lazy imports count too)."""
+    package = path.relative_to(ROOT).with_suffix("").parts
+    if package[0] in ("fields", "robots"):
+        package = ("pvfc", *package)
+    layers = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - node.level]
+                target = [*base, *(node.module or "").split(".")] if node.module else list(base)
+                names = [[*target, alias.name] for alias in node.names] if not node.module else [target]
+            else:
+                names = [(node.module or "").split(".")]
+        elif isinstance(node, ast.Import):
+            names = [alias.name.split(".") for alias in node.names]
+        else:
+            continue
+        for name in names:
+            parts = [p for p in name if p]
+            if parts[:1] == ["pvfc"] and len(parts) > 1:
+                layers.add(parts[1])
+    return layers - {"__init__"}
+
+
+MODULES = sorted(
+    [*(ROOT / "pvfc").rglob("*.py"), *(ROOT / "fields").rglob("*.py"), *(ROOT / "robots").rglob("*.py")]
+)
+
+
+@pytest.mark.parametrize("path", MODULES, ids=lambda p: str(p.relative_to(ROOT)))
+def test_each_module_imports_only_the_layers_below_it(path):
+    layer = layer_of(path)
+    if layer == "package":  # pvfc/__init__.py re-exports the public names
+        assert imported_layers(path) <= {"control", "errors", "model", "fields", "robots"}
+        return
+    forbidden = imported_layers(path) - ALLOWED[layer] - {layer}
+    assert not forbidden, f"{path.relative_to(ROOT)} ({layer}) imports {sorted(forbidden)}"
+
+
+def test_no_library_module_imports_experiments_viz_or_cli():
+    offenders = [
+        str(path.relative_to(ROOT))
+        for path in MODULES
+        if layer_of(path) in LIBRARY and imported_layers(path) & {"experiments", "viz", "cli"}
+    ]
+    assert offenders == []
+
+
+def test_import_pvfc_loads_no_matplotlib_meshcat_or_scipy_integrate():
+    probe = (
+        "import sys, pvfc, pvfc.fields, pvfc.robots, pvfc.simulation\n"
+        "heavy = sorted(m for m in sys.modules if m.split('.')[0] in ('matplotlib', 'meshcat') "
+        "or m.startswith('scipy.integrate'))\n"
+        "print(heavy)"
+    )
+    result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
+    assert result.stdout.strip() == "[]"
