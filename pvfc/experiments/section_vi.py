@@ -42,6 +42,7 @@ from .output import ScenarioOutput, comparison_scene, prefixed
 
 __all__ = [
     "SECTION_VI",
+    "ContourRig",
     "SectionVISetting",
     "contour_arrays",
     "contour_metrics",
@@ -187,34 +188,35 @@ def contour_metrics(result: SimulationResult, since: float, until: float = math.
     }
 
 
-def regulated_run(
-    name: str,
-    model: Robot,
-    speed: float,
-    *,
-    plant: str,
-    mode: str,
-    duration: float,
-    setting: SectionVISetting,
-    **options: Any,
-) -> SimulationResult:
-    """One run of PVFC regulated at ``speed`` (its flywheel on ``speed · V̄`` at the start) or of DCCL at ``speed``."""
-    controller: Controller
-    flywheel = 0.0
-    if name == "pvfc":
-        controller = pvfc_controller(model, speed, plant, setting)
-        flywheel = speed * controller.flywheel_velocity_on_field(np.array(START))
-    else:
-        controller = dccl(model, speed, plant, setting)
-    return run(
-        controller,
-        make_plant(model, plant, setting),
-        duration=duration,
-        flywheel_velocity=flywheel,
-        mode=mode,
-        setting=setting,
-        **options,
-    )
+@dataclass(frozen=True)
+class ContourRig:
+    """One Section VI set-up shared by its runs: the model, the plant kind, the mode, the length, the setting."""
+
+    model: Robot
+    plant: str
+    mode: str
+    duration: float
+    setting: SectionVISetting
+
+    def regulated_run(self, name: str, speed: float, **options: Any) -> SimulationResult:
+        """PVFC regulated at ``speed`` (its flywheel on ``speed · V̄`` at the start), or DCCL at ``speed``."""
+        model, plant, setting = self.model, self.plant, self.setting
+        controller: Controller
+        flywheel = 0.0
+        if name == "pvfc":
+            controller = pvfc_controller(model, speed, plant, setting)
+            flywheel = speed * controller.flywheel_velocity_on_field(np.array(START))
+        else:
+            controller = dccl(model, speed, plant, setting)
+        return run(
+            controller,
+            make_plant(model, plant, setting),
+            duration=self.duration,
+            flywheel_velocity=flywheel,
+            mode=self.mode,
+            setting=setting,
+            **options,
+        )
 
 
 def _mean_speed(result: SimulationResult, start: float, end: float) -> float:
@@ -311,6 +313,7 @@ def contour_speed(
     setting = _with_rate(control_rate)
     since = min(setting.settle, 0.5 * duration)  # short runs: the second half
     model = scara()
+    rig = ContourRig(model, plant, mode, duration, setting)
     runs: dict[str, SimulationResult] = {}
     metrics: dict[str, float] = {}
     rows = []
@@ -318,17 +321,8 @@ def contour_speed(
     for speed in speeds:
         for name in ("pvfc", "dccl"):
             label = f"{name}_w{speed:g}"
-            runs[label] = regulated_run(
-                name,
-                model,
-                speed,
-                plant=plant,
-                mode=mode,
-                duration=duration,
-                setting=setting,
-                progress=False,
-                meta={"scenario": "contour-speed", "run": label, "plant": plant},
-            )
+            meta = {"scenario": "contour-speed", "run": label, "plant": plant}
+            runs[label] = rig.regulated_run(name, speed, progress=False, meta=meta)
             bar.update()
             numbers = contour_metrics(runs[label], since)
             metrics.update({f"{label}_{key}": value for key, value in numbers.items()})
@@ -393,20 +387,11 @@ def outage(
     _check_plant(plant)
     setting = _with_rate(control_rate)
     model = scara()
+    rig = ContourRig(model, plant, mode, duration, setting)
     runs: dict[str, SimulationResult] = {}
     for name in ("pvfc", "dccl"):
-        runs[name] = regulated_run(
-            name,
-            model,
-            speed,
-            plant=plant,
-            mode=mode,
-            duration=duration,
-            setting=setting,
-            outages=[cut],
-            progress=progress,
-            meta={"scenario": "outage", "run": name, "plant": plant, "speed": speed},
-        )
+        meta = {"scenario": "outage", "run": name, "plant": plant, "speed": speed}
+        runs[name] = rig.regulated_run(name, speed, outages=[cut], progress=progress, meta=meta)
     metrics: dict[str, float] = {}
     lines = [
         f"outage (Section VI, Figs. 14–15): torques cut on [{cut.start:g}, {cut.end:g}) s, ω_d = {speed:g} rad/s, "
