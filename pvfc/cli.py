@@ -15,9 +15,15 @@ import argparse
 import inspect
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
-from .errors import PVFCError
+from . import __version__
+from .errors import OutputError, PVFCError
+
+if TYPE_CHECKING:
+    from .experiments import ScenarioOutput
 
 DEFAULT_FOLDER = Path("pvfc-out")
 
@@ -29,6 +35,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="pvfc", description="Passive Velocity Field Control (Li & Horowitz 1999)"
     )
+    parser.add_argument("--version", action="version", version=f"pvfc {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
     run = commands.add_parser("run", help="run a scenario")
     run.add_argument(
@@ -99,26 +106,78 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")
     if args.scenario == "custom" and "config" not in options and "urdf" not in options:
         parser.error("custom needs --urdf PATH or --config FILE.toml")
-    started = time.perf_counter()
     try:
-        output = scenario(progress=not args.no_progress, **options)
+        return _run(args, scenario, options)
     except PVFCError as err:
         print(f"pvfc: error: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("pvfc: interrupted", file=sys.stderr)
+        return 130
+
+
+def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], options: dict[str, Any]) -> int:
+    """Run one scenario and write what it made; every failure is a PVFCError with what went wrong."""
+    name = _output_name(args)
+    out = _npz_path(args.out, name)
+    figures = _folder_path(args.plot, DEFAULT_FOLDER / name, "--plot")
+    html = None if args.html is None else _file_path(args.html, ".html", "--html")
+    started = time.perf_counter()
+    output = scenario(progress=not args.no_progress, **options)
     elapsed = time.perf_counter() - started
-    out = args.out or DEFAULT_FOLDER / f"{args.scenario}.npz"
-    output.save(out)
+    output.name = name
+    out = output.save(out)
     print("\n".join(output.summary))
     print(f"  wall time {elapsed:.2f} s ({output.result.t[-1] / elapsed:.1f}× real time)")
     print(f"  arrays: {out}")
     for path in output.save_text(out.parent):
         print(f"  table: {path}")
-    if args.html:
-        print(f"  animation: {output.save_html(args.html)}")
+    if html is not None:
+        print(f"  animation: {output.save_html(html)}")
     if not args.no_plot:
-        for path in output.plot(args.plot or DEFAULT_FOLDER / args.scenario):
+        for path in output.plot(figures):
             print(f"  figure: {path}")
     return 0
+
+
+def _output_name(args: argparse.Namespace) -> str:
+    """The scenario's name for its files; a custom run is named after its URDF or scenario file."""
+    from .experiments.custom import custom_name
+
+    return custom_name(args.config, args.urdf) if args.scenario == "custom" else str(args.scenario)
+
+
+def _npz_path(given: Path | None, name: str) -> Path:
+    """Where the arrays go: a folder gets ``NAME.npz`` inside it, a name without a suffix gets ``.npz``."""
+    if given is None:
+        return DEFAULT_FOLDER / f"{name}.npz"
+    if given.is_dir():
+        return given / f"{name}.npz"
+    return _file_path(given, ".npz", "--out")
+
+
+def _file_path(given: Path, suffix: str, option: str) -> Path:
+    """``given`` as a file to (re)write with ``suffix``: refused when it cannot be one."""
+    if given.exists() and not given.is_file():  # a device such as /dev/full: not a file to replace
+        raise OutputError(f"{option} {str(given)!r} exists and is not a regular file")
+    path = given if given.suffix == suffix else given.with_name(given.name + suffix)
+    if given.suffix not in ("", suffix):
+        raise OutputError(f"{option} {str(given)!r}: expected a {suffix} file name (or a folder)")
+    if path.exists() and not path.is_file():
+        raise OutputError(f"{option} {str(path)!r} exists and is not a regular file")
+    for parent in path.parents:
+        if parent.exists():
+            if not parent.is_dir():
+                raise OutputError(f"{option} {str(path)!r}: {str(parent)!r} is a file, not a folder")
+            break
+    return path
+
+
+def _folder_path(given: Path | None, default: Path, option: str) -> Path:
+    path = default if given is None else given
+    if path.exists() and not path.is_dir():
+        raise OutputError(f"{option} {str(path)!r} exists and is not a folder")
+    return path
 
 
 if __name__ == "__main__":

@@ -18,9 +18,11 @@ __all__ = [
     "InvalidParameterError",
     "MissingDependencyError",
     "NonFiniteError",
+    "OutputError",
     "PVFCError",
     "ResourceNotFoundError",
     "URDFError",
+    "URDFWarning",
     "ViewerError",
 ]
 
@@ -54,8 +56,27 @@ class URDFError(InvalidParameterError):
         super().__init__(f"{source}: {element}: {problem}")
 
 
+class URDFWarning(PVFCError, UserWarning):
+    """A robot description loaded with ``validation="warn"`` although a link or body is physically impossible.
+
+    Issued with :func:`warnings.warn`, never raised by pvfc itself; it derives from
+    :class:`PVFCError` so that ``-W error`` turns it into an error of the one tree. The message
+    names the file, the element and the violated condition, as :class:`URDFError`'s does.
+    """
+
+    def __init__(self, source: str, element: str, problem: str):
+        self.source = source
+        self.element = element
+        self.problem = problem
+        super().__init__(f"{source}: {element}: {problem}")
+
+
 class ResourceNotFoundError(PVFCError, FileNotFoundError):
     """A named file, robot or scenario that does not exist."""
+
+
+class OutputError(PVFCError, OSError):
+    """An output file or folder that cannot be written; the message names the path and why."""
 
 
 class MissingDependencyError(PVFCError, ImportError):

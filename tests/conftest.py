@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -36,3 +41,9 @@ def robot(request) -> pvfc.Robot:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20261213)
+
+
+def pvfc_command(*args: str, cwd=None, timeout: float = 600, **options) -> subprocess.CompletedProcess:
+    """The installed ``pvfc`` console script, run as a user would."""
+    exe = shutil.which("pvfc") or str(Path(sys.executable).with_name("pvfc"))
+    return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd, timeout=timeout, **options)

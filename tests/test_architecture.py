@@ -11,17 +11,29 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: layer → the pvfc layers it may import (errors is below everything)
+#: layer → the pvfc layers it may import (errors, and the argument and file helpers on it, are below everything)
 ALLOWED = {
     "errors": set(),
-    "model": {"errors"},
-    "fields": {"errors", "model"},
-    "robots": {"errors", "model"},
-    "control": {"errors", "model", "fields"},
-    "simulation": {"errors", "model", "fields", "control"},
-    "viz": {"errors", "model", "fields", "simulation"},
-    "experiments": {"errors", "model", "fields", "robots", "control", "simulation", "viz"},
-    "cli": {"errors", "experiments"},
+    "arguments": {"errors"},
+    "files": {"errors"},
+    "model": {"errors", "arguments", "files"},
+    "fields": {"errors", "arguments", "model"},
+    "robots": {"errors", "arguments", "model"},
+    "control": {"errors", "arguments", "model", "fields"},
+    "simulation": {"errors", "arguments", "files", "model", "fields", "control"},
+    "viz": {"errors", "arguments", "files", "model", "fields", "simulation"},
+    "experiments": {
+        "errors",
+        "arguments",
+        "files",
+        "model",
+        "fields",
+        "robots",
+        "control",
+        "simulation",
+        "viz",
+    },
+    "cli": {"errors", "arguments", "files", "experiments"},
 }
 LIBRARY = ("model", "fields", "robots", "control", "simulation")
 
@@ -57,7 +69,7 @@ def imported_layers(path: Path) -> set[str]:
             parts = [p for p in name if p]
             if parts[:1] == ["pvfc"] and len(parts) > 1:
                 layers.add(parts[1])
-    return layers - {"__init__"}
+    return {layer for layer in layers if not layer.startswith("__")}  # pvfc.__version__, pvfc.__init__
 
 
 MODULES = sorted(

@@ -2,23 +2,19 @@
 
 from __future__ import annotations
 
-import shutil
+import os
 import subprocess
-import sys
+import uuid
 from pathlib import Path
 
 import matplotlib.image
 import numpy as np
 import pytest
+from conftest import pvfc_command
 
 import pvfc.robots
 
 KEYS = ["t", "q", "v", "flywheel_velocity", "tau", "tau_e", "energy", "external_work", "beta"]
-
-
-def pvfc_command(*args, cwd=None):
-    exe = shutil.which("pvfc") or str(Path(sys.executable).with_name("pvfc"))
-    return subprocess.run([exe, *args], capture_output=True, text=True, cwd=cwd, timeout=600)
 
 
 def run_scenario(tmp_path: Path, *args: str) -> tuple[subprocess.CompletedProcess, dict, Path]:
@@ -174,22 +170,35 @@ def test_run_section_vi_scenarios_write_their_figures(tmp_path, scenario, figure
 
 def test_run_writes_a_standalone_html_animation_and_leaves_no_server(tmp_path):
     page = tmp_path / "two_task.html"
+    marker = f"PVFC_TEST_RUN={uuid.uuid4().hex}"  # inherited by the run's own meshcat server only
+    environment = {**os.environ, marker.split("=")[0]: marker.split("=")[1]}
     result = pvfc_command(
-        "run", "two-task", "--duration", "2", "--no-plot", "--no-progress", "--html", str(page), cwd=tmp_path
+        "run",
+        "two-task",
+        "--duration",
+        "2",
+        "--no-plot",
+        "--no-progress",
+        "--html",
+        str(page),
+        cwd=tmp_path,
+        env=environment,
     )
     assert result.returncode == 0, result.stderr
     html = page.read_text()
     assert html.lstrip().startswith("<!DOCTYPE html>") and "MeshCat" in html
     assert html.count("data:application/octet-binary;base64,") > 5  # the scene and its animation, inline
-    assert not meshcat_servers_running()
+    assert servers_started_with(marker) == []
 
 
-def meshcat_servers_running() -> list[str]:
-    """PIDs of pvfc's meshcat servers still alive (Linux /proc; none found elsewhere)."""
+def servers_started_with(marker: str) -> list[str]:
+    """PIDs of meshcat servers still alive that carry ``marker`` in their environment: this run's, no one else's."""
     found = []
     for proc in Path("/proc").glob("[0-9]*"):
         try:
-            if b"pvfc.viz.meshcat_server" in (proc / "cmdline").read_bytes():
+            if b"pvfc.viz.meshcat_server" in (proc / "cmdline").read_bytes() and marker.encode() in (
+                proc / "environ"
+            ).read_bytes().split(b"\0"):
                 found.append(proc.name)
         except OSError:
             continue

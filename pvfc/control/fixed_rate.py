@@ -143,9 +143,14 @@ class FixedRateFlywheel:
         """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
         if self._held is None:
             return
+        dq = np.asarray(q, dtype=float) - self._held.q
+        if dq.shape != self._held.q.shape or not math.isfinite(sum(dq.tolist())):
+            # checked before anything is paid: a bad measurement must not corrupt the flywheel
+            raise NonFiniteError(
+                f"measured q = {np.asarray(q).tolist()}; expected {self._held.q.size} finite positions"
+            )
         held, self._held = self._held, None
         _, coupling_robot, regulation, compensation, friction_part, v_predicted, dt = held
-        dq = q - held.q  # held.q is an array: q may be one or a list
         ledger = self._ledger
         ledger.samples += 1
         coupling_work = float(coupling_robot @ dq)
@@ -178,6 +183,8 @@ class FixedRateFlywheel:
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
+        if not (isinstance(dt, int | float) and 0.0 < dt < math.inf):
+            raise InvalidParameterError(f"dt = {dt!r}; expected a sample period > 0 and finite [s]")
         if self._held is not None:
             self.settle(q)
         q = np.asarray(q, dtype=float)  # split_torque checks shapes and values

@@ -33,6 +33,7 @@ from numpy.typing import ArrayLike
 
 from pvfc.fields import VelocityField
 
+from ..arguments import finite_number
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
 from ..model.robot import Robot
 from .friction import FrictionCompensation
@@ -157,14 +158,6 @@ class _Evaluation(NamedTuple):
     field_energy: float  # ½VᵀMV
 
 
-def _finite_number(name: str, value: object) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"{name} = {value!r}; expected a real number")
-    if not math.isfinite(value):
-        raise NonFiniteError(f"{name} = {value}; expected a finite number")
-    return float(value)
-
-
 class PVFCLaw:
     """The passive velocity field control law for a robot and a velocity field (pure; module docstring).
 
@@ -203,10 +196,10 @@ class PVFCLaw:
         gravity_compensation: bool | None = None,
         torque_limit: ArrayLike | str | None = None,
     ):
-        flywheel_inertia = _finite_number("flywheel_inertia", flywheel_inertia)
-        energy = _finite_number("energy", energy)
-        desired_speed = _finite_number("desired_speed", desired_speed)
-        speed_gain = _finite_number("speed_gain", speed_gain)
+        flywheel_inertia = finite_number("flywheel_inertia", flywheel_inertia)
+        energy = finite_number("energy", energy)
+        desired_speed = finite_number("desired_speed", desired_speed)
+        speed_gain = finite_number("speed_gain", speed_gain)
         if not flywheel_inertia > 0.0:
             raise InvalidParameterError(f"flywheel_inertia = {flywheel_inertia}; expected M_F > 0 (eq. 6)")
         if not energy > 0.0:
@@ -229,7 +222,7 @@ class PVFCLaw:
         self.energy = energy
         self.gamma = as_schedule(gamma)
         for value in self.gamma.values:
-            _finite_number("gamma", value)
+            finite_number("gamma", value)
         self.speed_gain = speed_gain
         self.desired_speed = desired_speed
         self.friction = FrictionCompensation.for_robot(robot, friction_compensation, friction_smoothing)
@@ -310,6 +303,11 @@ class PVFCLaw:
         coupling = np.empty(self.robot.nv + 1)
         coupling[:-1] = np.array((k_P, k_w, k_p)) @ MX
         coupling[-1] = k_w * wF + k_P * PF + k_p * pF
+        if not math.isfinite(sum(coupling.tolist())):  # summing a list beats a numpy reduction here
+            raise NonFiniteError(
+                f"the coupling torque is not finite at q = {e.q.tolist()}, v = {e.v.tolist()}, "
+                f"flywheel_velocity = {vF}: the state overflows the law's products (|q̇| or ẋ_F too large)"
+            )
         regulation = None
         if self.speed_gain:
             k_reg = self.speed_gain * (self.desired_speed - k_w)  # δ(ω_d − P̄ᵀq̄̇/2Ē), sign from (46)

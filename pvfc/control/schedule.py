@@ -6,6 +6,7 @@ import bisect
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from ..arguments import finite_number
 from ..errors import InvalidParameterError
 
 __all__ = ["PiecewiseConstant", "as_schedule"]
@@ -24,8 +25,10 @@ class PiecewiseConstant:
     switch_times: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "values", tuple(float(x) for x in self.values))
-        object.__setattr__(self, "switch_times", tuple(float(x) for x in self.switch_times))
+        object.__setattr__(self, "values", tuple(finite_number("schedule value", x) for x in self.values))
+        object.__setattr__(
+            self, "switch_times", tuple(finite_number("switch time", x, unit="s") for x in self.switch_times)
+        )
         if len(self.values) != len(self.switch_times) + 1:
             raise InvalidParameterError(
                 f"PiecewiseConstant needs one more value than switch times; got {len(self.values)} values "
@@ -48,4 +51,4 @@ def as_schedule(value: float | PiecewiseConstant | Sequence[float]) -> Piecewise
     """A float becomes a constant schedule; a schedule is returned as it is."""
     if isinstance(value, PiecewiseConstant):
         return value
-    return PiecewiseConstant.constant(float(value))  # type: ignore[arg-type]
+    return PiecewiseConstant.constant(finite_number("gamma", value))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from pathlib import Path
 from typing import Any
 
@@ -12,13 +11,14 @@ import numpy as np
 from pvfc.fields import JointCircleField, RegulationField, VelocityField
 
 from ..control import PVFC, suggest_energy
-from ..errors import InvalidParameterError, ResourceNotFoundError
+from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from ..model.robot import Robot
 from ..simulation import ForceWindow, Outage, format_energy_report, push, simulate
 from ..viz.plotting import run_figures
 from .output import ScenarioOutput, run_scene
+from .scenario_file import read_scenario_file
 
-__all__ = ["custom"]
+__all__ = ["custom", "custom_name"]
 
 
 def custom(
@@ -30,7 +30,22 @@ def custom(
     around the middle of their range, the other joints held there, with gravity compensation, Ē
     from :func:`~pvfc.suggest_energy` and a small push at t = 2 s.
     """
-    spec = _read_spec(config) if config else {}
+    spec = read_scenario_file(config) if config else {}
+    try:
+        return _run_spec(spec, config, urdf, progress, overrides)
+    except (InvalidParameterError, NonFiniteError, DimensionError) as err:
+        if config is None or type(err) not in (InvalidParameterError, NonFiniteError, DimensionError):
+            raise  # URDF and energy errors name their own source
+        raise type(err)(f"{config}: {err}") from None
+
+
+def _run_spec(
+    spec: dict[str, Any],
+    config: str | Path | None,
+    urdf: str | None,
+    progress: bool,
+    overrides: dict[str, Any],
+) -> ScenarioOutput:
     robot_spec = spec.get("robot", {})
     if urdf:
         robot_spec = {**robot_spec, "urdf": urdf}
@@ -97,27 +112,13 @@ def custom(
         metrics["final_contour_error"] = float(np.abs(result.contour_error[tail]).max())
         summary.append(f"  contour error over the last 20 %: {metrics['final_contour_error']:.3e} rad")
     return ScenarioOutput(
-        name="custom",
+        name=custom_name(config, urdf),
         result=result,
         metrics=metrics,
         summary=summary,
         plot=lambda folder: run_figures(result, folder, title=f"PVFC on {robot.name}"),
         scene=run_scene(robot, result),
     )
-
-
-def _read_spec(config: str | Path) -> dict[str, Any]:
-    path = Path(config)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ResourceNotFoundError(f"scenario file {str(path)!r} does not exist") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise InvalidParameterError(f"scenario file {str(path)!r} cannot be read: {err}") from None
-    try:
-        return tomllib.loads(text)
-    except tomllib.TOMLDecodeError as err:
-        raise InvalidParameterError(f"scenario file {str(path)!r} is not valid TOML: {err}") from None
 
 
 def _robot_from_spec(spec: dict[str, Any], config: str | Path | None) -> Robot:
@@ -136,18 +137,43 @@ def _robot_from_spec(spec: dict[str, Any], config: str | Path | None) -> Robot:
 
 def _middle(robot: Robot) -> np.ndarray:
     finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
-    return np.where(finite, 0.5 * (robot.lower + robot.upper), 0.0)
+    middle = np.zeros(robot.nv)
+    middle[finite] = 0.5 * (robot.lower[finite] + robot.upper[finite])
+    return middle
+
+
+def custom_name(config: str | Path | None, urdf: str | Path | None) -> str:
+    """``custom-STEM``, after the scenario file or the URDF, so two custom runs do not share files."""
+    source = config if config is not None else urdf
+    stem = Path(source).name.split(".")[0] if source is not None else ""
+    return f"custom-{stem}" if stem else "custom"
+
+
+def _joints(spec: dict[str, Any], robot: Robot) -> tuple[int, int]:
+    joints = spec.get("joints", (0, 1))
+    valid = (
+        isinstance(joints, list | tuple)
+        and len(joints) == 2
+        and all(isinstance(j, int) and not isinstance(j, bool) and 0 <= j < robot.nv for j in joints)
+        and joints[0] != joints[1]
+    )
+    if not valid:
+        raise InvalidParameterError(
+            f"[field] joints = {joints!r}; expected two different coordinates of 0..{robot.nv - 1} "
+            f"('{robot.name}' has {robot.nv})"
+        )
+    return int(joints[0]), int(joints[1])
 
 
 def _field_from_spec(spec: dict[str, Any], robot: Robot, middle: np.ndarray) -> VelocityField:
     kind = spec.get("kind", "circle")
     if kind == "circle":
-        joints = tuple(spec.get("joints", (0, 1)))
+        joints = _joints(spec, robot)
         others = [k for k in range(robot.nv) if k not in joints]
         return JointCircleField(
             dimension=robot.nv,
             joints=joints,
-            centre=spec.get("centre", middle[list(joints)]),
+            centre=spec.get("center", spec.get("centre", middle[list(joints)])),
             radius=spec.get("radius", 0.5),
             speed=spec.get("speed", 1.0),
             normal_gain=spec.get("normal_gain", 1.0),

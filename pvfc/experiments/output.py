@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ..errors import InvalidParameterError
+from ..files import atomic_path
 from ..model.robot import Robot
 from ..simulation import SimulationResult
 
@@ -64,12 +65,11 @@ class ScenarioOutput:
 
     def save_text(self, folder: str | Path) -> list[Path]:
         """Write the text files (tables) into ``folder`` as ``{scenario}_{name}``."""
-        folder = Path(folder)
-        folder.mkdir(parents=True, exist_ok=True)
         paths = []
         for name, content in self.text.items():
-            path = folder / f"{self.name}_{name}"
-            path.write_text(content + "\n")
+            path = Path(folder) / f"{self.name}_{name}"
+            with atomic_path(path) as temporary:
+                temporary.write_text(content + "\n", encoding="utf-8")
             paths.append(path)
         return paths
 

@@ -30,8 +30,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 from tqdm import tqdm
 
+from ..arguments import finite_number, positive_integer
 from ..control.controller import Controller
-from ..errors import DimensionError, IntegrationError, InvalidParameterError
+from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
 from .disturbances import ForceWindow, Outage
 from .energy_report import energy_report
 from .plant import ContinuousPlant, PinocchioPlant, Plant
@@ -103,11 +104,22 @@ def simulate(
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
     m = len(controller.state_names)
-    state0 = np.broadcast_to(np.asarray(flywheel_velocity, dtype=float), (m,)).copy()
-    if not duration > 0:
-        raise InvalidParameterError(f"duration = {duration} s; expected > 0")
+    state0 = _initial_state(flywheel_velocity, m)
+    duration = finite_number("duration", duration, positive=True, unit="s")
+    output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     if mode not in MODES:
         raise InvalidParameterError(f"mode = {mode!r}; expected one of {MODES}")
+    if mode == "sampled":
+        control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
+        plant_substeps = positive_integer("plant_substeps", plant_substeps)
+        if duration * control_rate < 1.0:
+            raise InvalidParameterError(
+                f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
+                f"{1.0 / control_rate:g} s; expected at least one sample"
+            )
+    else:
+        rtol = finite_number("rtol", rtol, positive=True)
+        atol = finite_number("atol", atol, positive=True)
     if mode == "adaptive" and not isinstance(plant, ContinuousPlant):
         raise InvalidParameterError(
             f"{type(plant).__name__} steps itself at a fixed rate: use mode='sampled'"
@@ -157,6 +169,19 @@ def simulate(
             potential_change=plant.potential_energy(result.q[-1]) - plant.potential_energy(result.q[0]),
         )
     return result
+
+
+def _initial_state(velocity: float | ArrayLike, size: int) -> np.ndarray:
+    """The controller state's initial velocity, one per state coordinate (a number is broadcast)."""
+    try:
+        state = np.broadcast_to(np.asarray(velocity, dtype=float), (size,)).copy()
+    except (TypeError, ValueError):
+        raise InvalidParameterError(
+            f"flywheel_velocity = {velocity!r}; expected a number or {size} (one per controller state)"
+        ) from None
+    if not np.all(np.isfinite(state)):
+        raise NonFiniteError(f"flywheel_velocity = {velocity!r}; expected finite values [rad/s]")
+    return state
 
 
 def _clamp(t: float, start: float, end: float) -> float:

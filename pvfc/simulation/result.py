@@ -9,6 +9,8 @@ from typing import Any
 
 import numpy as np
 
+from ..files import atomic_path
+
 __all__ = ["UNITS", "SimulationResult"]
 
 #: Units of the recorded arrays (a controller state named ``flywheel`` gives ``flywheel_velocity``
@@ -107,10 +109,12 @@ class SimulationResult:
     def save(self, path: str | Path, extras: dict[str, np.ndarray] | None = None) -> Path:
         """Write the arrays to ``path`` (.npz) under their names, with ``meta`` and ``units`` as JSON.
 
-        ``extras`` adds further named arrays (e.g. a comparison run's, prefixed by its label).
+        ``extras`` adds further named arrays (e.g. a comparison run's, prefixed by its label). As
+        numpy does, ``.npz`` is appended to a name without it; the path written is returned.
         """
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
         meta = {**self.meta, "state_names": list(self.state_velocity)}
         payload: dict[str, Any] = {
             **self.arrays(),
@@ -118,7 +122,8 @@ class SimulationResult:
             "meta": json.dumps(meta),
             "units": json.dumps(UNITS),
         }
-        np.savez(path, **payload)
+        with atomic_path(path) as temporary:  # a killed save leaves the old file, not half a zip
+            np.savez(temporary, **payload)
         return path
 
     @classmethod

@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from ..files import atomic_path
+
 __all__ = ["run_figures", "save_figure", "subplots", "wrapped_angles"]
 
 TWO_PI = 2.0 * math.pi
@@ -23,10 +25,10 @@ def subplots(*args, **kwargs):
 
 
 def save_figure(fig, folder: Path, name: str) -> Path:
-    """Write a figure as PNG into folder (created if missing)."""
-    folder.mkdir(parents=True, exist_ok=True)
-    path = folder / name
-    fig.savefig(path, dpi=110, bbox_inches="tight")
+    """Write a figure as PNG into folder (created if missing), atomically."""
+    path = Path(folder) / name
+    with atomic_path(path) as temporary:
+        fig.savefig(temporary, dpi=110, bbox_inches="tight", format="png")
     return path
 
 

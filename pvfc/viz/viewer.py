@@ -38,6 +38,7 @@ from meshcat.animation import Animation
 from meshcat.visualizer import ViewerWindow
 
 from ..errors import ViewerError
+from ..files import atomic_path
 from ..model.robot import Robot
 
 __all__ = ["RobotView", "Viewer", "animate_run", "compare_runs"]
@@ -225,11 +226,11 @@ class Viewer:
         return self.visualizer.static_html()
 
     def save_html(self, path: str | Path) -> Path:
-        """Write :meth:`static_html` to ``path``."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.static_html(), encoding="utf-8")
-        return path
+        """Write :meth:`static_html` to ``path`` (atomically: a killed write leaves the old page)."""
+        page = self.static_html()
+        with atomic_path(path) as temporary:
+            temporary.write_text(page, encoding="utf-8")
+        return Path(path)
 
     def jupyter_cell(self, height: int = 500):
         """The live scene in a notebook cell (an iframe on the loopback server)."""

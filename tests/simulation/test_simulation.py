@@ -226,3 +226,27 @@ def test_bad_force_windows_are_refused_with_what_is_wrong(window, message):
     controller = pvfc.PVFC(robot, JointCircleField(), energy=5.0)
     with pytest.raises(ValueError, match=message):
         simulate(controller, [1.0, 0.0], [0.0, 0.0], 1.0, forces=[window()], progress=False)
+
+
+@pytest.mark.parametrize("delta", [0.5, 2.0])
+def test_speed_regulation_converges_at_the_rate_eq_46_predicts(delta):
+    """On the field (q̄̇ = βV̄), τ̄_reg = δP̄(ω_d − β) gives β̇ = δ(ω_d − β): β(t) = ω_d − (ω_d − β₀)e^{−δt}.
+
+    The coupling keeps q̄̇ on βV̄ (its feedback term vanishes there and the inverse-dynamics term
+    is β w̄), so the regulation alone moves β, at exactly the rate δ.
+    """
+    robot = load_robot("scara")
+    field = JointCircleField(normal_gain=3.0)
+    omega, beta0 = 1.5, 0.5
+    controller = pvfc.PVFC(robot, field, energy=5.0, gamma=1.0, speed_gain=delta, desired_speed=omega)
+    q0 = np.array([1.0, 0.0])
+    result = simulate(
+        controller,
+        q0,
+        beta0 * field.value(q0),
+        4.0,
+        flywheel_velocity=beta0 * controller.flywheel_velocity_on_field(q0),
+        progress=False,
+    )
+    predicted = omega - (omega - beta0) * np.exp(-delta * result.t)
+    np.testing.assert_allclose(result.beta, predicted, atol=1e-7)
