@@ -72,7 +72,24 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--urdf", help="custom: a URDF file to drive")
     run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     commands.add_parser("list", help="list the scenarios")
+    sweep = commands.add_parser("sweep", help="run a scenario over a grid of settings, on Dask")
+    sweep.add_argument(
+        "config", type=Path, help="the sweep file (TOML): scenario, [settings], [grid], [random]"
+    )
+    sweep.add_argument(
+        "--out", type=Path, help="results table, .parquet or .csv (default pvfc-out/CONFIG.parquet)"
+    )
+    sweep.add_argument(
+        "--workers", type=int, help="worker processes of the local Dask cluster (0: run here, serially)"
+    )
+    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    sweep.add_argument("--plot", type=Path, help="folder for the figure of the chosen metric")
+    sweep.add_argument("--metric", help="the metric to plot (default: the file's [plot] metric)")
+    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
     args = parser.parse_args(argv)
+
+    if args.command == "sweep":
+        return _guarded(lambda: _sweep(args))
 
     if args.command == "list":
         for name, fn in sorted(SCENARIOS.items()):
@@ -106,14 +123,41 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")
     if args.scenario == "custom" and "config" not in options and "urdf" not in options:
         parser.error("custom needs --urdf PATH or --config FILE.toml")
+    return _guarded(lambda: _run(args, scenario, options))
+
+
+def _guarded(command: Callable[[], int]) -> int:
+    """Run a command: a PVFCError is one line and exit 2, Ctrl-C is one line and exit 130."""
     try:
-        return _run(args, scenario, options)
+        return command()
     except PVFCError as err:
         print(f"pvfc: error: {err}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("pvfc: interrupted", file=sys.stderr)
         return 130
+
+
+def _sweep(args: argparse.Namespace) -> int:
+    from .sweep import read_sweep_config, run
+    from .sweep.plots import sweep_figure
+
+    config = read_sweep_config(args.config)
+    out = args.out or DEFAULT_FOLDER / f"{args.config.stem}.parquet"
+    started = time.perf_counter()
+    table = run(
+        config, out=out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress
+    )
+    failed = table[table["status"] != "ok"] if len(table) else table
+    print(
+        f"sweep {config.scenario}: {len(table)} cases ({len(failed)} failed) in {time.perf_counter() - started:.1f} s"
+    )
+    for _, row in failed.iterrows():
+        print(f"  failed {row['key']}: {row['error']}")
+    print(f"  results: {out}")
+    if args.plot is not None:
+        print(f"  figure: {sweep_figure(table, config, args.plot, args.metric)}")
+    return 0
 
 
 def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], options: dict[str, Any]) -> int:

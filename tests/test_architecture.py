@@ -33,7 +33,8 @@ ALLOWED = {
         "simulation",
         "viz",
     },
-    "cli": {"errors", "arguments", "files", "experiments"},
+    "sweep": {"errors", "arguments", "files", "experiments", "viz"},
+    "cli": {"errors", "arguments", "files", "experiments", "sweep"},
 }
 LIBRARY = ("model", "fields", "robots", "control", "simulation")
 

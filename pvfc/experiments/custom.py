@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -16,13 +17,18 @@ from ..model.robot import Robot
 from ..simulation import ForceWindow, Outage, format_energy_report, push, simulate
 from ..viz.plotting import run_figures
 from .output import ScenarioOutput, run_scene
-from .scenario_file import read_scenario_file
+from .scenario_file import check_scenario, read_scenario_file
 
 __all__ = ["custom", "custom_name"]
 
 
 def custom(
-    config: str | Path | None = None, *, urdf: str | None = None, progress: bool = True, **overrides: Any
+    config: str | Path | None = None,
+    *,
+    urdf: str | None = None,
+    settings: Mapping[str, Any] | None = None,
+    progress: bool = True,
+    **overrides: Any,
 ) -> ScenarioOutput:
     """PVFC on any robot, from a TOML scenario file (its keys: the README's "A scenario file") or just a URDF.
 
@@ -31,6 +37,10 @@ def custom(
     from :func:`~pvfc.suggest_energy` and a small push at t = 2 s.
     """
     spec = read_scenario_file(config) if config else {}
+    for name, value in (settings or {}).items():  # "table.key" = value, as a sweep sets them
+        table, _, key = name.partition(".")
+        spec.setdefault(table, {})[key] = value
+    check_scenario(spec, str(config) if config else "settings")
     try:
         return _run_spec(spec, config, urdf, progress, overrides)
     except (InvalidParameterError, NonFiniteError, DimensionError) as err:

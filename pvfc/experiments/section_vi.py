@@ -95,8 +95,8 @@ SECTION_VI = SectionVISetting()
 START = (1.0, 0.0)  # on the contour, at rest
 
 
-def _contour() -> JointCircleField:
-    return JointCircleField(normal_gain=SECTION_VI.normal_gain)
+def _contour(setting: SectionVISetting = SECTION_VI) -> JointCircleField:
+    return JointCircleField(normal_gain=setting.normal_gain)
 
 
 def make_plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
@@ -118,7 +118,7 @@ def pvfc_controller(
     compensate = plant_kind == "arm"
     return PVFC(
         model,
-        _contour(),
+        _contour(setting),
         energy=setting.energy,
         flywheel_inertia=setting.flywheel_inertia,
         gamma=setting.gamma,
@@ -142,7 +142,7 @@ def dccl(model: Robot, speed: float, plant_kind: str = "arm", setting: SectionVI
         nonlinear_gain=setting.nonlinear_gain,
         friction_compensation=setting.compensation if compensate else None,
         friction_smoothing=setting.friction_smoothing,
-        contour=_contour(),
+        contour=_contour(setting),
     )
 
 
@@ -233,22 +233,24 @@ PUSH_FLYWHEEL_VELOCITY = 2.0  # [rad/s]
 
 def contour_push(
     *,
-    duration: float = SECTION_VI.duration,
+    duration: float | None = None,
     plant: str = "arm",
     mode: str = "sampled",
     control_rate: float | None = None,
+    setting: SectionVISetting = SECTION_VI,
     progress: bool = True,
 ) -> ScenarioOutput:
     """Section VI, Figs. 9–10: PVFC without speed regulation, pushed twice by hand; ω steps up."""
     from pvfc.robots import scara
 
+    setting = _with_rate(setting, control_rate)
+    duration = setting.duration if duration is None else duration
     last = PUSHES[-1][0] + PUSH_LENGTH + 1.0
     if duration < last:
         raise InvalidParameterError(
             f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s"
         )
     _check_plant(plant)
-    setting = _with_rate(control_rate)
     model = scara()
     controller = pvfc_controller(model, None, plant, setting)
     pushes = [MotionPush(t, t + PUSH_LENGTH, magnitude=a, robot=model) for t, a in PUSHES]
@@ -299,18 +301,20 @@ SPEEDS = (1.0, 2.0, 3.0)
 
 def contour_speed(
     *,
-    speeds=SPEEDS,
-    duration: float = SECTION_VI.duration,
+    speeds: tuple[float, ...] = SPEEDS,
+    duration: float | None = None,
     plant: str = "arm",
     mode: str = "sampled",
     control_rate: float | None = None,
+    setting: SectionVISetting = SECTION_VI,
     progress: bool = True,
 ) -> ScenarioOutput:
     """Section VI, Figs. 11–13: PVFC with speed regulation vs DCCL at ω_d = 1, 2, 3 rad/s."""
     from pvfc.robots import scara
 
     _check_plant(plant)
-    setting = _with_rate(control_rate)
+    setting = _with_rate(setting, control_rate)
+    duration = setting.duration if duration is None else duration
     since = min(setting.settle, 0.5 * duration)  # short runs: the second half
     model = scara()
     rig = ContourRig(model, plant, mode, duration, setting)
@@ -348,7 +352,7 @@ def contour_speed(
         scene=comparison_scene(
             model,
             {"PVFC": runs[f"pvfc_w{speeds[0]:g}"], "DCCL": runs[f"dccl_w{speeds[0]:g}"]},
-            contour=_contour(),
+            contour=_contour(setting),
         ),
     )
 
@@ -369,15 +373,18 @@ OUTAGE_START, OUTAGE_LENGTH = 6.0, 1.0  # [s]
 def outage(
     *,
     speed: float = 1.0,
-    duration: float = SECTION_VI.duration,
+    duration: float | None = None,
     plant: str = "arm",
     mode: str = "sampled",
     control_rate: float | None = None,
+    setting: SectionVISetting = SECTION_VI,
     progress: bool = True,
 ) -> ScenarioOutput:
     """Section VI, Figs. 14–15: torques cut for 1 s mid-run; DCCL catches up, PVFC returns naturally."""
     from pvfc.robots import scara
 
+    setting = _with_rate(setting, control_rate)
+    duration = setting.duration if duration is None else duration
     cut = Outage(OUTAGE_START, OUTAGE_START + OUTAGE_LENGTH)
     if duration < cut.end + OUTAGE_LENGTH:
         raise InvalidParameterError(
@@ -385,7 +392,6 @@ def outage(
             f"after it need at least {cut.end + OUTAGE_LENGTH:g} s"
         )
     _check_plant(plant)
-    setting = _with_rate(control_rate)
     model = scara()
     rig = ContourRig(model, plant, mode, duration, setting)
     runs: dict[str, SimulationResult] = {}
@@ -423,7 +429,9 @@ def outage(
         extras=prefixed("dccl", runs["dccl"]),
         plot=lambda folder: section_vi_figures.outage_figures(runs, cut, folder),
         text={"table.txt": "\n".join(lines)},
-        scene=comparison_scene(model, {"PVFC": runs["pvfc"], "DCCL": runs["dccl"]}, contour=_contour()),
+        scene=comparison_scene(
+            model, {"PVFC": runs["pvfc"], "DCCL": runs["dccl"]}, contour=_contour(setting)
+        ),
     )
 
 
@@ -455,8 +463,8 @@ def _check_plant(kind: str) -> None:
         raise InvalidParameterError(f"Section VI plant {kind!r}; expected 'arm' or 'exact'")
 
 
-def _with_rate(control_rate: float | None) -> SectionVISetting:
-    return SECTION_VI if control_rate is None else replace(SECTION_VI, control_rate=float(control_rate))
+def _with_rate(setting: SectionVISetting, control_rate: float | None) -> SectionVISetting:
+    return setting if control_rate is None else replace(setting, control_rate=float(control_rate))
 
 
 def _as_dict(setting: SectionVISetting) -> dict:

@@ -41,19 +41,23 @@ TWO_TASK = TwoTaskSetting()
 
 def two_task(
     *,
-    duration: float = TWO_TASK.duration,
+    duration: float | None = None,
     mode: str = "adaptive",
     control_rate: float = 1000.0,
-    energy: float = TWO_TASK.energy,
+    energy: float | None = None,
     flywheel_update: str = "energy-consistent",
     plant: str = "pinocchio",
+    setting: TwoTaskSetting = TWO_TASK,
     progress: bool = True,
 ) -> ScenarioOutput:
     """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8).
 
-    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.fixed_rate`);
-    ``plant="mujoco"`` steps the same URDF in MuJoCo instead (sampled mode only).
+    ``flywheel_update`` picks the sampled mode's flywheel update (:mod:`pvfc.control.fixed_rate`);
+    ``plant="mujoco"`` steps the same URDF in MuJoCo instead (sampled mode only). ``duration`` and
+    ``energy`` override the ``setting``'s.
     """
+    duration = setting.duration if duration is None else duration
+    energy = setting.energy if energy is None else energy
     from pvfc.robots import scara
 
     robot = scara()
@@ -62,19 +66,19 @@ def two_task(
         robot,
         field_,
         energy=energy,
-        gamma=TWO_TASK.gamma,
-        flywheel_inertia=TWO_TASK.flywheel_inertia,
+        gamma=setting.gamma,
+        flywheel_inertia=setting.flywheel_inertia,
         flywheel_update=flywheel_update,
     )
-    force = TWO_TASK.force
+    force = setting.force
     if plant not in ("pinocchio", "mujoco"):
         raise InvalidParameterError(f"two-task: plant {plant!r}; expected 'pinocchio' or 'mujoco'")
     if plant == "mujoco" and mode != "sampled":
         raise InvalidParameterError("two-task: the MuJoCo plant runs in sampled mode (--mode sampled)")
     result = simulate(
         controller,
-        TWO_TASK.q0,
-        TWO_TASK.v0,
+        setting.q0,
+        setting.v0,
         duration,
         forces=[force],
         plant=_plant(robot, plant),
@@ -85,11 +89,12 @@ def two_task(
             "scenario": "two-task",
             "plant": plant,
             "energy": energy,
-            "gamma": [0.1, -0.1],
-            "gamma_switch": 20.0,
+            "gamma": list(setting.gamma.values),
+            "gamma_switch": list(setting.gamma.switch_times),
         },
     )
-    metrics = two_task_metrics(result, field_, force.start, force.end, 20.0)
+    switch = setting.gamma.switch_times[0] if setting.gamma.switch_times else float(duration)
+    metrics = two_task_metrics(result, field_, force.start, force.end, switch)
     summary = [
         f"two-task (Section V), {mode} mode, {plant} plant, {duration:g} s, Ē = {energy:g} J",
         f"  link 1 before the force (t = 8 s):  q1 = {metrics['link1_before_force_over_pi']:.4f} π  (Task 1: 1.5 π)",

@@ -1,0 +1,248 @@
+"""Every ``pvfc run`` scenario as a function of named settings, for sweeps.
+
+A setting has a dotted name (``plant.inertia_scale``, ``controller.gamma``, ``desired_speed``,
+``initial.q``…) and a default; :data:`SWEEPABLE` gives, per scenario, the names it knows and a
+runner that takes a complete ``{name: value}`` mapping and returns the scenario's metrics (the
+numbers ``pvfc run`` prints for it). Per-joint settings (``plant.coulomb``,
+``plant.inertia_scale``) accept one number for every joint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ..control import PiecewiseConstant
+from ..errors import InvalidParameterError
+from .scenario_file import ARRAY_TABLES, TABLES, nearest
+
+__all__ = ["SWEEPABLE", "Sweepable", "sweepable"]
+
+
+@dataclass(frozen=True)
+class Sweepable:
+    """A scenario's settings (name → default) and how to run it at a complete set of them."""
+
+    defaults: Mapping[str, Any]
+    run: Callable[[Mapping[str, Any]], dict[str, float]]
+
+    def complete(self, settings: Mapping[str, Any], scenario: str) -> dict[str, Any]:
+        """The defaults overridden by ``settings``; an unknown name is refused with the nearest valid one."""
+        for name in settings:
+            if name not in self.defaults:
+                raise InvalidParameterError(
+                    f"scenario {scenario!r} has no setting {name!r}{nearest(name, self.defaults)}"
+                )
+        return {**self.defaults, **settings}
+
+
+# ---------------------------------------------------------------------------- Section VI
+#: dotted name → field of :class:`~pvfc.experiments.section_vi.SectionVISetting`
+_SECTION_VI_FIELDS = {
+    "controller.energy": "energy",
+    "controller.flywheel_inertia": "flywheel_inertia",
+    "controller.gamma": "gamma",
+    "controller.speed_gain": "speed_gain",
+    "controller.compensation_fraction": "compensation_fraction",
+    "field.normal_gain": "normal_gain",
+    "plant.coulomb": "coulomb",
+    "plant.viscous": "viscous",
+    "plant.friction_smoothing": "friction_smoothing",
+    "plant.inertia_scale": "inertia_scale",
+    "simulation.control_rate": "control_rate",
+    "simulation.duration": "duration",
+    "simulation.settle": "settle",
+    "dccl.position_gain": "position_gain",
+    "dccl.velocity_gain": "velocity_gain",
+    "dccl.sliding_gain": "sliding_gain",
+    "dccl.nonlinear_gain": "nonlinear_gain",
+}
+_PER_JOINT = ("coulomb", "viscous", "inertia_scale")
+
+
+def _section_vi_defaults(desired_speed: float | None) -> dict[str, Any]:
+    from .section_vi import SECTION_VI
+
+    defaults: dict[str, Any] = {name: getattr(SECTION_VI, key) for name, key in _SECTION_VI_FIELDS.items()}
+    defaults.update({"plant.kind": "arm", "simulation.mode": "sampled"})
+    if desired_speed is not None:
+        defaults["desired_speed"] = desired_speed
+    return defaults
+
+
+def _section_vi_setting(settings: Mapping[str, Any]) -> Any:
+    from .section_vi import SECTION_VI
+
+    fields: dict[str, Any] = {}
+    for name, key in _SECTION_VI_FIELDS.items():
+        value = settings[name]
+        if key in _PER_JOINT:
+            value = tuple(value) if isinstance(value, list | tuple) else (value, value)
+        fields[key] = value
+    return replace(SECTION_VI, **fields)
+
+
+def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
+    from .section_vi import contour_speed
+
+    speed = float(settings["desired_speed"])
+    output = contour_speed(
+        speeds=(speed,),
+        plant=settings["plant.kind"],
+        mode=settings["simulation.mode"],
+        setting=_section_vi_setting(settings),
+        progress=False,
+    )
+    metrics: dict[str, float] = {}
+    for controller in ("pvfc", "dccl"):  # pvfc_w2_rms_contour_error → pvfc_rms_contour_error
+        prefix = f"{controller}_w{speed:g}_"
+        for key, value in output.metrics.items():
+            if key.startswith(prefix):
+                metrics[f"{controller}_{key[len(prefix) :]}"] = value
+        metrics[f"{controller}_speed_shortfall"] = speed - metrics[f"{controller}_mean_speed"]
+    return metrics
+
+
+def _outage(settings: Mapping[str, Any]) -> dict[str, float]:
+    from .section_vi import outage
+
+    output = outage(
+        speed=float(settings["desired_speed"]),
+        plant=settings["plant.kind"],
+        mode=settings["simulation.mode"],
+        setting=_section_vi_setting(settings),
+        progress=False,
+    )
+    return dict(output.metrics)
+
+
+def _contour_push(settings: Mapping[str, Any]) -> dict[str, float]:
+    from .section_vi import contour_push
+
+    output = contour_push(
+        plant=settings["plant.kind"],
+        mode=settings["simulation.mode"],
+        setting=_section_vi_setting(settings),
+        progress=False,
+    )
+    return dict(output.metrics)
+
+
+# ---------------------------------------------------------------------------- Section V
+def _two_task_defaults() -> dict[str, Any]:
+    from .two_task import TWO_TASK
+
+    return {
+        "initial.q": list(TWO_TASK.q0),
+        "initial.v": list(TWO_TASK.v0),
+        "controller.energy": TWO_TASK.energy,
+        "controller.gamma": TWO_TASK.gamma.values[0],  # γ before the switch; −γ after it
+        "controller.flywheel_inertia": TWO_TASK.flywheel_inertia,
+        "controller.flywheel_update": "energy-consistent",
+        "simulation.duration": TWO_TASK.duration,
+        "simulation.mode": "adaptive",
+        "simulation.control_rate": 1000.0,
+        "plant.kind": "pinocchio",
+    }
+
+
+def _two_task(settings: Mapping[str, Any]) -> dict[str, float]:
+    from .two_task import TWO_TASK, two_task
+
+    gamma = float(settings["controller.gamma"])
+    setting = replace(
+        TWO_TASK,
+        q0=tuple(settings["initial.q"]),
+        v0=tuple(settings["initial.v"]),
+        energy=float(settings["controller.energy"]),
+        flywheel_inertia=float(settings["controller.flywheel_inertia"]),
+        gamma=PiecewiseConstant(values=(gamma, -gamma), switch_times=TWO_TASK.gamma.switch_times),
+        duration=float(settings["simulation.duration"]),
+    )
+    output = two_task(
+        mode=settings["simulation.mode"],
+        control_rate=float(settings["simulation.control_rate"]),
+        flywheel_update=settings["controller.flywheel_update"],
+        plant=settings["plant.kind"],
+        setting=setting,
+        progress=False,
+    )
+    return dict(output.metrics)
+
+
+# ---------------------------------------------------------------------------- task space
+_TASK_DEFAULTS = {
+    "desired_speed": 2.0,
+    "controller.energy": None,  # None: suggest_energy over the working region
+    "simulation.duration": 10.0,
+    "simulation.mode": "adaptive",
+    "simulation.control_rate": 1000.0,
+}
+
+
+def _task_circle(arm: str) -> Callable[[Mapping[str, Any]], dict[str, float]]:
+    def run(settings: Mapping[str, Any]) -> dict[str, float]:
+        from .task_circle import task_circle
+
+        output = task_circle(
+            arm,
+            desired_speed=float(settings["desired_speed"]),
+            duration=float(settings["simulation.duration"]),
+            mode=settings["simulation.mode"],
+            control_rate=float(settings["simulation.control_rate"]),
+            energy=settings["controller.energy"],
+            progress=False,
+        )
+        return dict(output.metrics)
+
+    return run
+
+
+# ---------------------------------------------------------------------------- custom
+def _custom(config: str | Path) -> Sweepable:
+    """A custom scenario file: any ``table.key`` of the file's tables, defaults from the file."""
+    from .scenario_file import read_scenario_file
+
+    spec = read_scenario_file(config)
+    defaults = {
+        f"{table}.{key}": spec.get(table, {}).get(key)
+        for table, keys in TABLES.items()
+        if table not in ARRAY_TABLES
+        for key in keys
+    }
+
+    def run(settings: Mapping[str, Any]) -> dict[str, float]:
+        from .custom import custom
+
+        given = {name: value for name, value in settings.items() if value is not None}
+        return dict(custom(config, settings=given, progress=False).metrics)
+
+    return Sweepable(defaults, run)
+
+
+#: scenario name → its settings and runner (``custom`` needs its file: :func:`sweepable`)
+SWEEPABLE: dict[str, Sweepable] = {
+    "two-task": Sweepable(_two_task_defaults(), _two_task),
+    "contour-push": Sweepable(_section_vi_defaults(None), _contour_push),
+    "contour-speed": Sweepable(_section_vi_defaults(2.0), _contour_speed),
+    "outage": Sweepable(_section_vi_defaults(1.0), _outage),
+    "panda-circle": Sweepable(_TASK_DEFAULTS, _task_circle("panda")),
+    "ur5-circle": Sweepable(_TASK_DEFAULTS, _task_circle("ur5")),
+}
+
+
+def sweepable(scenario: str, config: str | Path | None = None) -> Sweepable:
+    """The scenario's settings and runner; ``custom`` needs ``config``, its TOML scenario file."""
+    if scenario == "custom":
+        if config is None:
+            raise InvalidParameterError(
+                "a sweep of the custom scenario needs its scenario file: config = PATH"
+            )
+        return _custom(config)
+    if scenario not in SWEEPABLE:
+        raise InvalidParameterError(
+            f"unknown scenario {scenario!r}{nearest(scenario, [*SWEEPABLE, 'custom'])}"
+        )
+    return SWEEPABLE[scenario]
