@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.interpolate import CubicSpline
 
 from pvfc.errors import InvalidParameterError
 
@@ -168,6 +167,8 @@ class ClosedCurveContour(CartesianContour):
         closed = np.vstack([points, points[:1]])
         chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))]
         self.length_parameter = chord[-1]
+        from scipy.interpolate import CubicSpline  # here: scipy.interpolate costs `import pvfc` 0.3 s
+
         self.spline = CubicSpline(chord / chord[-1], closed, bc_type="periodic")
         self._d1, self._d2 = self.spline.derivative(1), self.spline.derivative(2)
         self._grid = np.linspace(0.0, 1.0, samples, endpoint=False)

@@ -26,6 +26,7 @@ from .errors import (
     NonFiniteError,
     PVFCError,
     URDFError,
+    URDFWarning,
 )
 from .model import Robot
 
@@ -46,6 +47,7 @@ __all__ = [
     "Robot",
     "TorqueTerms",
     "URDFError",
+    "URDFWarning",
     "field_energy",
     "suggest_energy",
 ]

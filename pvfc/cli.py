@@ -70,7 +70,9 @@ def main(argv: list[str] | None = None) -> int:
     )
     run.add_argument("--config", type=Path, help="custom: a TOML scenario file")
     run.add_argument("--urdf", help="custom: a URDF file to drive")
-    run.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    run.add_argument(
+        "--no-progress", action="store_true", help="hide the progress bar (shown only on a terminal anyway)"
+    )
     commands.add_parser("list", help="list the scenarios")
     sweep = commands.add_parser("sweep", help="run a scenario over a grid of settings, on Dask")
     sweep.add_argument(
@@ -85,7 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     sweep.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     sweep.add_argument("--plot", type=Path, help="folder for the figure of the chosen metric")
     sweep.add_argument("--metric", help="the metric to plot (default: the file's [plot] metric)")
-    sweep.add_argument("--no-progress", action="store_true", help="hide the progress bar")
+    sweep.add_argument(
+        "--no-progress", action="store_true", help="hide the progress bar (shown only on a terminal anyway)"
+    )
     args = parser.parse_args(argv)
 
     if args.command == "sweep":
@@ -167,7 +171,7 @@ def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], opti
     figures = _folder_path(args.plot, DEFAULT_FOLDER / name, "--plot")
     html = None if args.html is None else _file_path(args.html, ".html", "--html")
     started = time.perf_counter()
-    output = scenario(progress=not args.no_progress, **options)
+    output = scenario(progress=False if args.no_progress else None, **options)
     elapsed = time.perf_counter() - started
     output.name = name
     out = output.save(out)

@@ -12,7 +12,6 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy.optimize import minimize
 
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
@@ -64,9 +63,11 @@ def suggest_energy(
     (L-BFGS-B) from the five best samples, at each of ``times`` for a time-varying field.
 
     Args:
-        robot, field: as for :class:`~pvfc.PVFC`.
-        lower, upper: the region [rad or m]; default the robot's position limits, with [−π, π] for
-            continuous joints.
+        robot: the controller's model of the robot.
+        field: the velocity field.
+        lower: the region's lower corner [rad or m]; default the robot's position limits, with
+            −π for continuous joints.
+        upper: its upper corner; default the position limits, with π for continuous joints.
         margin: factor > 1 on the peak, to leave room for pushes and model error.
         samples: number of random configurations.
         times: instants at which a time-varying field is evaluated [s].
@@ -87,6 +88,8 @@ def suggest_energy(
         raise DimensionError(
             f"region lower = {lower.tolist()}, upper = {upper.tolist()}: expected two ({n},) vectors, lower <= upper"
         )
+    from scipy.optimize import minimize  # here: scipy.optimize costs `import pvfc` a quarter second
+
     rng = np.random.default_rng(0) if rng is None else rng
     best_value, best_q = -np.inf, lower.copy()
     for t in times:
@@ -102,6 +105,12 @@ def suggest_energy(
             value, q = -float(result.fun), result.x
             if value > best_value:
                 best_value, best_q = value, q
+    if not best_value > 0.0:
+        raise InvalidParameterError(
+            f"the field {type(field).__name__} is zero over the region lower = {lower.tolist()}, upper = "
+            f"{upper.tolist()} (½VᵀMV = {best_value:g} J): any Ē > 0 will do, so choose it for the speed you "
+            "want (k̄ = β²Ē, eq. 34)"
+        )
     return EnergySuggestion(
         energy=margin * best_value, peak=best_value, peak_configuration=best_q, margin=margin
     )

@@ -24,9 +24,18 @@ class PVFC(Controller):
     (:class:`~pvfc.control.fixed_rate.FixedRateFlywheel`) and the integrator's in continuous time.
 
     Args:
-        robot, field, flywheel_inertia, energy, gamma, speed_gain, desired_speed,
-            friction_compensation, friction_smoothing, gravity_compensation, torque_limit: the
-            law's settings, see :class:`~pvfc.control.law.PVFCLaw`.
+        robot: the controller's model of the robot.
+        field: the desired velocity field V(q[, t]).
+        flywheel_inertia: M_F > 0, eq. (6) [kg·m²].
+        energy: Ē > 0, eq. (9) [J].
+        gamma: γ of eq. (18) [1/(J·s)], a number or a schedule.
+        speed_gain: δ ≥ 0 of the speed regulation (Section VI).
+        desired_speed: ω_d of eq. (46).
+        friction_compensation: c ∈ Rⁿ of eq. (44) [N·m], or None.
+        friction_smoothing: ε ≥ 0 of tanh(q̇/ε) [rad/s].
+        gravity_compensation: add g(q); None: when gravity does work.
+        torque_limit: None, ``"urdf"`` or one limit per joint [N·m or N]. Each of these is the
+            law's setting: :class:`~pvfc.control.law.PVFCLaw` says more.
         flywheel_velocity: the flywheel's velocity at the start of :meth:`step` [rad/s].
         flywheel_update: how :meth:`step` advances the flywheel between samples:
             ``"energy-consistent"`` (the flywheel pays exactly the work the held torque did,

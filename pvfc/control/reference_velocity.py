@@ -26,7 +26,8 @@ class ReferenceVelocityControl(StaticController):
         field: the velocity field (time-varying fields give the Slotine–Li law with eq. 2).
         gain: K, positive definite [N·m·s/rad] (scalar, per joint, or a matrix).
         gravity_compensation: add g(q); default when gravity does work.
-        friction_compensation, friction_smoothing: as for :class:`DCCL`.
+        friction_compensation: c of eq. (44) [N·m], or None.
+        friction_smoothing: ε of tanh(q̇/ε) [rad/s]; 0 keeps the sign.
     """
 
     def __init__(

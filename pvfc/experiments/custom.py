@@ -27,7 +27,7 @@ def custom(
     *,
     urdf: str | None = None,
     settings: Mapping[str, Any] | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
     **overrides: Any,
 ) -> ScenarioOutput:
     """PVFC on any robot, from a TOML scenario file (its keys: the README's "A scenario file") or just a URDF.
@@ -53,7 +53,7 @@ def _run_spec(
     spec: dict[str, Any],
     config: str | Path | None,
     urdf: str | None,
-    progress: bool,
+    progress: bool | None,
     overrides: dict[str, Any],
 ) -> ScenarioOutput:
     robot_spec = spec.get("robot", {})

@@ -238,7 +238,7 @@ def contour_push(
     mode: str = "sampled",
     control_rate: float | None = None,
     setting: SectionVISetting = SECTION_VI,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> ScenarioOutput:
     """Section VI, Figs. 9–10: PVFC without speed regulation, pushed twice by hand; ω steps up."""
     from pvfc.robots import scara
@@ -307,7 +307,7 @@ def contour_speed(
     mode: str = "sampled",
     control_rate: float | None = None,
     setting: SectionVISetting = SECTION_VI,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> ScenarioOutput:
     """Section VI, Figs. 11–13: PVFC with speed regulation vs DCCL at ω_d = 1, 2, 3 rad/s."""
     from pvfc.robots import scara
@@ -321,7 +321,12 @@ def contour_speed(
     runs: dict[str, SimulationResult] = {}
     metrics: dict[str, float] = {}
     rows = []
-    bar = tqdm(total=2 * len(speeds), desc="contour-speed runs", disable=not progress, leave=False)
+    bar = tqdm(
+        total=2 * len(speeds),
+        desc="contour-speed runs",
+        disable=None if progress is None else not progress,
+        leave=False,
+    )
     for speed in speeds:
         for name in ("pvfc", "dccl"):
             label = f"{name}_w{speed:g}"
@@ -378,7 +383,7 @@ def outage(
     mode: str = "sampled",
     control_rate: float | None = None,
     setting: SectionVISetting = SECTION_VI,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> ScenarioOutput:
     """Section VI, Figs. 14–15: torques cut for 1 s mid-run; DCCL catches up, PVFC returns naturally."""
     from pvfc.robots import scara

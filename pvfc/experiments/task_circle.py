@@ -57,7 +57,7 @@ def task_circle(
     mode: str = "adaptive",
     control_rate: float = 1000.0,
     energy: float | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> ScenarioOutput:
     """An arm's tool on a horizontal circle, PVFC with gravity compensation and speed regulation."""
     setting = ARMS[arm]

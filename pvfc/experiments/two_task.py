@@ -48,7 +48,7 @@ def two_task(
     flywheel_update: str = "energy-consistent",
     plant: str = "pinocchio",
     setting: TwoTaskSetting = TWO_TASK,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> ScenarioOutput:
     """Section V: one field, two tasks, the sign of γ choosing between them (Figs. 5–8).
 

@@ -3,31 +3,59 @@
 Users work with ``q ∈ Rⁿ`` (joint positions: radians for revolute and continuous joints, metres
 for prismatic ones; a continuous joint is an unwrapped angle) and ``v = q̇ ∈ Rⁿ``. Pinocchio's
 configuration vector, with its (cos, sin) pair for each continuous joint, stays inside this class.
+
+A robot comes from a URDF (:meth:`Robot.from_urdf`), a xacro file (:meth:`Robot.from_xacro`), an
+MJCF file (:meth:`Robot.from_mjcf`), a Pinocchio model (:meth:`Robot.from_pinocchio`) or
+example-robot-data (:meth:`Robot.from_example_robot_data`); each is validated the same way: the
+description's syntax, each link's and each moving body's inertia, and M(q) at sampled
+configurations.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from collections.abc import Mapping, Sequence
-from os.path import join
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
+from lxml import etree
 from numpy.typing import ArrayLike
 
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
-from .urdf_validation import URDFSource, read_urdf, validate_urdf
+from .inertia_checks import body_findings, check_model_values, check_validation, massless_joints, report
+from .loaders import (
+    example_robot,
+    expand_xacro,
+    floating_root_joints,
+    mjcf_model,
+    mjcf_reference,
+    parents,
+    urdf_model,
+    weld_floating_root,
+)
+from .mesh_paths import MeshFolders, confine_meshes, default_mesh_dirs, mesh_owner, resolve_mesh_path
+from .urdf_validation import URDFSource, check_urdf, read_urdf, urdf_tree
 
 #: |g(q)| below this at every sampled configuration [N·m or N]: gravity does no work on the robot.
 GRAVITY_WORKLESS_TOL = 1e-9
+#: M(q) counts as singular when its smallest eigenvalue is below this times its largest diagonal entry.
+MASS_MATRIX_RTOL = 1e-12
+#: Random configurations (within the limits) at which M(q) is checked, besides q = 0.
+MASS_MATRIX_SAMPLES = 3
+#: Where unbounded or huge limits are replaced by ±π when configurations are sampled [rad or m].
+SAMPLING_BOUND = 1e6
+
+LockedJoints = Sequence[str] | Mapping[str, float] | None
 
 
 class Robot:
     """A fixed-base robot with one coordinate per degree of freedom.
 
-    Build it with :meth:`from_urdf`, :meth:`from_example_robot_data` or ``pvfc.robots.scara()``.
+    Build it with :meth:`from_urdf`, :meth:`from_xacro`, :meth:`from_mjcf`,
+    :meth:`from_pinocchio`, :meth:`from_example_robot_data` or ``pvfc.robots.scara()``.
 
     Attributes:
         model, data: the Pinocchio model and its workspace (joints locked already removed).
@@ -39,8 +67,12 @@ class Robot:
         effort_limit: actuator limits from the URDF ``effort`` [N·m or N].
         velocity_limit: from the URDF ``velocity`` [rad/s or m/s].
         gravity_does_work: False when g(q) ≡ 0 (e.g. the SCARA in the horizontal plane).
-        source: the URDF the model came from (None when built from a bare Pinocchio model).
+        source: the URDF the model came from (None when built from MJCF or a bare Pinocchio model).
+        description: what messages call the description: its file, or ``model 'name'``.
         package_dirs: folders that ``package://`` mesh paths are resolved against.
+        mesh_dirs: real paths of the folders mesh paths must resolve inside (see
+            :mod:`pvfc.model.mesh_paths`).
+        validation: ``"strict"`` or ``"warn"``, as the robot was loaded.
     """
 
     def __init__(
@@ -53,17 +85,46 @@ class Robot:
         full_model: pin.Model | None = None,
         locked_configuration: np.ndarray | None = None,
         locked_joint_ids: Sequence[int] = (),
+        validation: str = "strict",
+        mesh_dirs: Sequence[str] | None = None,
+        description: str | None = None,
+        reported_links: Sequence[str] = (),
     ):
+        """Wrap a Pinocchio model, after checking what its dynamics sees.
+
+        Raises :class:`~pvfc.errors.URDFError` for: a joint that is not one-degree-of-freedom (a
+        floating base: see ``fixed_base=``), no moving joint at all, a non-finite placement or
+        inertia, a negative mass, and M(q) not positive definite at q = 0 and at
+        :data:`MASS_MATRIX_SAMPLES` random configurations. A physically impossible moving body
+        (as Pinocchio merged its links across fixed joints) is refused with
+        ``validation="strict"`` and loaded with a warning with ``validation="warn"``; a body
+        holding one of ``reported_links`` (links the URDF check already warned about) is not
+        warned about again.
+        """
         self.model = model
+        self.validation = check_validation(validation)
         self.data = model.createData()
         self.name = name or model.name
         self.source = source
+        self.description = description or (source.name if source is not None else f"model '{self.name}'")
         self.package_dirs = tuple(package_dirs)
+        directory = source.directory if source is not None else None
+        if mesh_dirs is None:
+            mesh_dirs = default_mesh_dirs(directory, package_dirs or None)
+        self.mesh_dirs = MeshFolders.of(self.description, directory, self.package_dirs, mesh_dirs).allowed
         self.full_model = full_model if full_model is not None else model
         self.locked_configuration = locked_configuration
         self.locked_joint_ids = tuple(int(i) for i in locked_joint_ids)
-        where = source.name if source is not None else f"model '{self.name}'"
+        self._tree: etree._Element | None = None
+        where = self.description
+        if model.nv == 0:
+            held = " or locked" if self.locked_joint_ids else ""
+            raise URDFError(
+                where, "robot", f"has no moving joint (every joint is fixed{held}); PVFC needs at least one"
+            )
         self._build_coordinate_maps(where)
+        check_model_values(model, where)
+        report(where, body_findings(model, reported_links), self.validation)
         self.nv = int(model.nv)
         self.lower, self.upper = self._position_limits()
         self.effort_limit = np.array(model.effortLimit, dtype=float)
@@ -76,101 +137,253 @@ class Robot:
     @classmethod
     def from_urdf(
         cls,
-        path_or_xml: str | os.PathLike,
+        path_or_xml: str | os.PathLike[str] | bytes,
         *,
-        locked_joints: Sequence[str] | Mapping[str, float] | None = None,
+        locked_joints: LockedJoints = None,
         package_dirs: Sequence[str] | None = None,
         name: str | None = None,
+        fixed_base: bool = False,
+        validation: str = "strict",
+        allowed_mesh_dirs: Sequence[str] = (),
     ) -> Robot:
         """Load a fixed-base robot from a URDF file path or a URDF XML string.
 
-        The URDF is validated first (see :func:`pvfc.urdf_validation.validate_urdf`); every problem
-        raises :class:`~pvfc.errors.URDFError` naming the file, the element and the value.
+        The URDF is validated first (see :func:`pvfc.model.urdf_validation.validate_urdf`); every
+        problem raises :class:`~pvfc.errors.URDFError` naming the file, the element and the value.
 
         Args:
-            path_or_xml: path of a ``.urdf`` file, or the XML text itself.
+            path_or_xml: path of a ``.urdf`` file, or the XML text itself (str or bytes).
             locked_joints: joints to remove from the model, held fixed: a list of names (held at
                 0) or a mapping name → position [rad or m] (e.g. the Panda's fingers).
             package_dirs: folders for ``package://`` mesh paths (default: the file's folder and its
                 two parents).
             name: overrides the URDF's robot name.
+            fixed_base: weld a ``floating`` joint on the root link in place (the base held at
+                that joint's origin); without it such a joint is refused.
+            validation: ``"strict"`` refuses a physically impossible link or body inertia;
+                ``"warn"`` loads it with a :class:`~pvfc.errors.URDFWarning` (M(q) must still be
+                positive definite).
+            allowed_mesh_dirs: folders besides the URDF's own and the package folders that mesh
+                paths may resolve into (see :mod:`pvfc.model.mesh_paths`).
         """
         source = read_urdf(path_or_xml)
-        validate_urdf(source)
-        try:
-            model = pin.buildModelFromXML(source.xml)
-        except (RuntimeError, ValueError) as err:
-            raise URDFError(source.name, "robot", f"Pinocchio could not build a model: {err}") from None
-        if package_dirs is None:
-            package_dirs = _default_package_dirs(source)
-        return cls._with_locked_joints(
-            model, locked_joints, name=name, source=source, package_dirs=package_dirs
+        return cls._from_source(
+            source,
+            locked_joints=locked_joints,
+            package_dirs=package_dirs,
+            name=name,
+            fixed_base=fixed_base,
+            validation=validation,
+            allowed_mesh_dirs=allowed_mesh_dirs,
         )
 
     @classmethod
-    def from_example_robot_data(
-        cls, name: str, *, locked_joints: Sequence[str] | Mapping[str, float] | None = None
+    def from_xacro(
+        cls,
+        path: str | os.PathLike[str],
+        args: Mapping[str, object] | None = None,
+        *,
+        locked_joints: LockedJoints = None,
+        package_dirs: Sequence[str] | None = None,
+        name: str | None = None,
+        fixed_base: bool = False,
+        validation: str = "strict",
+        allowed_mesh_dirs: Sequence[str] = (),
     ) -> Robot:
-        """Load a fixed-base robot shipped by example-robot-data, e.g. ``"panda"``, ``"ur5"``.
+        """Load a robot from a ``.urdf.xacro`` file, expanded by the ``xacro`` package with ``args``.
+
+        ``args`` sets the file's ``<xacro:arg>`` values (as ``xacro file.urdf.xacro name:=value``
+        does); ``$(find pkg)`` resolves against ``package_dirs``. The expanded URDF goes through
+        :meth:`from_urdf`'s validation; the other arguments are :meth:`from_urdf`'s. Needs the
+        optional extra: ``pip install "pvfc[xacro]"``
+        (:class:`~pvfc.errors.MissingDependencyError` otherwise).
+        """
+        source = expand_xacro(path, args, package_dirs)
+        return cls._from_source(
+            source,
+            locked_joints=locked_joints,
+            package_dirs=package_dirs,
+            name=name,
+            fixed_base=fixed_base,
+            validation=validation,
+            allowed_mesh_dirs=allowed_mesh_dirs,
+        )
+
+    @classmethod
+    def _from_source(
+        cls,
+        source: URDFSource,
+        *,
+        locked_joints: LockedJoints,
+        package_dirs: Sequence[str] | None,
+        name: str | None,
+        fixed_base: bool,
+        validation: str,
+        allowed_mesh_dirs: Sequence[str],
+    ) -> Robot:
+        check_validation(validation)
+        if fixed_base:
+            source = weld_floating_root(source)
+        _, findings = check_urdf(source, validation)
+        model = urdf_model(source)
+        search = list(package_dirs) if package_dirs is not None else _default_package_dirs(source)
+        mesh_dirs = default_mesh_dirs(source.directory, package_dirs) + [
+            os.fspath(d) for d in allowed_mesh_dirs
+        ]
+        return cls._with_locked_joints(
+            model,
+            locked_joints,
+            name=name,
+            source=source,
+            package_dirs=search,
+            validation=validation,
+            mesh_dirs=mesh_dirs,
+            reported_links=[link for finding in findings for link in finding.links],
+        )
+
+    @classmethod
+    def from_mjcf(
+        cls,
+        path_or_xml: str | os.PathLike[str] | bytes,
+        *,
+        locked_joints: LockedJoints = None,
+        name: str | None = None,
+        fixed_base: bool = False,
+        validation: str = "strict",
+    ) -> Robot:
+        """Load a robot from a MuJoCo MJCF file (or its XML text), through Pinocchio's MJCF parser.
+
+        MJCF angles follow the file's ``<compiler angle>`` (degrees by default), as MuJoCo reads
+        them. A ``<freejoint>`` on a top-level body is a floating base: ``fixed_base=True``
+        welds it at the body's pose in the file (``qpos0``); without it the robot is refused.
+        The robot has no :attr:`source` (no URDF visuals); the other arguments are
+        :meth:`from_urdf`'s.
+        """
+        check_validation(validation)
+        model, text = mjcf_model(path_or_xml)
+        welded = floating_root_joints(model) if fixed_base else []
+        return cls._with_locked_joints(
+            model,
+            locked_joints,
+            welded=welded,
+            reference=mjcf_reference(model),
+            name=name,
+            description=text.name,
+            validation=validation,
+        )
+
+    @classmethod
+    def from_pinocchio(
+        cls,
+        model: Any,
+        *,
+        locked_joints: LockedJoints = None,
+        name: str | None = None,
+        fixed_base: bool = False,
+        validation: str = "strict",
+    ) -> Robot:
+        """A robot from a ``pinocchio.Model`` or ``pinocchio.RobotWrapper`` you already have (not modified).
+
+        ``fixed_base=True`` welds each free-flyer joint on the world at the identity (the
+        model's neutral configuration): the base at the world's origin. The model gets the
+        same checks as a loaded one (bodies, M(q)); the other arguments are :meth:`from_urdf`'s.
+        """
+        check_validation(validation)
+        inner = model if isinstance(model, pin.Model) else getattr(model, "model", None)
+        if not isinstance(inner, pin.Model):
+            raise InvalidParameterError(
+                f"from_pinocchio takes a pinocchio.Model or RobotWrapper; got {type(model).__name__}"
+            )
+        inner = inner.copy()
+        welded = floating_root_joints(inner) if fixed_base else []
+        return cls._with_locked_joints(inner, locked_joints, welded=welded, name=name, validation=validation)
+
+    @classmethod
+    def from_example_robot_data(
+        cls,
+        name: str,
+        *,
+        locked_joints: LockedJoints = None,
+        fixed_base: bool = False,
+        validation: str = "strict",
+        allowed_mesh_dirs: Sequence[str] = (),
+    ) -> Robot:
+        """Load a robot shipped by example-robot-data, e.g. ``"panda"``, ``"ur5"``, ``"talos"``.
 
         The Panda has 9 coordinates (7 arm joints and 2 fingers); lock the fingers with
         ``locked_joints=["panda_finger_joint1", "panda_finger_joint2"]`` for the 7-DoF arm.
-        Floating-base robots (quadrupeds, humanoids) are refused.
+        A floating-base robot (quadrupeds, humanoids, the loaders with ``free_flyer``) needs
+        ``fixed_base=True``: its base link is welded to the world's origin, and with
+        ``locked_joints=`` one limb can be driven with the rest held (Talos's left arm, say).
+        ``talos_legs`` keeps the legs only, as its loader does. SDF-only robots (Cassie) are
+        refused. The other arguments are :meth:`from_urdf`'s.
         """
-        from example_robot_data.robots_loader import ROBOTS
-        from example_robot_data.utils import getModelPath
-
-        if name not in ROBOTS:
-            raise InvalidParameterError(
-                f"example-robot-data has no robot {name!r}; available: {', '.join(sorted(ROBOTS))}"
-            )
-        loader = ROBOTS[name]
-        if loader.free_flyer:
+        robot = example_robot(name)
+        where = f"example-robot-data '{name}'"
+        if robot.urdf is None:
             raise URDFError(
-                f"example-robot-data '{name}'",
+                where,
+                "description",
+                "is an SDF model (Cassie's legs are closed kinematic loops, which a tree model of "
+                "independent joints cannot hold); pvfc loads URDF, xacro and MJCF",
+            )
+        if robot.free_flyer and not fixed_base:
+            raise URDFError(
+                where,
                 "root joint",
-                "is a floating base; pvfc drives fixed-base robots only",
+                "is a floating base; pass fixed_base=True to weld the base in place (and locked_joints= "
+                "to hold the joints you do not drive)",
             )
-        if not loader.urdf_filename:
-            raise URDFError(
-                f"example-robot-data '{name}'", "description", "is not a URDF (SDF models are not supported)"
-            )
-        relative = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
-        model_path = loader.model_path or getModelPath(relative)
+        locked = _merge_locked(robot.locked, locked_joints)
         return cls.from_urdf(
-            join(model_path, relative),
-            locked_joints=locked_joints,
-            package_dirs=[os.path.normpath(join(model_path, "..", ".."))],
+            robot.urdf,
+            locked_joints=locked,
+            package_dirs=list(robot.package_dirs),
             name=name,
+            fixed_base=fixed_base,
+            validation=validation,
+            allowed_mesh_dirs=allowed_mesh_dirs,
         )
 
     @classmethod
     def _with_locked_joints(
         cls,
         model: pin.Model,
-        locked_joints: Sequence[str] | Mapping[str, float] | None,
+        locked_joints: LockedJoints,
+        *,
+        welded: Sequence[int] = (),
+        reference: np.ndarray | None = None,
         **kwargs: Any,
     ) -> Robot:
-        if not locked_joints:
+        """The robot with ``locked_joints`` held at their positions and the ``welded`` joints at ``reference``."""
+        if not locked_joints and not welded:
             return cls(model, **kwargs)
         positions = (
-            dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints, 0.0)
+            dict(locked_joints)
+            if isinstance(locked_joints, Mapping)
+            else dict.fromkeys(locked_joints or (), 0.0)
         )
-        where = kwargs["source"].name if kwargs.get("source") else model.name
-        q_ref = pin.neutral(model)
-        ids = []
+        where = kwargs.get("description") or (kwargs["source"].name if kwargs.get("source") else model.name)
+        q_ref = np.array(reference if reference is not None else pin.neutral(model), dtype=float)
+        ids = [int(i) for i in welded]
         for joint_name, position in positions.items():
             if not model.existJointName(joint_name):
                 moving = [model.names[j] for j in range(1, model.njoints)]
                 raise URDFError(where, f"locked joint '{joint_name}'", f"does not exist; joints are {moving}")
             joint_id = model.getJointId(joint_name)
             joint = model.joints[joint_id]
-            if joint.nq == 2:
+            if joint.nq == 2 and joint.nv == 1:
                 q_ref[joint.idx_q : joint.idx_q + 2] = (math.cos(position), math.sin(position))
-            else:
+            elif joint.nq == 1:
                 q_ref[joint.idx_q] = position
+            else:
+                raise URDFError(
+                    where,
+                    f"locked joint '{joint_name}'",
+                    f"has {joint.nq} coordinates; only 1-DoF joints lock at a position",
+                )
             ids.append(joint_id)
-        reduced = pin.buildReducedModel(model, ids, q_ref)
+        reduced = pin.buildReducedModel(model, sorted(set(ids)), q_ref)
         return cls(reduced, full_model=model, locked_configuration=q_ref, locked_joint_ids=ids, **kwargs)
 
     def _build_coordinate_maps(self, where: str) -> None:
@@ -179,11 +392,13 @@ class Robot:
             joint = self.model.joints[joint_id]
             joint_name = self.model.names[joint_id]
             if joint.nv != 1 or joint.nq not in (1, 2):
+                floating = joint.shortname() == "JointModelFreeFlyer"
+                hint = "; fixed_base=True welds a floating base in place" if floating else ""
                 raise URDFError(
                     where,
                     f"joint '{joint_name}'",
                     f"Pinocchio type {joint.shortname()} (nq={joint.nq}, nv={joint.nv}) is not supported: "
-                    "floating, spherical and planar joints have no local coordinates here",
+                    f"floating, spherical and planar joints have no local coordinates here{hint}",
                 )
             names[joint.idx_v] = joint_name
             if joint.nq == 1:
@@ -211,20 +426,54 @@ class Robot:
         upper[self._direct_v] = self.model.upperPositionLimit[self._direct_q]
         return lower, upper
 
+    def sampling_box(self) -> tuple[np.ndarray, np.ndarray]:
+        """The box (lower, upper) that :meth:`random_configuration` draws from [rad or m].
+
+        The position limits, except that an unbounded or huge limit (beyond
+        ±:data:`SAMPLING_BOUND`) and a range of zero width (lower = upper, as a URDF's unset
+        ``<limit>`` reads) become [-π, π].
+        """
+        bounded = (np.abs(self.lower) <= SAMPLING_BOUND) & (np.abs(self.upper) <= SAMPLING_BOUND)
+        bounded &= self.upper > self.lower
+        return np.where(bounded, self.lower, -math.pi), np.where(bounded, self.upper, math.pi)
+
     def _check_mass_matrix(self, where: str) -> None:
         rng = np.random.default_rng(0)
-        for q in (np.zeros(self.nv), rng.uniform(-1.0, 1.0, self.nv)):
+        samples = [np.zeros(self.nv)] + [self.random_configuration(rng) for _ in range(MASS_MATRIX_SAMPLES)]
+        for k, q in enumerate(samples):
             M = self.mass_matrix(q)
-            diagonal = np.diag(M)
-            if diagonal.min() <= 0.0 or np.linalg.eigvalsh(M).min() <= 1e-12 * max(diagonal.max(), 1e-300):
-                light = self.joint_names[int(np.argmin(diagonal))]
-                raise URDFError(
-                    where,
-                    f"joint '{light}'",
-                    f"M(q) is singular at q = {q.round(3).tolist()} (smallest eigenvalue "
-                    f"{np.linalg.eigvalsh(M).min():.3g}): a joint moves no mass; give the links it moves an "
-                    "<inertial> with mass > 0",
-                )
+            at = "q = 0" if k == 0 else f"q = {_vector_text(q)}"
+            if not np.all(np.isfinite(M)):
+                raise URDFError(where, "robot", f"M(q) has non-finite entries at {at}")
+            eigenvalues, vectors = np.linalg.eigh(M)
+            scale = max(float(np.diag(M).max()), 1e-300)
+            if eigenvalues[0] > MASS_MATRIX_RTOL * scale:
+                continue
+            raise self._singular(where, at, eigenvalues, vectors[:, 0])
+
+    def _singular(self, where: str, at: str, eigenvalues: np.ndarray, null: np.ndarray) -> URDFError:
+        """The error for a singular M(q): the joints that move no mass, else those along its null vector."""
+        smallest = f"smallest eigenvalue {eigenvalues[0]:.3g}, largest {eigenvalues[-1]:.3g}"
+        joints = massless_joints(self.model)
+        if joints:
+            one = len(joints) == 1
+            problem = (
+                f"{'moves' if one else 'move'} no mass: M(q) is singular at {at} ({smallest}); give the "
+                f"links {'it moves' if one else 'they move'} an <inertial> with mass > 0"
+            )
+        else:
+            weights = np.abs(null)
+            joints = [self.joint_names[i] for i in np.argsort(-weights) if weights[i] >= 0.5 * weights.max()]
+            one = len(joints) == 1
+            problem = (
+                f"M(q) is singular at {at} ({smallest}): the links {'it moves' if one else 'they move'} have "
+                "no inertia about the axis (point masses or rods on it); give them rotational inertia"
+            )
+        listed = ", ".join(f"'{name}'" for name in joints)
+        element = f"joint {listed}" if one else f"joints {listed}"
+        return URDFError(
+            where, element, f"{problem}, or lock {'it' if one else 'them'}: locked_joints={joints}"
+        )
 
     def _gravity_does_work(self) -> bool:
         rng = np.random.default_rng(1)
@@ -255,27 +504,54 @@ class Robot:
             full_model=self.full_model,
             locked_configuration=self.locked_configuration,
             locked_joint_ids=self.locked_joint_ids,
+            validation=self.validation,
+            mesh_dirs=self.mesh_dirs,
+            description=self.description,
         )
 
-    def visual_model(self) -> pin.GeometryModel:
-        """The URDF's ``<visual>`` geometry on this model (locked joints removed, meshes resolved).
+    # ------------------------------------------------------------------ meshes
+    def mesh_folders(self) -> MeshFolders:
+        """Where this robot's mesh paths are searched, and the folders they must resolve inside."""
+        directory = self.source.directory if self.source is not None else None
+        return MeshFolders(self.description, directory, self.package_dirs, self.mesh_dirs)
 
-        ``package://`` mesh paths are resolved against :attr:`package_dirs`, as Pinocchio does.
-        """
+    def _source_tree(self) -> etree._Element:
         if self.source is None:
             raise InvalidParameterError(
                 f"robot '{self.name}' was not built from a URDF: it has no visual geometry"
             )
+        if self._tree is None:
+            self._tree = urdf_tree(self.source)
+        return self._tree
+
+    def resolve_mesh(self, filename: str, must_exist: bool = True) -> str:
+        """The confined real path of a ``<mesh filename>`` of this robot's URDF.
+
+        URDFError naming the link and the path when it resolves outside :attr:`mesh_dirs` (or,
+        with ``must_exist``, is not there).
+        """
+        owner = mesh_owner(self._source_tree(), filename)
+        return resolve_mesh_path(filename, self.mesh_folders(), owner, must_exist)
+
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's ``<visual>`` geometry on this model (locked joints removed, meshes resolved).
+
+        ``package://`` mesh paths are resolved against :attr:`package_dirs`, as Pinocchio does;
+        every ``<visual>`` and ``<collision>`` mesh must resolve inside :attr:`mesh_dirs`
+        (:class:`~pvfc.errors.URDFError` otherwise), and Pinocchio loads exactly the paths checked.
+        """
+        tree = copy.deepcopy(self._source_tree())  # raises when there is no URDF; rewritten below
+        confine_meshes(tree, self.mesh_folders(), must_exist=("visual",))
         try:
             geometry = pin.buildGeomFromUrdfString(
                 self.full_model,
-                self.source.xml,
+                etree.tostring(tree, encoding="unicode"),
                 pin.GeometryType.VISUAL,
                 package_dirs=list(self.package_dirs),
             )
         except (RuntimeError, ValueError) as err:
             raise URDFError(
-                self.source.name,
+                self.description,
                 "visual",
                 f"could not be loaded (package_dirs {list(self.package_dirs)}): {err}",
             ) from None
@@ -305,8 +581,8 @@ class Robot:
         q_pin[self._pair_q] = pairs
         return q_pin
 
-    def from_pinocchio(self, q_pin: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
-        """Local coordinates of a Pinocchio configuration.
+    def to_local(self, q_pin: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
+        """Local coordinates of a Pinocchio configuration vector (the inverse of :meth:`to_pinocchio`).
 
         Continuous-joint angles are taken in (-π, π], or, with ``reference``, unwrapped to the
         angle nearest to the reference's.
@@ -325,10 +601,12 @@ class Robot:
         """Configuration reached from q moving at constant velocity v for dt, via ``pin.integrate``."""
         q = self.check_vector(q, "q")
         q_pin = pin.integrate(self.model, self.to_pinocchio(q), self.check_vector(v, "v") * dt)
-        return self.from_pinocchio(q_pin, reference=q + np.asarray(v) * dt)
+        return self.to_local(q_pin, reference=q + np.asarray(v) * dt)
 
     def check_vector(self, x: ArrayLike, name: str) -> np.ndarray:
         """``x`` as a float array of shape (n,); DimensionError if the shape is wrong, NonFiniteError for NaN or inf."""
+        if isinstance(x, np.ndarray) and x.dtype.kind == "c":  # numpy would drop the imaginary part
+            raise InvalidParameterError(f"{name} = {x.tolist()!r}; expected {self.nv} real numbers")
         try:
             array = np.asarray(x, dtype=float)
         except (TypeError, ValueError):
@@ -409,10 +687,14 @@ class Robot:
 
     def frame_position(self, q: np.ndarray, frame: str) -> np.ndarray:
         """World position of a URDF link or frame at q [m]."""
-        frame_id = self.frame_id(frame)
-        pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(q))
-        position: np.ndarray = self.data.oMf[frame_id].translation.copy()
+        position: np.ndarray = self.frame_pose(q, frame).translation.copy()
         return position
+
+    def frame_pose(self, q: ArrayLike, frame: str) -> pin.SE3:
+        """The world placement of a URDF link or frame at q: ``.translation`` [m], ``.rotation`` (3 × 3)."""
+        frame_id = self.frame_id(frame)
+        pin.framesForwardKinematics(self.model, self.data, self.to_pinocchio(self.check_vector(q, "q")))
+        return pin.SE3(self.data.oMf[frame_id])  # a copy: data.oMf is overwritten by the next call
 
     def frame_jacobian(self, q: np.ndarray, frame: str) -> np.ndarray:
         """Translational Jacobian ∂x/∂q of a frame's origin, world-aligned (3 × n) [m/rad or m/m]."""
@@ -424,9 +706,8 @@ class Robot:
         return linear
 
     def random_configuration(self, rng: np.random.Generator) -> np.ndarray:
-        """A configuration drawn uniformly within the position limits (continuous joints in [-π, π])."""
-        lower = np.where(np.isfinite(self.lower), self.lower, -math.pi)
-        upper = np.where(np.isfinite(self.upper), self.upper, math.pi)
+        """A configuration drawn uniformly within the position limits (see :meth:`sampling_box`)."""
+        lower, upper = self.sampling_box()
         return rng.uniform(lower, upper)
 
     def __repr__(self) -> str:
@@ -434,7 +715,24 @@ class Robot:
 
 
 def _default_package_dirs(source: URDFSource) -> list[str]:
-    if source.directory is None:
-        return []
-    here = source.directory
-    return [here, os.path.dirname(here), os.path.dirname(os.path.dirname(here))]
+    return [] if source.directory is None else parents(source.directory)
+
+
+def _merge_locked(base: Sequence[str], locked_joints: LockedJoints) -> LockedJoints:
+    """``locked_joints`` plus the joints in ``base`` (held at 0 unless ``locked_joints`` says otherwise)."""
+    if not base:
+        return locked_joints
+    merged = dict.fromkeys(base, 0.0)
+    if isinstance(locked_joints, Mapping):
+        merged.update(locked_joints)
+    else:
+        merged.update(dict.fromkeys(locked_joints or (), 0.0))
+    return merged
+
+
+def _vector_text(q: np.ndarray, shown: int = 12) -> str:
+    """A configuration for a message: rounded, and cut after ``shown`` entries."""
+    values = [round(float(x), 3) for x in q]
+    if len(values) <= shown:
+        return str(values)
+    return f"[{', '.join(map(str, values[:shown]))}, … ({len(values)} joints)]"

@@ -1,27 +1,51 @@
 """Validation of a URDF before Pinocchio sees it.
 
-Pinocchio's parser accepts negative masses, indefinite inertias and zero axes silently, and on a
-malformed file says only "does not contain a valid URDF model". Each check here raises a
-:class:`~pvfc.errors.URDFError` naming the file, the element and the bad value.
+Pinocchio's parser accepts negative masses, impossible inertias, NaN origins and zero axes
+silently, and on a malformed file says only "does not contain a valid URDF model". Each check
+here raises a :class:`~pvfc.errors.URDFError` naming the file, the element and the bad value.
+
+Two kinds of check: what makes a description meaningless (malformed XML, a broken tree, a
+non-finite number, a negative mass, a mimic joint naming nothing) is always refused; a
+physically impossible inertia (not positive semidefinite, or breaking the triangle inequality)
+is refused by ``validation="strict"`` and loaded with a warning by ``validation="warn"``.
+What the dynamics finally sees (the bodies as Pinocchio merges them across fixed joints, and
+M(q)) is checked by :class:`~pvfc.model.Robot`.
 """
 
 from __future__ import annotations
 
+import math
 import os
+from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import yourdfpy
 from lxml import etree
 
 from ..errors import URDFError
+from .description_text import parse_xml, read_description
+from .inertia_checks import Finding, check_validation, inertia_problem, inertia_text, report
+
+if TYPE_CHECKING:
+    import yourdfpy
+
+__all__ = ["SUPPORTED_JOINT_TYPES", "URDFSource", "check_urdf", "read_urdf", "urdf_tree", "validate_urdf"]
 
 #: Joint types a fixed-base manipulator model may use.
 SUPPORTED_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 _KNOWN_JOINT_TYPES = SUPPORTED_JOINT_TYPES + ("floating", "planar")
 
-#: Relative tolerance of the inertia checks (URDF files often carry 6 significant digits).
-INERTIA_RTOL = 1e-9
+#: element tag → its numeric attributes and how many numbers each holds
+_NUMBERS = {
+    "origin": (("xyz", 3), ("rpy", 3)),
+    "axis": (("xyz", 3),),
+    "limit": (("lower", 1), ("upper", 1), ("effort", 1), ("velocity", 1)),
+    "mass": (("value", 1),),
+    "inertia": tuple((name, 1) for name in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")),
+    "mimic": (("multiplier", 1), ("offset", 1)),
+    "mesh": (("scale", 3),),
+}
 
 
 @dataclass(frozen=True)
@@ -39,42 +63,59 @@ class URDFSource:
     directory: str | None
 
 
-def read_urdf(path_or_xml: str | os.PathLike) -> URDFSource:
-    """Read a URDF from a file path, or take it as given when it is the XML text itself."""
-    text = os.fspath(path_or_xml)
-    if text.lstrip().startswith("<"):
-        return URDFSource(xml=text, name="<URDF string>", directory=None)
-    if not os.path.isfile(text):
-        raise URDFError(text, "file", "does not exist (expected a path to a .urdf file or the URDF XML text)")
-    with open(text, encoding="utf-8") as stream:
-        return URDFSource(xml=stream.read(), name=text, directory=os.path.dirname(os.path.abspath(text)))
+def read_urdf(path_or_xml: str | os.PathLike[str] | bytes) -> URDFSource:
+    """Read a URDF from a file path, or take it as given when it is the XML text itself.
+
+    The file may be UTF-8, UTF-16 or UTF-32 (with or without a byte-order mark) or any encoding
+    its XML declaration names; anything else is a :class:`URDFError` naming the line.
+    """
+    text = read_description(path_or_xml, "URDF")
+    return URDFSource(xml=text.text, name=text.name, directory=text.directory)
 
 
-def validate_urdf(source: URDFSource) -> yourdfpy.URDF:
+def urdf_tree(source: URDFSource) -> etree._Element:
+    """The URDF's ``<robot>`` element, parsed safely (see :func:`~pvfc.model.description_text.parse_xml`)."""
+    root = parse_xml(source.xml, source.name)
+    if root.tag != "robot":
+        raise URDFError(source.name, f"root element <{root.tag}>", "expected <robot>")
+    return root
+
+
+def validate_urdf(source: URDFSource, validation: str = "strict") -> yourdfpy.URDF:
+    """Check a URDF (see :func:`check_urdf`) and return the parsed description."""
+    return check_urdf(source, validation)[0]
+
+
+def check_urdf(source: URDFSource, validation: str = "strict") -> tuple[yourdfpy.URDF, list[Finding]]:
     """Check a URDF for everything that would make a garbage or unsupported model.
 
-    Returns the parsed description (yourdfpy, no meshes loaded). Raises :class:`URDFError` on:
-    malformed XML, a root element other than ``<robot>``, duplicate names, a joint naming an
-    undeclared link, a link with two parents, more than one root link, an unsupported joint type
-    (floating, planar or unknown), a zero joint axis, a revolute/prismatic joint with lower > upper
-    or a negative effort, a negative or zero mass carrying inertia, and an inertia that is not
-    symmetric positive definite or breaks the triangle inequality.
+    Returns the parsed description (yourdfpy, no meshes loaded) and what ``validation="warn"``
+    warned about (empty with ``"strict"``, which raises instead). Always raises
+    :class:`URDFError` on: malformed XML, a DTD or entity, a root element other than
+    ``<robot>``, duplicate names, a joint naming an undeclared link, a link with two parents,
+    more than one root link, an unsupported joint type (floating, planar or unknown), an
+    ``<origin>``, ``<axis>``, ``<limit>``, ``<mass>``, ``<inertia>``, ``<mimic>`` or mesh
+    ``scale`` that is not the right count of finite numbers, a zero axis, a revolute or
+    prismatic joint with lower > upper or without a ``<limit>``, a negative effort or velocity
+    limit, and a negative mass.
 
-    A link whose ``<inertial>`` has mass 0 and inertia 0 is a massless frame (common for tool
-    frames, e.g. ``panda_hand_tcp``) and is accepted. Mimic joints are kept as independent joints,
-    as Pinocchio's parser does by default.
+    A link whose inertia is physically impossible (mass 0 with rotational inertia, a negative
+    principal moment, or moments breaking the triangle inequality, each within the tolerances
+    of :mod:`~pvfc.model.inertia_checks`), and a mimic joint naming a joint that does not
+    exist, itself or a fixed joint, are refused with ``validation="strict"`` and loaded with a
+    :class:`~pvfc.errors.URDFWarning` each with ``validation="warn"`` (mimic joints are kept
+    independent anyway, as Pinocchio's parser does by default). A point mass
+    or a rod (positive semidefinite inertia) is possible, and so is a massless frame (mass 0,
+    inertia 0, e.g. ``panda_hand_tcp``), whatever joint carries it.
     """
+    check_validation(validation)
     name = source.name
-    try:
-        root = etree.fromstring(source.xml.encode("utf-8"), parser=etree.XMLParser(remove_blank_text=True))
-    except etree.XMLSyntaxError as err:
-        raise URDFError(name, f"line {err.lineno}", f"malformed XML: {err.msg}") from None
-    etree.strip_tags(root, etree.Comment)  # as yourdfpy's own loader does
-    if root.tag != "robot":
-        raise URDFError(name, f"root element <{root.tag}>", "expected <robot>")
-
+    root = urdf_tree(source)
     _check_joint_types(name, root)
+    _check_numbers(name, root)
     try:
+        import yourdfpy  # here, not at import: it pulls in trimesh, a second of `import pvfc`
+
         urdf = yourdfpy.URDF(
             robot=yourdfpy.URDF._parse_robot(xml_element=root),
             build_scene_graph=False,
@@ -84,17 +125,17 @@ def validate_urdf(source: URDFSource) -> yourdfpy.URDF:
         raise URDFError(name, "robot", f"cannot be parsed: {type(err).__name__}: {err}") from None
 
     _check_tree(name, urdf.robot)
+    joints = {joint.name: joint for joint in urdf.robot.joints}
     for joint in urdf.robot.joints:
         _check_joint(name, joint)
-    for link in urdf.robot.links:
-        _check_inertial(name, link)
-    return urdf
+    findings = [finding for joint in urdf.robot.joints if (finding := _mimic_finding(joint, joints))]
+    findings += [finding for link in urdf.robot.links if (finding := _check_inertial(name, link))]
+    report(name, findings, validation)
+    return urdf, findings
 
 
 def _check_joint_types(name: str, root: etree._Element) -> None:
-    for joint in root.iter("joint"):
-        if joint.getparent() is not root:
-            continue  # <joint> inside <transmission> is a reference, not a joint
+    for joint in root.iterchildren("joint"):  # <joint> inside <transmission> is a reference
         joint_name = joint.get("name")
         joint_type = joint.get("type")
         if joint_name is None:
@@ -106,12 +147,45 @@ def _check_joint_types(name: str, root: etree._Element) -> None:
                 f"unknown type {joint_type!r}; expected one of {_KNOWN_JOINT_TYPES}",
             )
         if joint_type not in SUPPORTED_JOINT_TYPES:
+            hint = (
+                "; fixed_base=True welds a floating root joint in place" if joint_type == "floating" else ""
+            )
             raise URDFError(
                 name,
                 f"joint '{joint_name}'",
                 f"type '{joint_type}' is not supported: pvfc drives fixed-base robots whose joints are "
-                f"{', '.join(SUPPORTED_JOINT_TYPES)}",
+                f"{', '.join(SUPPORTED_JOINT_TYPES)}{hint}",
             )
+
+
+def _elements(root: etree._Element) -> Iterator[tuple[str, str, etree._Element]]:
+    """(what owns it, its path below the owner, element) for every element under a link or joint."""
+    for owner in root.iterchildren("link", "joint"):
+        label = f"{owner.tag} '{owner.get('name')}'"
+        for element in owner.iterdescendants():
+            if not isinstance(element.tag, str):
+                continue  # processing instructions
+            path = []
+            node: etree._Element | None = element
+            while node is not None and node is not owner:
+                path.append(f"<{node.tag}>")
+                node = node.getparent()
+            yield label, "".join(reversed(path)), element
+
+
+def _check_numbers(name: str, root: etree._Element) -> None:
+    for owner, path, element in _elements(root):
+        for attribute, count in _NUMBERS.get(element.tag, ()):
+            text = element.get(attribute)
+            if text is None:
+                continue
+            try:
+                values = [float(item) for item in text.split()]
+            except ValueError:
+                values = []
+            if len(values) != count or not all(math.isfinite(v) for v in values):
+                what = "a finite number" if count == 1 else f"{count} finite numbers"
+                raise URDFError(name, f"{owner} {path}", f"{attribute}={text!r}; expected {what}")
 
 
 def _check_tree(name: str, robot: yourdfpy.Robot) -> None:
@@ -151,10 +225,8 @@ def _check_joint(name: str, joint: yourdfpy.Joint) -> None:
     if joint.type == "fixed":
         return
     axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-    if not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-12:
-        raise URDFError(
-            name, element, f"axis {axis.tolist()} is zero or not finite; expected a non-zero axis"
-        )
+    if np.linalg.norm(axis) < 1e-12:
+        raise URDFError(name, element, f"axis {axis.tolist()} is zero; expected a non-zero axis")
     limit = joint.limit
     if limit is None:
         if joint.type in ("revolute", "prismatic"):
@@ -163,50 +235,45 @@ def _check_joint(name: str, joint: yourdfpy.Joint) -> None:
     if joint.type in ("revolute", "prismatic"):
         lower, upper = limit.lower, limit.upper
         if lower is not None and upper is not None and lower > upper:
-            raise URDFError(name, element, f"limit lower = {lower} > upper = {upper}")
+            raise URDFError(name, f"{element} <limit>", f"lower = {lower} > upper = {upper}")
     if limit.effort is not None and not limit.effort >= 0:
-        raise URDFError(name, element, f"limit effort = {limit.effort}; expected effort >= 0")
+        raise URDFError(name, f"{element} <limit>", f"effort = {limit.effort}; expected effort >= 0")
     if limit.velocity is not None and not limit.velocity >= 0:
-        raise URDFError(name, element, f"limit velocity = {limit.velocity}; expected velocity >= 0")
+        raise URDFError(name, f"{element} <limit>", f"velocity = {limit.velocity}; expected velocity >= 0")
 
 
-def _check_inertial(name: str, link: yourdfpy.Link) -> None:
+def _mimic_finding(joint: yourdfpy.Joint, joints: dict[str, yourdfpy.Joint]) -> Finding | None:
+    """A ``<mimic>`` that follows nothing; pvfc keeps mimic joints independent, so "warn" may load it."""
+    mimic = joint.mimic
+    if mimic is None:
+        return None
+    element = f"joint '{joint.name}' <mimic>"
+    target = mimic.joint
+    if target is None:
+        return Finding(element, "has no joint attribute; expected the name of the joint it follows")
+    if target not in joints:
+        return Finding(element, f"joint='{target}' names a joint that does not exist")
+    if target == joint.name:
+        return Finding(element, f"joint='{target}' names the joint itself")
+    if joints[target].type == "fixed":
+        return Finding(element, f"joint='{target}' names a fixed joint, which does not move")
+    return None
+
+
+def _check_inertial(name: str, link: yourdfpy.Link) -> Finding | None:
     inertial = link.inertial
     if inertial is None:
-        return
+        return None
     element = f"link '{link.name}'"
     mass = inertial.mass
     inertia = np.asarray(inertial.inertia if inertial.inertia is not None else np.zeros((3, 3)), dtype=float)
-    if mass is None or not np.isfinite(mass):
-        raise URDFError(name, element, f"mass {mass!r} is missing or not finite")
-    if not np.all(np.isfinite(inertia)):
-        raise URDFError(name, element, f"inertia {inertia.tolist()} has non-finite entries")
-    scale = max(np.abs(inertia).max(), 1e-300)
-    if mass == 0.0 and np.abs(inertia).max() == 0.0:
-        return  # a massless frame
-    if mass <= 0.0:
-        raise URDFError(name, element, f"mass = {mass} kg; expected mass > 0")
-    if np.abs(inertia - inertia.T).max() > INERTIA_RTOL * scale:
-        raise URDFError(name, element, f"inertia {inertia.tolist()} is not symmetric")
-    moments = np.linalg.eigvalsh(inertia)
-    if moments.min() <= INERTIA_RTOL * scale:
-        raise URDFError(
-            name,
-            element,
-            f"inertia {_inertia_text(inertia)} has principal moments {moments.tolist()}; "
-            "expected a symmetric positive definite matrix",
-        )
-    total = moments.sum()
-    for moment in moments:
-        if moment > total - moment + INERTIA_RTOL * scale:
-            raise URDFError(
-                name,
-                element,
-                f"inertia {_inertia_text(inertia)} has principal moments {moments.tolist()}, which break the "
-                "triangle inequality (each moment must not exceed the sum of the other two): no rigid body has it",
-            )
-
-
-def _inertia_text(inertia: np.ndarray) -> str:
-    i = inertia
-    return f"(ixx={i[0, 0]:g}, ixy={i[0, 1]:g}, ixz={i[0, 2]:g}, iyy={i[1, 1]:g}, iyz={i[1, 2]:g}, izz={i[2, 2]:g})"
+    if mass is None:
+        raise URDFError(name, f"{element} <inertial>", "has no <mass>")
+    if mass < 0.0:
+        raise URDFError(name, element, f"mass = {mass} kg; expected mass > 0 (mass 0 for a massless frame)")
+    problem = inertia_problem(mass, inertia)
+    if problem is None:
+        return None
+    if problem.startswith("mass"):
+        return Finding(element, problem, (link.name,))
+    return Finding(element, f"inertia {inertia_text(inertia)} {problem}", (link.name,))

@@ -10,7 +10,7 @@ from .disturbances import ForceWindow, MotionPush, Outage, push
 from .energy_report import energy_report, format_energy_report
 from .loop import MODES, simulate
 from .plant import ContinuousPlant, JointFriction, PinocchioPlant, Plant, PlantDynamics, PlantStep
-from .result import UNITS, SimulationResult
+from .result import UNITS, SimulationResult, load_runs
 
 __all__ = [
     "MODES",
@@ -27,6 +27,7 @@ __all__ = [
     "SimulationResult",
     "energy_report",
     "format_energy_report",
+    "load_runs",
     "push",
     "simulate",
 ]

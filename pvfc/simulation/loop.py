@@ -72,14 +72,15 @@ def simulate(
     rtol: float = 1e-11,
     atol: float = 1e-11,
     plant_substeps: int = 1,
-    progress: bool = True,
+    progress: bool | None = None,
     meta: dict[str, Any] | None = None,
 ) -> SimulationResult:
     """Run the closed loop from (q0, q̇0, the controller state) for ``duration`` seconds.
 
     Args:
         controller: any :class:`~pvfc.control.Controller` (PVFC, DCCL, law (20), your own).
-        q0, v0: initial joint positions and velocities.
+        q0: initial joint positions [rad or m].
+        v0: initial joint velocities [rad/s or m/s].
         duration: simulated time [s].
         flywheel_velocity: the controller state's initial velocity: PVFC's flywheel [rad/s]
             (ignored by controllers without a state).
@@ -90,9 +91,11 @@ def simulate(
         mode: ``"adaptive"`` (needs a :class:`~pvfc.simulation.ContinuousPlant`) or ``"sampled"``.
         control_rate: sampled mode's controller rate [Hz].
         output_rate: recording rate [Hz] (sampled mode: rounded to a divisor of control_rate).
-        rtol, atol: adaptive mode's integrator tolerances.
+        rtol: adaptive mode's relative integrator tolerance.
+        atol: adaptive mode's absolute integrator tolerance.
         plant_substeps: sampled mode's plant steps per control period.
-        progress: show a progress bar (it appears only for runs longer than a second).
+        progress: show a progress bar; None (the default) shows it only on a terminal, and only for
+            runs longer than a second.
         meta: extra entries for ``result.meta``.
     """
     robot = controller.robot
@@ -132,7 +135,7 @@ def simulate(
         desc=f"simulating ({mode})",
         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
         delay=1.0,
-        disable=not progress,
+        disable=None if progress is None else not progress,
         leave=False,
     )
     try:

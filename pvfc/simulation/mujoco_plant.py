@@ -12,7 +12,6 @@ generalized force held over each substep. The controller sees only the measured 
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -72,22 +71,8 @@ def mujoco_model(robot: Robot) -> Any:
 
 
 def _resolve(filename: str, robot: Robot) -> str:
-    if filename.startswith("package://"):
-        relative = filename[len("package://") :]
-        for folder in robot.package_dirs:
-            candidate = os.path.join(folder, relative)
-            if os.path.exists(candidate):
-                return os.path.abspath(candidate)
-        raise URDFError(
-            robot.source.name if robot.source else robot.name,
-            f"mesh '{filename}'",
-            f"not found under the package folders {list(robot.package_dirs)}",
-        )
-    if filename.startswith("file://"):
-        return filename[len("file://") :]
-    if robot.source is not None and robot.source.directory is not None and not os.path.isabs(filename):
-        return os.path.abspath(os.path.join(robot.source.directory, filename))
-    return filename
+    # the model layer's confinement: package folders, the URDF's own folder, allowed_mesh_dirs
+    return robot.resolve_mesh(filename)
 
 
 def _locked_position(robot: Robot, name: str) -> float:

@@ -9,9 +9,10 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import InvalidParameterError, ResourceNotFoundError
 from ..files import atomic_path
 
-__all__ = ["UNITS", "SimulationResult"]
+__all__ = ["UNITS", "SimulationResult", "load_runs"]
 
 #: Units of the recorded arrays (a controller state named ``flywheel`` gives ``flywheel_velocity``
 #: and ``flywheel_torque``).
@@ -128,13 +129,53 @@ class SimulationResult:
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
-        """Read a result written by :meth:`save`."""
+        """Read the main run of a file written by :meth:`save` (:func:`load_runs` reads them all)."""
+        arrays, meta = _read(path)
+        result = _from_arrays(arrays, meta, meta.pop("state_names", None))
+        result.meta.setdefault("extras", sorted(arrays))
+        return result
+
+
+def _read(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    try:
         with np.load(path) as data:
             arrays = {name: data[name] for name in data.files if name not in ("meta", "units")}
             meta = json.loads(str(data["meta"])) if "meta" in data.files else {}
-        names = meta.pop("state_names", ["flywheel"] if "flywheel_velocity" in arrays else [])
-        state_velocity = {name: arrays.pop(f"{name}_velocity") for name in names}
-        state_torque = {name: arrays.pop(f"{name}_torque") for name in names}
-        known = {name: arrays.pop(name, None) for name in _ARRAYS}
-        meta.setdefault("extras", sorted(arrays))
-        return cls(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)
+    except FileNotFoundError:
+        raise ResourceNotFoundError(f"no results file {str(path)!r}") from None
+    except (OSError, ValueError) as err:
+        raise InvalidParameterError(f"{str(path)!r} is not a results file written by pvfc: {err}") from None
+    return arrays, meta
+
+
+def _from_arrays(
+    arrays: dict[str, np.ndarray], meta: dict[str, Any], state_names: list[str] | None
+) -> SimulationResult:
+    """A result from its named arrays, taking them out of ``arrays``; the state's are found by name."""
+    if state_names is None:
+        state_names = ["flywheel"] if "flywheel_velocity" in arrays else []
+    state_velocity = {name: arrays.pop(f"{name}_velocity") for name in state_names}
+    state_torque = {name: arrays.pop(f"{name}_torque") for name in state_names}
+    known = {name: arrays.pop(name, None) for name in _ARRAYS}
+    return SimulationResult(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)  # type: ignore[arg-type]
+
+
+def load_runs(path: str | Path) -> dict[str, SimulationResult]:
+    """Every run in a file ``pvfc run`` wrote, by name: the main run and each comparison run.
+
+    The main run is named by its ``meta`` (``"pvfc"`` for ``outage``, ``"pvfc_w1"`` for
+    ``contour-speed``, else the scenario), the others by the prefix of their arrays
+    (``dccl_q`` → ``"dccl"``), e.g. ``load_runs("pvfc-out/outage.npz")["dccl"].q``.
+    """
+    arrays, meta = _read(path)
+    labels = sorted({name[: -len("_t")] for name in arrays if name.endswith("_t")})
+    runs: dict[str, SimulationResult] = {}
+    for label in labels:
+        prefix = f"{label}_"
+        own = {name[len(prefix) :]: arrays.pop(name) for name in list(arrays) if name.startswith(prefix)}
+        runs[label] = _from_arrays(own, {"run": label}, None)
+    main = _from_arrays(arrays, meta, meta.pop("state_names", None))
+    name = str(meta.get("run") or meta.get("scenario") or "main")
+    if name not in runs:  # contour-speed's main run is also saved under its label
+        runs = {name: main, **runs}
+    return runs

@@ -63,7 +63,7 @@ def run(
     out: str | Path | None = None,
     workers: int | None = None,
     scheduler: str | None = None,
-    progress: bool = True,
+    progress: bool | None = None,
 ) -> pd.DataFrame:
     """Run every case of a sweep not already in ``out``; returns the whole table, one row per case.
 
@@ -73,7 +73,7 @@ def run(
         workers: 0 runs the cases here, one after another; otherwise a Dask ``LocalCluster`` of
             that many worker processes (default: one per core). Ignored with ``scheduler``.
         scheduler: the address of a running Dask scheduler (``tcp://host:port``) to use instead.
-        progress: a progress bar of the cases done.
+        progress: a progress bar of the cases done; None shows it only on a terminal.
     """
     import pandas as pd
 
@@ -90,7 +90,7 @@ def run(
         initial=len(cases) - len(pending),
         desc="sweep cases",
         unit="case",
-        disable=not progress,
+        disable=None if progress is None else not progress,
     )
     try:
         for row in _rows(sweep, pending, workers, scheduler):

@@ -111,3 +111,22 @@ def test_every_error_is_a_pvfc_error_and_the_matching_builtin():
     assert issubclass(pvfc.errors.ResourceNotFoundError, FileNotFoundError)
     for name in pvfc.errors.__all__:
         assert issubclass(getattr(pvfc.errors, name), pvfc.PVFCError), name
+
+
+def test_suggest_energy_refuses_a_field_that_is_zero_everywhere():
+    from pvfc.fields import FunctionField
+
+    with pytest.raises(pvfc.InvalidParameterError, match="is zero over the region"):
+        pvfc.suggest_energy(load_robot("scara"), FunctionField(lambda q: np.zeros(2)), samples=50)
+
+
+def test_frame_pose_is_the_frames_placement(rng):
+    robot = load_robot("panda")
+    q = robot.random_configuration(rng)
+    pose = robot.frame_pose(q, "panda_hand")
+    np.testing.assert_allclose(pose.translation, robot.frame_position(q, "panda_hand"), atol=1e-15)
+    np.testing.assert_allclose(pose.rotation.T @ pose.rotation, np.eye(3), atol=1e-12)
+    robot.frame_pose(robot.random_configuration(rng), "panda_hand")
+    np.testing.assert_allclose(pose.translation, robot.frame_position(q, "panda_hand"), atol=1e-15)  # a copy
+    with pytest.raises(pvfc.InvalidParameterError, match="has no frame 'panda_hnd'"):
+        robot.frame_pose(q, "panda_hnd")

@@ -86,8 +86,8 @@ def test_local_coordinates_round_trip_and_unwrap():
     q_pin = robot.to_pinocchio(q)
     assert q_pin.shape == (robot.model.nq,) == (5,)
     np.testing.assert_allclose(q_pin[3:], [np.cos(7.0), np.sin(7.0)])
-    np.testing.assert_allclose(robot.from_pinocchio(q_pin, reference=q), q, atol=1e-14)
-    assert robot.from_pinocchio(q_pin)[3] == pytest.approx(7.0 - 2 * np.pi)
+    np.testing.assert_allclose(robot.to_local(q_pin, reference=q), q, atol=1e-14)
+    assert robot.to_local(q_pin)[3] == pytest.approx(7.0 - 2 * np.pi)
     # pin.integrate on the manifold is q + v dt in the unwrapped coordinates
     v = np.array([0.2, 0.1, -0.3, 5.0])
     np.testing.assert_allclose(robot.integrate(q, v, 0.7), q + 0.7 * v, atol=1e-12)
