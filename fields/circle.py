@@ -32,7 +32,7 @@ class JointCircleField(ContourField):
     Args:
         dimension: number of coordinates n (≥ 2).
         joints: the two coordinates (i, j) spanning the circle's plane.
-        centre: circle centre c in (q_i, q_j) [rad].
+        center: circle center c in (q_i, q_j) [rad] (``centre=`` is accepted too).
         radius: r [rad].
         speed: ω, angular contouring speed on the circle [rad/s]; > 0 anticlockwise in (q_i, q_j).
         normal_gain: k, rate of convergence onto the circle per unit contouring speed.
@@ -44,12 +44,14 @@ class JointCircleField(ContourField):
         self,
         dimension: int = 2,
         joints: tuple[int, int] = (0, 1),
-        centre: ArrayLike = (0.0, 0.0),
+        center: ArrayLike = (0.0, 0.0),
         radius: float = 1.0,
         speed: float = 1.0,
         normal_gain: float = 1.0,
         rest: ArrayLike | None = None,
         rest_gain: float = 1.0,
+        *,
+        centre: ArrayLike | None = None,
     ) -> None:
         if dimension < 2 or len(set(joints)) != 2 or not all(0 <= j < dimension for j in joints):
             raise InvalidParameterError(
@@ -61,7 +63,7 @@ class JointCircleField(ContourField):
             )
         self.dimension = self._n = int(dimension)
         self.joints = (int(joints[0]), int(joints[1]))
-        self.centre = np.array(centre, dtype=float)
+        self.center = np.array(center if centre is None else centre, dtype=float)
         self.radius = float(radius)
         self.speed = float(speed)
         self.normal_gain = float(normal_gain)
@@ -79,7 +81,7 @@ class JointCircleField(ContourField):
         """V(q): the normalized circle field on (q_i, q_j), regulation on the other coordinates."""
         i, j = self.joints
         r = self.radius
-        x0, x1 = (q[i] - self.centre[0]) / r, (q[j] - self.centre[1]) / r
+        x0, x1 = (q[i] - self.center[0]) / r, (q[j] - self.center[1]) / r
         u0, u1, _ = self._u(x0, x1)
         factor = self._scale / math.sqrt(1.0 + u0 * u0 + u1 * u1)
         V = np.zeros(self._n)
@@ -92,7 +94,7 @@ class JointCircleField(ContourField):
         """V̇ = s[u̇ − u(u·u̇)/(1 + |u|²)]/√(1 + |u|²), u̇ = σΩẋ + k(1 − |x|²)ẋ − 2k(x·ẋ)x."""
         i, j = self.joints
         r = self.radius
-        x0, x1 = (q[i] - self.centre[0]) / r, (q[j] - self.centre[1]) / r
+        x0, x1 = (q[i] - self.center[0]) / r, (q[j] - self.center[1]) / r
         xd0, xd1 = v[i] / r, v[j] / r
         u0, u1, radial = self._u(x0, x1)
         k2xxd = 2.0 * self.normal_gain * (x0 * xd0 + x1 * xd1)
@@ -108,10 +110,15 @@ class JointCircleField(ContourField):
         return V_dot
 
     # ---- contour quantities (Section VI, Figs. 10–13)
+    @property
+    def centre(self) -> np.ndarray:
+        """:attr:`center`, spelled the British way."""
+        return self.center
+
     def contour_radius(self, q: np.ndarray) -> np.ndarray:
         """Distance |q_ij − c| from the centre [rad]; q may be one configuration or time-major (T, n)."""
         q = np.asarray(q, dtype=float)
-        d = q[..., list(self.joints)] - self.centre
+        d = q[..., list(self.joints)] - self.center
         radius: np.ndarray = np.sqrt(np.sum(d * d, axis=-1))
         return radius
 

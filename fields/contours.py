@@ -60,7 +60,7 @@ class CartesianContour:
 
 
 class CircleContour(CartesianContour):
-    """A circle of radius r about ``centre`` in the plane normal to ``normal``, at angular speed ω.
+    """A circle of radius r about ``center`` in the plane normal to ``normal``, at angular speed ω.
 
     In the plane's frame (e₁, e₂, n) with y = in-plane offset / r and z = out-of-plane offset / r:
     ``u = σ[−y₂, y₁] + k(1 − |y|²)y − k_n z n``; on the circle |u| = 1 and the point moves at
@@ -68,13 +68,17 @@ class CircleContour(CartesianContour):
     counter-clockwise about ``normal``).
 
     Args:
-        centre: [m]; radius: r [m]; normal: the plane's normal (a horizontal circle: (0, 0, 1)).
-        speed: ω [rad/s]; normal_gain: k (in-plane pull); plane_gain: k_n (pull into the plane).
+        center: [m] (:attr:`centre` is the same).
+        radius: r [m].
+        normal: the plane's normal (a horizontal circle: (0, 0, 1)).
+        speed: ω [rad/s].
+        normal_gain: k, the in-plane pull.
+        plane_gain: k_n, the pull into the plane.
     """
 
     def __init__(
         self,
-        centre: ArrayLike,
+        center: ArrayLike,
         radius: float,
         normal: ArrayLike = (0.0, 0.0, 1.0),
         *,
@@ -94,17 +98,22 @@ class CircleContour(CartesianContour):
         e1 = helper - (helper @ n) * n
         e1 /= np.linalg.norm(e1)
         self.basis = np.array([e1, np.cross(n, e1), n])  # rows: e₁, e₂, n
-        self.centre = np.asarray(centre, dtype=float)
+        self.center = np.asarray(center, dtype=float)
         self.radius = float(radius)
         self.speed = float(speed)
         self.normal_gain = float(normal_gain)
         self.plane_gain = float(plane_gain)
         self._sense = math.copysign(1.0, speed)
 
+    @property
+    def centre(self) -> np.ndarray:
+        """:attr:`center`, spelled the British way."""
+        return self.center
+
     def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
         # in the plane's frame (B orthonormal, so |u| is the same there), with plain floats: this
         # runs at every control step and numpy's per-call cost dominates 3-vectors
-        y1, y2, z = ((self.basis @ (np.asarray(x, dtype=float) - self.centre)) / self.radius).tolist()
+        y1, y2, z = ((self.basis @ (np.asarray(x, dtype=float) - self.center)) / self.radius).tolist()
         k, sigma, kn = self.normal_gain, self._sense, self.plane_gain
         radial = k * (1.0 - y1 * y1 - y2 * y2)
         u1, u2, u3 = -sigma * y2 + radial * y1, sigma * y1 + radial * y2, -kn * z
@@ -126,18 +135,18 @@ class CircleContour(CartesianContour):
         return velocity, (factor / self.radius) * (B.T @ g @ B)
 
     def error(self, x: np.ndarray) -> float:  # noqa: D102
-        y1, y2, z = self.basis @ (np.asarray(x, dtype=float) - self.centre)
+        y1, y2, z = self.basis @ (np.asarray(x, dtype=float) - self.center)
         return math.hypot(math.hypot(y1, y2) - self.radius, z)
 
     def speed_along(self, x: np.ndarray, x_dot: np.ndarray) -> float:
         """Angular speed about the centre, in the plane [rad/s] (the paper's ω of Section VI)."""
-        d = self.basis[:2] @ (np.asarray(x, dtype=float) - self.centre)
+        d = self.basis[:2] @ (np.asarray(x, dtype=float) - self.center)
         d_dot = self.basis[:2] @ np.asarray(x_dot, dtype=float)
         return float(d[0] * d_dot[1] - d[1] * d_dot[0]) / float(d @ d) * self._sense
 
     def points(self, count: int = 200) -> np.ndarray:  # noqa: D102
         angle = np.linspace(0.0, 2.0 * math.pi, count)
-        points: np.ndarray = self.centre + self.radius * (
+        points: np.ndarray = self.center + self.radius * (
             np.outer(np.cos(angle), self.basis[0]) + np.outer(np.sin(angle), self.basis[1])
         )
         return points

@@ -61,7 +61,7 @@ class CircleTrajectory(Trajectory):
 
     speed: float = 1.0
     radius: float = 1.0
-    centre: tuple[float, float] = (0.0, 0.0)
+    center: tuple[float, float] = (0.0, 0.0)
     phase: float = 0.0
     dimension: int = 2
     joints: tuple[int, int] = (0, 1)
@@ -78,8 +78,8 @@ class CircleTrajectory(Trajectory):
         a = self.speed * t + self.phase
         out = self._base()
         i, j = self.joints
-        out[i] = self.centre[0] + self.radius * math.cos(a)
-        out[j] = self.centre[1] + self.radius * math.sin(a)
+        out[i] = self.center[0] + self.radius * math.cos(a)
+        out[j] = self.center[1] + self.radius * math.sin(a)
         return out
 
     def velocity(self, t: float) -> np.ndarray:  # noqa: D102
