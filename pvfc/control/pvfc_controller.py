@@ -8,6 +8,7 @@ from numpy.typing import ArrayLike
 from pvfc.fields import ContourField, VelocityField
 
 from ..model.robot import Robot
+from .batch import torque_batch
 from .controller import ControlAction, Controller
 from .fixed_rate import EnergyLedger, FixedRateFlywheel
 from .law import AugmentedQuantities, PVFCLaw, TorqueParts, TorqueTerms
@@ -116,6 +117,16 @@ class PVFC(Controller):
     def torque(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
         """τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m]; see :meth:`PVFCLaw.torque`."""
         return self.law.torque(q, v, flywheel_velocity, t)
+
+    def torque_batch(
+        self, Q: ArrayLike, V: ArrayLike, flywheel_velocities: ArrayLike, t: float = 0.0
+    ) -> np.ndarray:
+        """:meth:`torque` at N states at once: Q, V of shape (N, n), flywheel velocities (N,) → (N, n + 1).
+
+        The same τ̄ row by row, to rounding, for a fraction of the cost per state
+        (:mod:`pvfc.control.batch`: Pinocchio's RNEA over the batch in C++, the law's scalars in numpy).
+        """
+        return torque_batch(self.law, Q, V, flywheel_velocities, t)
 
     def split_torque(
         self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0

@@ -581,6 +581,15 @@ class Robot:
         q_pin[self._pair_q] = pairs
         return q_pin
 
+    def to_pinocchio_batch(self, Q: np.ndarray) -> np.ndarray:
+        """Pinocchio configurations of the rows of Q (shape (N, n)), as the columns of an (nq, N) array."""
+        Q = np.asarray(Q, dtype=float)
+        Q_pin = np.empty((Q.shape[0], self.model.nq))
+        Q_pin[:, self._direct_q] = Q[:, self._direct_v]
+        Q_pin[:, self._wrapped_q] = np.cos(Q[:, self._wrapped_v])
+        Q_pin[:, self._wrapped_q + 1] = np.sin(Q[:, self._wrapped_v])
+        return Q_pin.T  # Fortran order: the column-major layout Pinocchio's batch algorithms take
+
     def to_local(self, q_pin: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
         """Local coordinates of a Pinocchio configuration vector (the inverse of :meth:`to_pinocchio`).
 

@@ -1,0 +1,91 @@
+"""Fields at many states at once: ``value_and_rate_batch(field, Q, V, t) -> (V(Q), V̇)``, each (N, n).
+
+A batch of states is what :meth:`pvfc.PVFC.torque_batch` and lock-step simulations need. The shipped
+joint-space fields have vectorized forms, the same formulas as their ``value`` and ``rate``
+evaluated on arrays; any other field falls back to a loop over its own ``value_and_rate``. Your
+own field can register its vectorized form:
+
+```python
+from pvfc.fields.batch import value_and_rate_batch
+
+@value_and_rate_batch.register
+def _(field: MyField, Q, V, t=0.0):
+    ...
+    return values, rates
+```
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from .circle import JointCircleField
+from .field import VelocityField
+from .regulation import RegulationField
+from .two_task import TwoTaskField
+
+__all__ = ["value_and_rate_batch"]
+
+
+@functools.singledispatch
+def value_and_rate_batch(
+    field: VelocityField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """V(q) and V̇ = (∂V/∂q)q̇ (+ ∂V/∂t) at each row of Q, V (shapes (N, n)); a loop for any field."""
+    pairs = [field.value_and_rate(q, v, t) for q, v in zip(Q, V, strict=True)]
+    return np.array([value for value, _ in pairs]), np.array([rate for _, rate in pairs])
+
+
+@value_and_rate_batch.register
+def _circle(
+    field: JointCircleField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    i, j = field.joints
+    r, k = field.radius, field.normal_gain
+    sense = math.copysign(1.0, field.speed)
+    scale = abs(field.speed) * r * math.sqrt(2.0)
+    x0, x1 = (Q[:, i] - field.center[0]) / r, (Q[:, j] - field.center[1]) / r
+    xd0, xd1 = V[:, i] / r, V[:, j] / r
+    radial = k * (1.0 - x0 * x0 - x1 * x1)
+    u0, u1 = -sense * x1 + radial * x0, sense * x0 + radial * x1
+    k2xxd = 2.0 * k * (x0 * xd0 + x1 * xd1)
+    ud0 = -sense * xd1 + radial * xd0 - k2xxd * x0
+    ud1 = sense * xd0 + radial * xd1 - k2xxd * x1
+    norm2 = 1.0 + u0 * u0 + u1 * u1
+    factor = scale / np.sqrt(norm2)
+    along = (u0 * ud0 + u1 * ud1) / norm2
+    values, rates = np.zeros_like(Q), np.zeros_like(Q)
+    values[:, i], values[:, j] = factor * u0, factor * u1
+    rates[:, i], rates[:, j] = factor * (ud0 - u0 * along), factor * (ud1 - u1 * along)
+    others = [c for c in range(Q.shape[1]) if c not in field.joints]
+    if others:
+        values[:, others] = -field.rest_gain * (Q[:, others] - field.rest)
+        rates[:, others] = -field.rest_gain * V[:, others]
+    return values, rates
+
+
+@value_and_rate_batch.register
+def _two_task(
+    field: TwoTaskField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    k, s, m = field.settle_gain, field.spin, field.modulation
+    values = np.stack([-k * np.cos(Q[:, 0]), s * (1.0 + m * np.cos(Q[:, 1]))], axis=1)
+    rates = np.stack([k * np.sin(Q[:, 0]) * V[:, 0], -s * m * np.sin(Q[:, 1]) * V[:, 1]], axis=1)
+    return values, rates
+
+
+@value_and_rate_batch.register
+def _regulation(
+    field: RegulationField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    y, y_dot = field.gain * (Q - field.target), field.gain * V
+    if field.max_speed is None:
+        return -y, -y_dot
+    yy, yyd = np.einsum("ij,ij->i", y, y), np.einsum("ij,ij->i", y, y_dot)
+    s = 1.0 / np.sqrt(1.0 + yy / field.max_speed**2)
+    values = -y * s[:, None]
+    rates = -s[:, None] * y_dot + (s**3 * yyd / field.max_speed**2)[:, None] * y
+    return values, rates

@@ -1,0 +1,134 @@
+"""The PVFC law at N states at once: the same τ̄ as :meth:`PVFCLaw.torque`, row by row, at a fraction of the cost.
+
+Every product with M(q) and C(q, q̇) comes from Pinocchio's ``rneaInParallel`` over the batch
+(its C++ loop, on a :class:`pinocchio.ModelPool` of one model copy per thread):
+
+    g = RNEA(q, 0, 0),    M x = RNEA(q, 0, x) − g,
+    w = M V̇ + C(q, q̇)V = ¼[RNEA(q, q̇ + V, 4V̇) − RNEA(q, q̇ − V, 0)]
+
+(with the Christoffel form, C(q, a)b is bilinear and symmetric in a and b, so C(q, q̇)V is the
+polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
+(11)–(18) is then a handful of numpy operations on length-N arrays, and the field is evaluated by
+:func:`pvfc.fields.batch.value_and_rate_batch`. The results equal the single-state law to rounding
+(the polarization and Pinocchio's Coriolis matrix differ in the last bits); a test compares them.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from pvfc.fields.batch import value_and_rate_batch
+
+from ..errors import DimensionError, EnergyTooLowError, NonFiniteError
+from .law import PVFCLaw, TorqueParts
+
+__all__ = ["THREADS", "torque_batch"]
+
+#: threads of Pinocchio's batch algorithms; one unless PVFC_THREADS says more (on a shared machine more threads
+#: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
+THREADS = int(os.environ.get("PVFC_THREADS", "1"))
+
+_POOLS: dict[int, Any] = {}  # id(model) → (model, ModelPool): a pool is built once per model
+
+
+def _pool(model: pin.Model) -> Any:
+    entry = _POOLS.get(id(model))
+    if entry is None or entry[0] is not model:
+        entry = _POOLS[id(model)] = (model, pin.ModelPool(model, THREADS))
+    return entry[1]
+
+
+def _states(
+    law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = law.robot.nv
+    Q, V, F = (np.asarray(x, dtype=float) for x in (Q, V, F))
+    if Q.ndim != 2 or Q.shape[1] != n or V.shape != Q.shape or F.shape != (Q.shape[0],):
+        raise DimensionError(
+            f"torque_batch: Q {Q.shape}, V {V.shape}, flywheel_velocities {F.shape}; expected (N, {n}), "
+            f"(N, {n}) and (N,) for robot '{law.robot.name}'"
+        )
+    for name, values in (("Q", Q), ("V", V), ("flywheel_velocities", F)):
+        if not np.all(np.isfinite(values)):
+            row = int(np.flatnonzero((~np.isfinite(values.reshape(values.shape[0], -1))).any(axis=1))[0])
+            raise NonFiniteError(
+                f"torque_batch: {name} has non-finite entries in row {row}: {values[row].tolist()}"
+            )
+    return Q, V, F
+
+
+def split_torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0) -> TorqueParts:
+    """:meth:`PVFCLaw.split_torque` at each row: the parts as (N, n + 1) and (N, n) arrays."""
+    Q, V, F = _states(law, Q, V, F)
+    robot, pool = law.robot, _pool(law.robot.model)
+    N, n = Q.shape
+    Q_pin = robot.to_pinocchio_batch(Q)
+    W, W_dot = value_and_rate_batch(law.field, Q, V, t)  # V(q) and V̇ per row (named W: V is q̇ here)
+
+    def rnea(velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+        out: np.ndarray = pin.rneaInParallel(THREADS, pool, Q_pin, velocity.T, acceleration.T).T
+        return out
+
+    zero = np.zeros((N, n))
+    g = rnea(zero, zero)
+    MW = rnea(zero, W) - g  # M V
+    Mv = rnea(zero, V) - g  # M q̇
+    # w = M V̇ + C(q, q̇)V, eq. (14), in two passes: RNEA(q, q̇ + V, 4V̇) − RNEA(q, q̇ − V, 0) = 4w
+    w = 0.25 * (rnea(V + W, 4.0 * W_dot) - rnea(V - W, zero))
+    VMV = np.einsum("ij,ij->i", W, MW)
+    Vw = np.einsum("ij,ij->i", W, w)
+    vMV, vw, vMv = np.einsum("ij,ij->i", V, MW), np.einsum("ij,ij->i", V, w), np.einsum("ij,ij->i", V, Mv)
+    slack = law.energy - 0.5 * VMV
+    if not np.all(slack > 0.0):
+        row = int(np.flatnonzero(~(slack > 0.0))[0])
+        raise EnergyTooLowError(Q[row], 0.5 * VMV[row], law.energy, t)
+    M_F, two_E = law.flywheel_inertia, 2.0 * law.energy
+    VF = np.sqrt(2.0 * slack / M_F)  # eq. (11)
+    wF = -Vw / VF  # M_F dV_F/dt, Lemma 1
+    PF, pF = M_F * VF, M_F * F
+    a = vMV + PF * F  # P̄ᵀq̄̇
+    b = vw + wF * F  # w̄ᵀq̄̇
+    c = vMv + pF * F  # p̄ᵀq̄̇
+    gamma = law.gamma(t)
+    k_w, k_P, k_p = a / two_E, gamma * c - b / two_E, -gamma * a
+    coupling = np.empty((N, n + 1))
+    coupling[:, :n] = k_P[:, None] * MW + k_w[:, None] * w + k_p[:, None] * Mv  # eq. (16), rows of [P; w; p]
+    coupling[:, n] = k_w * wF + k_P * PF + k_p * pF
+    if not np.all(np.isfinite(coupling)):
+        row = int(np.flatnonzero((~np.isfinite(coupling)).any(axis=1))[0])
+        raise NonFiniteError(
+            f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
+        )
+    regulation = None
+    if law.speed_gain:
+        k_reg = law.speed_gain * (law.desired_speed - k_w)  # sign from eq. (46)
+        regulation = np.concatenate([k_reg[:, None] * MW, (k_reg * PF)[:, None]], axis=1)
+    friction = None if law.friction is None else law.friction.torque(V)
+    gravity = g if law.gravity_compensation else None
+    return TorqueParts(coupling, regulation, friction, gravity)
+
+
+def torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0) -> np.ndarray:
+    """:meth:`PVFCLaw.torque` at each row of Q, V (N, n) and flywheel velocities F (N,): τ̄ as (N, n + 1)."""
+    parts = split_torque_batch(law, Q, V, F, t)
+    coupling, regulation, friction, gravity = parts
+    tau_bar = coupling if regulation is None else coupling + regulation
+    compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
+    if compensation is not None:
+        tau_bar = tau_bar.copy() if tau_bar is coupling else tau_bar
+        tau_bar[:, :-1] += compensation
+    if law.torque_limit is not None:  # rows over a limit are scaled as the single-state law scales them
+        for row in np.flatnonzero((np.abs(tau_bar[:, :-1]) > law.torque_limit).any(axis=1)):
+            row_parts = TorqueParts(
+                coupling[row],
+                None if regulation is None else regulation[row],
+                None if friction is None else friction[row],
+                None if gravity is None else gravity[row],
+            )
+            tau_bar[row] = law.saturate(row_parts).tau_bar
+    return tau_bar

@@ -1,0 +1,85 @@
+"""torque_batch: the single-state law's τ̄ row by row, on every test robot and field kind."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import load_robot
+from field_cases import FIELD_CASES
+
+import pvfc
+from pvfc.control.batch import split_torque_batch
+from pvfc.control.energy import field_energy
+from pvfc.fields import JointCircleField, TwoTaskField
+from pvfc.fields.batch import value_and_rate_batch
+
+RTOL = 1e-12  # the polarization of the Coriolis term and Pinocchio's matrix differ in the last bits
+
+
+def batch_of_states(robot, field, rng, count=12, t=0.4):
+    Q = np.array([robot.random_configuration(rng) for _ in range(count)])
+    V = rng.normal(size=(count, robot.nv))
+    F = rng.normal(size=count)
+    energy = 3.0 * max(field_energy(robot, field, q, t) for q in Q) + 1.0
+    return Q, V, F, energy
+
+
+@pytest.mark.parametrize("case", sorted(FIELD_CASES))
+@pytest.mark.parametrize(
+    "options", [{}, {"speed_gain": 0.7, "desired_speed": 1.3}], ids=["plain", "regulated"]
+)
+def test_batch_equals_the_single_state_law(case, options, rng):
+    robot_name, make_field = FIELD_CASES[case]
+    robot = load_robot(robot_name)
+    field = make_field(robot.nv)
+    Q, V, F, energy = batch_of_states(robot, field, rng)
+    controller = pvfc.PVFC(robot, field, energy=energy, gamma=0.7, flywheel_inertia=2.0, **options)
+    batch = controller.torque_batch(Q, V, F, 0.4)
+    single = np.array([controller.torque(q, v, vF, 0.4) for q, v, vF in zip(Q, V, F, strict=True)])
+    np.testing.assert_allclose(batch, single, rtol=RTOL, atol=RTOL * np.abs(single).max())
+    coupling = split_torque_batch(controller.law, Q, V, F, 0.4).coupling
+    power = np.einsum("ij,ij->i", coupling[:, :-1], V) + coupling[:, -1] * F  # the coupling does no work
+    np.testing.assert_allclose(
+        power, 0.0, atol=1e-10 * np.abs(coupling).max() * (np.abs(V).max() + np.abs(F).max())
+    )
+
+
+def test_batch_with_compensation_and_saturation(rng):
+    robot = load_robot("panda")
+    field = FIELD_CASES["panda-circle"][1](robot.nv)
+    Q, V, F, energy = batch_of_states(robot, field, rng, count=40)
+    controller = pvfc.PVFC(
+        robot,
+        field,
+        energy=energy,
+        gamma=50.0,
+        friction_compensation=[0.4] * 7,
+        friction_smoothing=0.05,
+        torque_limit=[5.0] * 7,
+    )
+    batch = controller.torque_batch(Q, V, 30.0 * F)
+    single = np.array([controller.torque(q, v, vF) for q, v, vF in zip(Q, V, 30.0 * F, strict=True)])
+    assert (np.abs(single[:, :-1]) >= 5.0 - 1e-9).any()  # some rows were saturated
+    np.testing.assert_allclose(batch, single, rtol=RTOL, atol=RTOL * np.abs(single).max())
+
+
+@pytest.mark.parametrize("field", [JointCircleField(center=(0.3, -0.2), speed=-1.5), TwoTaskField()])
+def test_vectorized_fields_equal_their_own_value_and_rate(field, rng):
+    Q, V = rng.normal(size=(20, 2)), rng.normal(size=(20, 2))
+    values, rates = value_and_rate_batch(field, Q, V)
+    for q, v, value, rate in zip(Q, V, values, rates, strict=True):
+        expected_value, expected_rate = field.value_and_rate(q, v)
+        np.testing.assert_allclose(value, expected_value, rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(rate, expected_rate, rtol=1e-13, atol=1e-14)
+
+
+def test_batch_refuses_bad_shapes_and_values():
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(pvfc.DimensionError, match=r"expected \(N, 2\), \(N, 2\) and \(N,\)"):
+        controller.torque_batch(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(4))
+    with pytest.raises(pvfc.NonFiniteError, match="V has non-finite entries in row 1"):
+        controller.torque_batch(np.zeros((3, 2)), [[0, 0], [np.nan, 0], [0, 0]], np.zeros(3))
+    with pytest.raises(pvfc.EnergyTooLowError, match="too small"):
+        pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=0.01).torque_batch(
+            np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
+        )
