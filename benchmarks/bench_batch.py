@@ -1,6 +1,10 @@
-"""The batch path: torque_batch over 1000 Panda states against a loop of torque(), in the same run.
+"""The batch path, against the single-state path in the same run.
 
-Target: ≥ 5× less time per state. Best of three repeats each, with the spread of the ratio.
+- torque_batch over 1000 Panda states against a loop of torque(): target ≥ 5× less time per state;
+- simulate_batch of 100 two-task runs (2 s, sampled at 1 kHz) against the same runs one by one
+  (timed on 10 of them): target ≥ 5× the throughput on one core.
+
+Three repeats each; the median ratio and its range.
 
     python benchmarks/bench_batch.py
 """
@@ -10,9 +14,11 @@ from __future__ import annotations
 import time
 
 import numpy as np
+from common import panda, panda_circle_field
 
 import pvfc
-from common import panda, panda_circle_field
+from pvfc.fields import TwoTaskField
+from pvfc.simulation import simulate, simulate_batch
 
 STATES = 1000
 
@@ -40,6 +46,25 @@ def main() -> None:
     print(f"  torque_batch   {min(batch_times) * 1e6:6.2f} µs per state")
     print(f"  torque() loop  {min(loop_times) * 1e6:6.2f} µs per state")
     print(f"  ratio {np.median(ratios):.1f}× (three runs: {min(ratios):.1f}–{max(ratios):.1f}×)")
+    runs_ratio, batch_walls = [], []
+    scara = pvfc.robots.scara()
+    two_task = pvfc.PVFC(scara, TwoTaskField(), energy=20.0, gamma=0.1)
+    Q0, V0, F0 = rng.uniform(-3, 3, size=(100, 2)), rng.normal(size=(100, 2)), rng.normal(size=100)
+    for _ in range(3):
+        started = time.perf_counter()
+        simulate_batch(two_task, Q0, V0, 2.0, flywheel_velocities=F0, progress=False)
+        batch_wall = time.perf_counter() - started
+        started = time.perf_counter()
+        for q0, v0, vF0 in zip(Q0[:10], V0[:10], F0[:10], strict=True):
+            simulate(two_task, q0, v0, 2.0, flywheel_velocity=vF0, mode="sampled", progress=False)
+        serial_wall = 10.0 * (time.perf_counter() - started)
+        batch_walls.append(batch_wall)
+        runs_ratio.append(serial_wall / batch_wall)
+    print("simulate_batch of 100 two-task runs (2 s each, sampled 1 kHz), one thread")
+    print(f"  batch {min(batch_walls):.2f} s ({200 / min(batch_walls):.0f}× real time over the 100 runs)")
+    print(
+        f"  throughput ratio {np.median(runs_ratio):.1f}× (three runs: {min(runs_ratio):.1f}–{max(runs_ratio):.1f}×)"
+    )
 
 
 if __name__ == "__main__":

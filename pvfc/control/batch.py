@@ -16,7 +16,8 @@ polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
 from __future__ import annotations
 
 import os
-from typing import Any
+from collections.abc import Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -24,10 +25,12 @@ from numpy.typing import ArrayLike
 
 from pvfc.fields.batch import value_and_rate_batch
 
-from ..errors import DimensionError, EnergyTooLowError, NonFiniteError
+from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
+from .friction import FrictionCompensation
 from .law import PVFCLaw, TorqueParts
+from .schedule import PiecewiseConstant
 
-__all__ = ["THREADS", "torque_batch"]
+__all__ = ["THREADS", "LawParameters", "common_law", "split_torque_batch", "torque_batch"]
 
 #: threads of Pinocchio's batch algorithms; one unless PVFC_THREADS says more (on a shared machine more threads
 #: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
@@ -62,8 +65,69 @@ def _states(
     return Q, V, F
 
 
-def split_torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0) -> TorqueParts:
-    """:meth:`PVFCLaw.split_torque` at each row: the parts as (N, n + 1) and (N, n) arrays."""
+class LawParameters(NamedTuple):
+    """The law's scalars for each row: the same law's repeated, or one law per row (parameter sets)."""
+
+    energy: np.ndarray | float
+    flywheel_inertia: np.ndarray | float
+    speed_gain: np.ndarray | float
+    desired_speed: np.ndarray | float
+    gammas: tuple[PiecewiseConstant, ...]
+
+
+def common_law(laws: PVFCLaw | Sequence[PVFCLaw]) -> tuple[PVFCLaw, LawParameters]:
+    """The law whose robot, field and compensation every row shares, and the scalars that may differ."""
+    if isinstance(laws, PVFCLaw):
+        law = laws
+        return law, LawParameters(
+            law.energy, law.flywheel_inertia, law.speed_gain, law.desired_speed, (law.gamma,)
+        )
+    law = laws[0]
+    for index, other in enumerate(laws):
+        same = (
+            other.robot is law.robot
+            and other.field is law.field
+            and other.gravity_compensation == law.gravity_compensation
+            and _same_friction(other.friction, law.friction)
+            and _same(other.torque_limit, law.torque_limit)
+        )
+        if not same:
+            raise InvalidParameterError(
+                f"controller {index} of the batch differs from controller 0 in its robot, field, compensation or "
+                "torque limits; a batch shares those (one model, one field) and may differ only in Ē, M_F, γ, δ, ω_d"
+            )
+
+    def column(name: str) -> np.ndarray:
+        return np.array([getattr(other, name) for other in laws], dtype=float)
+
+    return law, LawParameters(
+        column("energy"),
+        column("flywheel_inertia"),
+        column("speed_gain"),
+        column("desired_speed"),
+        tuple(other.gamma for other in laws),
+    )
+
+
+def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
+    return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
+
+
+def _same_friction(a: FrictionCompensation | None, b: FrictionCompensation | None) -> bool:
+    if a is None or b is None:
+        return a is b
+    return a.smoothing == b.smoothing and np.array_equal(a.coulomb, b.coulomb)
+
+
+def split_torque_batch(
+    laws: PVFCLaw | Sequence[PVFCLaw], Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0
+) -> TorqueParts:
+    """:meth:`PVFCLaw.split_torque` at each row: the parts as (N, n + 1) and (N, n) arrays.
+
+    ``laws`` is one law for every row, or one per row that share the robot, the field and the
+    compensation (:func:`common_law`).
+    """
+    law, parameters = common_law(laws)
     Q, V, F = _states(law, Q, V, F)
     robot, pool = law.robot, _pool(law.robot.model)
     N, n = Q.shape
@@ -83,18 +147,20 @@ def split_torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t
     VMV = np.einsum("ij,ij->i", W, MW)
     Vw = np.einsum("ij,ij->i", W, w)
     vMV, vw, vMv = np.einsum("ij,ij->i", V, MW), np.einsum("ij,ij->i", V, w), np.einsum("ij,ij->i", V, Mv)
-    slack = law.energy - 0.5 * VMV
+    energy = parameters.energy
+    slack = energy - 0.5 * VMV
     if not np.all(slack > 0.0):
         row = int(np.flatnonzero(~(slack > 0.0))[0])
-        raise EnergyTooLowError(Q[row], 0.5 * VMV[row], law.energy, t)
-    M_F, two_E = law.flywheel_inertia, 2.0 * law.energy
+        raise EnergyTooLowError(Q[row], 0.5 * VMV[row], float(np.broadcast_to(energy, (N,))[row]), t)
+    M_F, two_E = parameters.flywheel_inertia, 2.0 * energy
     VF = np.sqrt(2.0 * slack / M_F)  # eq. (11)
     wF = -Vw / VF  # M_F dV_F/dt, Lemma 1
     PF, pF = M_F * VF, M_F * F
     a = vMV + PF * F  # P̄ᵀq̄̇
     b = vw + wF * F  # w̄ᵀq̄̇
     c = vMv + pF * F  # p̄ᵀq̄̇
-    gamma = law.gamma(t)
+    gammas = parameters.gammas
+    gamma = gammas[0](t) if len(gammas) == 1 else np.array([schedule(t) for schedule in gammas])
     k_w, k_P, k_p = a / two_E, gamma * c - b / two_E, -gamma * a
     coupling = np.empty((N, n + 1))
     coupling[:, :n] = k_P[:, None] * MW + k_w[:, None] * w + k_p[:, None] * Mv  # eq. (16), rows of [P; w; p]
@@ -105,8 +171,8 @@ def split_torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t
             f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
         )
     regulation = None
-    if law.speed_gain:
-        k_reg = law.speed_gain * (law.desired_speed - k_w)  # sign from eq. (46)
+    if np.any(parameters.speed_gain):
+        k_reg = parameters.speed_gain * (parameters.desired_speed - k_w)  # sign from eq. (46)
         regulation = np.concatenate([k_reg[:, None] * MW, (k_reg * PF)[:, None]], axis=1)
     friction = None if law.friction is None else law.friction.torque(V)
     gravity = g if law.gravity_compensation else None

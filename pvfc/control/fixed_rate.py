@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameterError, NonFiniteError
-from .law import PVFCLaw
+from .law import PVFCLaw, TorqueParts
 
 __all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
 
@@ -189,9 +189,16 @@ class FixedRateFlywheel:
             self.settle(q)
         q = np.asarray(q, dtype=float)  # split_torque checks shapes and values
         v = np.asarray(v, dtype=float)
+        return self.hold(q, v, dt, self.law.split_torque(q, v, self.flywheel_velocity, t))
+
+    def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
+        """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.
+
+        For loops that evaluate the law themselves, e.g. many runs at once with
+        :func:`pvfc.control.batch.split_torque_batch`; the previous sample must be settled already.
+        """
         law = self.law
         vF = self.flywheel_velocity
-        parts = law.split_torque(q, v, vF, t)
         coupling, regulation, friction, gravity = parts
         if self._consistent:
             scale = self._affordable(coupling, regulation, v, dt)

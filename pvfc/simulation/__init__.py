@@ -6,6 +6,7 @@
 optional extra).
 """
 
+from .batch import simulate_batch
 from .disturbances import ForceWindow, MotionPush, Outage, push
 from .energy_report import energy_report, format_energy_report
 from .loop import MODES, simulate
@@ -30,4 +31,5 @@ __all__ = [
     "load_runs",
     "push",
     "simulate",
+    "simulate_batch",
 ]

@@ -1,0 +1,85 @@
+"""simulate_batch: N lock-step runs equal N sampled simulate() runs, each with its own ledger."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import load_robot
+
+import pvfc
+from pvfc.fields import JointCircleField, TwoTaskField
+from pvfc.simulation import JointFriction, PinocchioPlant, simulate, simulate_batch
+
+
+def assert_runs_equal(batch, single, atol):
+    np.testing.assert_allclose(batch.q, single.q, rtol=0, atol=atol)
+    np.testing.assert_allclose(batch.v, single.v, rtol=0, atol=10 * atol)
+    np.testing.assert_allclose(batch.flywheel_velocity, single.flywheel_velocity, rtol=0, atol=10 * atol)
+    np.testing.assert_allclose(batch.energy, single.energy, rtol=1e-12, atol=10 * atol)
+    np.testing.assert_allclose(batch.control_work, single.control_work, rtol=0, atol=10 * atol)
+    for key in ("coupling", "regulation", "friction_compensation", "gravity_compensation", "discretization"):
+        assert batch.meta["energy_report"][key] == pytest.approx(
+            single.meta["energy_report"][key], abs=10 * atol
+        )
+
+
+def test_initial_conditions_in_lock_step_equal_serial_runs(rng):
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
+    Q0, V0, F0 = rng.uniform(-3, 3, size=(6, 2)), rng.normal(size=(6, 2)), rng.normal(size=6)
+    F0[0] = 0.0  # a flywheel at rest starts on credit: the batch books it as the single run does
+    batch = simulate_batch(controller, Q0, V0, 2.0, flywheel_velocities=F0, progress=False)
+    for run, q0, v0, vF0 in zip(batch, Q0, V0, F0, strict=True):
+        single = simulate(controller, q0, v0, 2.0, flywheel_velocity=vF0, mode="sampled", progress=False)
+        assert_runs_equal(run, single, atol=1e-12)
+        assert abs(run.meta["energy_report"]["coupling"]) < 1e-12  # lossless, run by run
+
+
+def test_parameter_sets_on_a_panda_with_gravity_friction_and_limits(rng):
+    robot = load_robot("panda")
+    field = JointCircleField(
+        dimension=7, joints=(1, 3), center=(0.3, -1.8), radius=0.3, rest=[0.0, 0.0, 1.6, 0.8, 0.0]
+    )
+    settings = [
+        dict(energy=e, gamma=g, speed_gain=d)
+        for e, g, d in ((8.0, 2.0, 0.0), (12.0, 1.0, 0.5), (20.0, 0.5, 1.0))
+    ]
+    controllers = [
+        pvfc.PVFC(
+            robot, field, friction_compensation=[0.3] * 7, friction_smoothing=0.05, torque_limit="urdf", **s
+        )
+        for s in settings
+    ]
+    plant = PinocchioPlant(robot, JointFriction(coulomb=[0.5] * 7, viscous=[0.1] * 7, smoothing=0.05))
+    q0 = np.array([0.0, 0.6, 0.0, -1.8, 0.0, 1.6, 0.8])
+    Q0, V0 = np.tile(q0, (3, 1)), 0.1 * rng.normal(size=(3, 7))
+    F0 = np.array([c.flywheel_velocity_on_field(q0) for c in controllers])
+    batch = simulate_batch(
+        controllers, Q0, V0, 0.5, flywheel_velocities=F0, plant=plant, plant_substeps=2, progress=False
+    )
+    for run, controller, v0, vF0 in zip(batch, controllers, V0, F0, strict=True):
+        single = simulate(
+            controller,
+            q0,
+            v0,
+            0.5,
+            flywheel_velocity=vF0,
+            plant=plant,
+            mode="sampled",
+            plant_substeps=2,
+            progress=False,
+        )
+        assert_runs_equal(run, single, atol=1e-10)
+
+
+def test_batch_refuses_what_it_cannot_run():
+    robot = load_robot("scara")
+    explicit = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, flywheel_update="explicit")
+    with pytest.raises(pvfc.InvalidParameterError, match="energy-consistent flywheel update only"):
+        simulate_batch(explicit, np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
+    controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0)
+    with pytest.raises(pvfc.DimensionError, match=r"expected \(N, 2\)"):
+        simulate_batch(controller, np.zeros((2, 3)), np.zeros((2, 3)), 0.1)
+    other_field = pvfc.PVFC(robot, JointCircleField(), energy=20.0)
+    with pytest.raises(pvfc.InvalidParameterError, match="differs from controller 0"):
+        simulate_batch([controller, other_field], np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
