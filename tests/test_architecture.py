@@ -106,3 +106,9 @@ def test_import_pvfc_loads_no_matplotlib_meshcat_or_scipy_integrate():
     )
     result = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True)
     assert result.stdout.strip() == "[]"
+
+
+def test_test_files_have_unique_names():
+    """pytest imports test modules by their base name (no __init__.py): two alike would collide."""
+    names = [path.name for path in (ROOT / "tests").rglob("test_*.py")]
+    assert len(names) == len(set(names)), sorted(name for name in names if names.count(name) > 1)

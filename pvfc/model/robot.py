@@ -496,9 +496,26 @@ class Robot:
             model.inertias[joint_id] = pin.Inertia(
                 inertia.mass * factor, inertia.lever.copy(), inertia.inertia * factor
             )
+        return self._derived(model, f"{self.name} (inertia ×{np.asarray(scale).tolist()})")
+
+    def with_payload(self, mass: float, offset: ArrayLike = (0.0, 0.0, 0.0)) -> Robot:
+        """The robot with a point mass [kg] fixed to its last moving body, ``offset`` [m] from its joint.
+
+        An unmodelled payload: give the result to the plant and keep this robot in the controller.
+        """
+        if not (math.isfinite(mass) and mass >= 0.0):
+            raise InvalidParameterError(f"payload mass = {mass!r} kg; expected a finite mass >= 0")
+        model = self.model.copy()
+        last = model.njoints - 1
+        point = pin.Inertia(float(mass), np.asarray(offset, dtype=float), np.zeros((3, 3)))
+        model.inertias[last] = model.inertias[last] + point
+        return self._derived(model, f"{self.name} (+{mass:g} kg payload)")
+
+    def _derived(self, model: pin.Model, name: str) -> Robot:
+        """A robot on another model of the same joints (a plant that differs from the controller's model)."""
         return Robot(
             model,
-            name=f"{self.name} (inertia ×{np.asarray(scale).tolist()})",
+            name=name,
             source=self.source,
             package_dirs=self.package_dirs,
             full_model=self.full_model,

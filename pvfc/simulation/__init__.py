@@ -9,6 +9,7 @@ optional extra).
 from .batch import simulate_batch
 from .disturbances import ForceWindow, MotionPush, Outage, push
 from .energy_report import energy_report, format_energy_report
+from .hardware import Actuation, HardwarePlant, Sensing
 from .loop import MODES, simulate
 from .plant import ContinuousPlant, JointFriction, PinocchioPlant, Plant, PlantDynamics, PlantStep
 from .result import UNITS, SimulationResult, load_runs
@@ -16,8 +17,10 @@ from .result import UNITS, SimulationResult, load_runs
 __all__ = [
     "MODES",
     "UNITS",
+    "Actuation",
     "ContinuousPlant",
     "ForceWindow",
+    "HardwarePlant",
     "JointFriction",
     "MotionPush",
     "Outage",
@@ -25,6 +28,7 @@ __all__ = [
     "Plant",
     "PlantDynamics",
     "PlantStep",
+    "Sensing",
     "SimulationResult",
     "energy_report",
     "format_energy_report",

@@ -7,7 +7,9 @@ change of the augmented kinetic energy k̄ splits exactly into
   rounding); the explicit Euler update creates energy here, at first order in the period;
 - speed regulation and friction compensation, which put energy in (or take it out) on purpose;
 - gravity compensation against the plant's potential energy (the held g(q) and any model mismatch);
-- the plant's actuators clipping the torque (when the plant saturates below the controller's limit);
+- the plant's actuators: clipping the torque (when the plant saturates below the controller's limit)
+  and, on a :class:`~pvfc.simulation.HardwarePlant`, what delay, lag, quantization, ripple and the
+  sensors did — the energy the controller's ledger, on measured positions, cannot see;
 - the environment (external forces) and the plant's friction;
 - discretization: what the plant integrator (RK4 at the given substeps) adds, the remainder.
 """
@@ -27,7 +29,7 @@ REPORT_LINES = {
     "regulation": "speed regulation (on purpose)",
     "friction_compensation": "friction compensation (44) (on purpose)",
     "gravity_compensation": "gravity compensation vs the plant's potential",
-    "plant_clipping": "plant actuators clipping the torque",
+    "plant_clipping": "plant actuators (clipping; delay, lag, quantization…)",
     "environment": "environment (external forces)",
     "plant_friction": "plant friction",
     "discretization": "discretization (plant integration)",

@@ -35,6 +35,7 @@ from ..control.controller import Controller
 from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
 from .disturbances import ForceWindow, Outage
 from .energy_report import energy_report
+from .hardware import HardwarePlant
 from .plant import ContinuousPlant, PinocchioPlant, Plant
 from .result import SimulationResult
 
@@ -129,6 +130,11 @@ def simulate(
         )
     for window in forces:
         window.check(robot.nv)
+    if forces and isinstance(plant, HardwarePlant):
+        raise InvalidParameterError(
+            "force windows on a HardwarePlant are not supported: its actuators would delay and lag the "
+            "environment's torque as if it were the controller's"
+        )
     loop = _Loop(controller, plant, list(forces), list(outages))
     bar = tqdm(
         total=duration,
@@ -336,6 +342,7 @@ class _Loop:
         dt = 1.0 / control_rate
         controller, plant = self.controller, self.plant
         controller.reset(state0)
+        plant.reset()
         q, v = q0.copy(), v0.copy()
         external_work = friction_work = control_work = 0.0  # plain floats: this loop is the hot path
         potential = plant.potential_energy(q)
@@ -355,7 +362,10 @@ class _Loop:
         zero, no_state = self._zero_torque, self._zero_state
         for k in range(steps + 1):
             t = k / control_rate
-            controller.settle(q)  # PVFC: the flywheel pays the held torque's work (pvfc.control.fixed_rate)
+            q_measured, v_measured = plant.measure(q, v, dt)  # the controller sees only what is sensed
+            controller.settle(
+                q_measured
+            )  # PVFC: the flywheel pays the held torque's work (control.fixed_rate)
             state = controller.state
             stored, previous = state_energy(state), stored
             control_work += stored - previous
@@ -363,12 +373,12 @@ class _Loop:
             state_torque = no_state
             if k == steps:  # the last sample: record the torque without advancing the controller
                 if powered:
-                    action = controller.action(q, v, state, t)
+                    action = controller.action(q_measured, v_measured, state, t)
                     tau, state_torque = plant.saturate(action.torque), action.state_torque
                 else:
                     tau = zero
             elif powered:
-                tau = plant.saturate(controller.step(q, v, dt, t))
+                tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
                 state_torque = controller.last_state_torque
             else:
                 tau = zero
@@ -382,15 +392,15 @@ class _Loop:
                 break
             # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
             if k not in touched:
-                q_next, v, friction_piece = plant.step(q, v, tau, dt, substeps)
+                q_next, v, friction_piece, actuator_work = plant.step(q, v, tau, dt, substeps)
                 friction_work += friction_piece
-                control_work += float(tau @ (q_next - q))
+                control_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
                 q = q_next
             else:
                 for start, end in _pieces(t, t + dt, edges):
                     tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
                     pieces = max(1, int(round(substeps * (end - start) / dt)))
-                    q_next, v, friction_piece = plant.step(q, v, tau + tau_e, end - start, pieces)
+                    q_next, v, friction_piece, _ = plant.step(q, v, tau + tau_e, end - start, pieces)
                     dq = q_next - q
                     external_work += float(tau_e @ dq)
                     friction_work += friction_piece

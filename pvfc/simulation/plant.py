@@ -57,11 +57,16 @@ class JointFriction:
 
 
 class PlantStep(NamedTuple):
-    """The plant after one interval: positions, velocities and the friction work ∫τ_frictionᵀq̇ dt [J]."""
+    """The plant after one interval: positions, velocities and the friction work ∫τ_frictionᵀq̇ dt [J].
+
+    ``actuator_work`` is ∫τ_appliedᵀq̇ dt when the actuators did not apply the commanded torque
+    (a :class:`~pvfc.simulation.hardware.HardwarePlant`), else None: the command's work, τᵀΔq.
+    """
 
     q: np.ndarray
     v: np.ndarray
     friction_work: float
+    actuator_work: float | None = None
 
 
 class PlantDynamics(NamedTuple):
@@ -110,6 +115,13 @@ class Plant(abc.ABC):
     @abc.abstractmethod
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
         """Advance (q, q̇) by ``dt`` under the generalized force ``tau`` held constant, in ``substeps`` steps."""
+
+    def reset(self) -> None:  # noqa: B027 - a hook: plants without a history have nothing to forget
+        """Forget any history (sensor filters, actuator state) before a run."""
+
+    def measure(self, q: np.ndarray, v: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """What the controller measures of the true (q, q̇) at a sample; exact by default."""
+        return q, v
 
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """What the actuators apply of ``tau``: each joint clipped to its limit."""
