@@ -64,6 +64,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     run.add_argument("--speed", type=float, help="outage: the commanded contouring speed ω_d [rad/s]")
     run.add_argument(
+        "--setting",
+        choices=("paper", "hardware"),
+        help="Section VI: the paper's plant (default) or with a direct-drive arm's sensing, delay and actuators",
+    )
+    run.add_argument(
         "--desired-speed",
         type=float,
         help="panda-circle, ur5-circle: the commanded contouring speed ω_d [rad/s]",
@@ -115,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
             "desired_speed": args.desired_speed,
             "config": args.config,
             "urdf": args.urdf,
+            "setting": _section_vi_setting(args.setting),
         }.items()
         if value is not None
     }
@@ -123,6 +129,8 @@ def main(argv: list[str] | None = None) -> int:
         - set(accepted)
         - ({"duration", "mode", "control_rate"} if "overrides" in accepted else set())
     )
+    if args.setting is not None and args.scenario not in ("contour-push", "contour-speed", "outage"):
+        unknown.append("setting")  # two-task's setting is its own (pvfc.experiments.two_task.TWO_TASK)
     if unknown:
         parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")
     if args.scenario == "custom" and "config" not in options and "urdf" not in options:
@@ -186,6 +194,14 @@ def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], opti
         for path in output.plot(figures):
             print(f"  figure: {path}")
     return 0
+
+
+def _section_vi_setting(name: str | None) -> object:
+    if name is None:
+        return None
+    from .experiments.section_vi import SETTINGS
+
+    return SETTINGS[name]
 
 
 def _output_name(args: argparse.Namespace) -> str:

@@ -16,7 +16,7 @@ uses estimates at 70 % of the true Coulomb friction, for both controllers, as in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -28,11 +28,14 @@ from ..control import DCCL, PVFC, Controller
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from ..simulation import (
+    Actuation,
+    HardwarePlant,
     JointFriction,
     MotionPush,
     Outage,
     PinocchioPlant,
     Plant,
+    Sensing,
     SimulationResult,
     format_energy_report,
     simulate,
@@ -41,7 +44,9 @@ from . import section_vi_figures
 from .output import ScenarioOutput, comparison_scene, prefixed
 
 __all__ = [
+    "HARDWARE",
     "SECTION_VI",
+    "SETTINGS",
     "ContourRig",
     "SectionVISetting",
     "contour_arrays",
@@ -84,6 +89,8 @@ class SectionVISetting:
     velocity_gain: float = 20.0  # DCCL K_v [N·m·s/rad]
     sliding_gain: float = 5.0  # DCCL λ [1/s]
     nonlinear_gain: float = 10.0  # DCCL σ [N·m·s/rad³]
+    sensing: Sensing = Sensing()  # what the controllers measure (exact here)
+    actuation: Actuation = Actuation()  # what the actuators apply (the command here)
 
     @property
     def compensation(self) -> tuple[float, float]:
@@ -92,6 +99,24 @@ class SectionVISetting:
 
 
 SECTION_VI = SectionVISetting()
+
+#: Section VI with the hardware effects of a direct-drive research arm of the paper's era. The paper
+#: gives none of these numbers; each is of the order such an arm had, and stated here:
+#: - a resolver or encoder of 2¹⁷ counts per revolution (direct-drive motors of the NSK
+#:   Megatorque class resolve about 1e5 counts per revolution);
+#: - velocity from the backward difference of the measured positions, low-passed at 50 Hz, as a
+#:   1 kHz loop without tachometers does;
+#: - one sample of computation delay at 1 kHz;
+#: - the current loop as a first-order lag of 0.5 ms (a bandwidth of about 300 Hz);
+#: - a 12-bit torque command over ±50 N·m (0.025 N·m steps);
+#: - a torque ripple of 0.3 N·m at 32 periods per revolution (about 1 % of the rated torque).
+HARDWARE = replace(
+    SECTION_VI,
+    sensing=Sensing(counts_per_revolution=2**17, velocity_cutoff=50.0),
+    actuation=Actuation(delay_samples=1, lag=5e-4, torque_step=100.0 / 4096, ripple=0.3, ripple_periods=32),
+)
+#: the settings ``pvfc run contour-speed --setting NAME`` (and outage, contour-push) take
+SETTINGS = {"paper": SECTION_VI, "hardware": HARDWARE}
 START = (1.0, 0.0)  # on the contour, at rest
 
 
@@ -100,15 +125,18 @@ def _contour(setting: SectionVISetting = SECTION_VI) -> JointCircleField:
 
 
 def make_plant(model: Robot, kind: str = "arm", setting: SectionVISetting = SECTION_VI) -> Plant:
-    """The robot driven: ``"arm"`` (mismatched inertia, friction, effort limits) or ``"exact"`` (the model)."""
+    """The robot driven: ``"arm"`` (the setting's mismatch, friction, limits, hardware) or ``"exact"``."""
     if kind == "exact":
         return PinocchioPlant(model)
     if kind != "arm":
         raise InvalidParameterError(f"plant {kind!r}; expected 'arm' or 'exact'")
     friction = JointFriction(setting.coulomb, setting.viscous, setting.friction_smoothing)
-    return PinocchioPlant(
+    arm = PinocchioPlant(
         model.with_scaled_inertia(setting.inertia_scale), friction, torque_limit=tuple(model.effort_limit)
     )
+    if setting.sensing == Sensing() and setting.actuation == Actuation():
+        return arm
+    return HardwarePlant.around(arm, setting.sensing, setting.actuation)
 
 
 def pvfc_controller(
@@ -472,5 +500,5 @@ def _with_rate(setting: SectionVISetting, control_rate: float | None) -> Section
     return setting if control_rate is None else replace(setting, control_rate=float(control_rate))
 
 
-def _as_dict(setting: SectionVISetting) -> dict:
-    return {key: getattr(setting, key) for key in setting.__dataclass_fields__}
+def _as_dict(setting: SectionVISetting) -> dict[str, Any]:
+    return asdict(setting)  # nested: the sensing and actuation settings as tables too

@@ -60,39 +60,76 @@ _SECTION_VI_FIELDS = {
     "dccl.nonlinear_gain": "nonlinear_gain",
 }
 _PER_JOINT = ("coulomb", "viscous", "inertia_scale")
+#: dotted name → field of the setting's Sensing or Actuation (pvfc.simulation.hardware)
+_HARDWARE_FIELDS = {
+    "sensing.counts_per_revolution": ("sensing", "counts_per_revolution"),
+    "sensing.velocity_cutoff": ("sensing", "velocity_cutoff"),
+    "sensing.position_noise": ("sensing", "position_noise"),
+    "sensing.velocity_noise": ("sensing", "velocity_noise"),
+    "actuation.delay_samples": ("actuation", "delay_samples"),
+    "actuation.lag": ("actuation", "lag"),
+    "actuation.torque_step": ("actuation", "torque_step"),
+    "actuation.ripple": ("actuation", "ripple"),
+}
 
 
 def _section_vi_defaults(desired_speed: float | None) -> dict[str, Any]:
     from .section_vi import SECTION_VI
 
     defaults: dict[str, Any] = {name: getattr(SECTION_VI, key) for name, key in _SECTION_VI_FIELDS.items()}
-    defaults.update({"plant.kind": "arm", "simulation.mode": "sampled"})
+    defaults.update({name: None for name in _HARDWARE_FIELDS})  # None: the base setting's own
+    defaults.update(
+        {"setting": "paper", "plant.kind": "arm", "simulation.mode": "sampled", "dccl.match_speed": False}
+    )
     if desired_speed is not None:
         defaults["desired_speed"] = desired_speed
     return defaults
 
 
 def _section_vi_setting(settings: Mapping[str, Any]) -> Any:
-    from .section_vi import SECTION_VI
+    from .section_vi import SECTION_VI, SETTINGS
 
+    if settings["setting"] not in SETTINGS:
+        raise InvalidParameterError(
+            f"setting = {settings['setting']!r}{nearest(str(settings['setting']), SETTINGS)}"
+        )
+    base = SETTINGS[settings["setting"]]
     fields: dict[str, Any] = {}
     for name, key in _SECTION_VI_FIELDS.items():
         value = settings[name]
+        if value == getattr(SECTION_VI, key):
+            continue  # the default: the base setting keeps its own
         if key in _PER_JOINT:
             value = tuple(value) if isinstance(value, list | tuple) else (value, value)
         fields[key] = value
-    return replace(SECTION_VI, **fields)
+    hardware: dict[str, dict[str, Any]] = {"sensing": {}, "actuation": {}}
+    for name, (part, key) in _HARDWARE_FIELDS.items():
+        if settings[name] is not None:
+            hardware[part][key] = settings[name]
+    return replace(
+        base,
+        **fields,
+        sensing=replace(base.sensing, **hardware["sensing"]),
+        actuation=replace(base.actuation, **hardware["actuation"]),
+    )
 
 
 def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
-    from .section_vi import contour_speed
+    """PVFC and DCCL at ω_d, and DCCL again at PVFC's achieved speed (``dccl_matched_*``).
+
+    Under friction PVFC falls short of ω_d, so comparing at the commanded speed alone favours it.
+    """
+    from pvfc.robots import scara
+
+    from .section_vi import ContourRig, contour_metrics, contour_speed
 
     speed = float(settings["desired_speed"])
+    setting = _section_vi_setting(settings)
     output = contour_speed(
         speeds=(speed,),
         plant=settings["plant.kind"],
         mode=settings["simulation.mode"],
-        setting=_section_vi_setting(settings),
+        setting=setting,
         progress=False,
     )
     metrics: dict[str, float] = {}
@@ -102,6 +139,16 @@ def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
             if key.startswith(prefix):
                 metrics[f"{controller}_{key[len(prefix) :]}"] = value
         metrics[f"{controller}_speed_shortfall"] = speed - metrics[f"{controller}_mean_speed"]
+    if settings["dccl.match_speed"]:
+        achieved = metrics["pvfc_mean_speed"]
+        rig = ContourRig(
+            scara(), settings["plant.kind"], settings["simulation.mode"], setting.duration, setting
+        )
+        matched = rig.regulated_run("dccl", achieved, progress=False)
+        since = min(setting.settle, 0.5 * setting.duration)
+        metrics.update(
+            {f"dccl_matched_{key}": value for key, value in contour_metrics(matched, since).items()}
+        )
     return metrics
 
 

@@ -175,7 +175,8 @@ class HardwarePlant(Plant):
         Each substep holds the actuators' torque (lagged, quantized, with ripple at the substep's
         start) and steps the wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq.
         """
-        actuation, state = self.actuation, self._state
+        actuation, state, plant = self.actuation, self._state, self.plant
+        assert plant is not None  # __post_init__ refuses a HardwarePlant without one
         queue: deque[np.ndarray] = state["queue"]
         queue.append(np.array(tau, dtype=float))
         command = (
@@ -193,7 +194,7 @@ class HardwarePlant(Plant):
                 torque = torque + actuation.ripple * np.sin(actuation.ripple_periods * q)
             if actuation.torque_step:
                 torque = np.round(torque / actuation.torque_step) * actuation.torque_step
-            q_next, v, work, _ = self.plant.step(q, v, torque, h, 1)
+            q_next, v, work, _ = plant.step(q, v, torque, h, 1)
             friction_work += work
             actuator_work += float(torque @ (q_next - q))
             q = q_next

@@ -17,6 +17,7 @@ seed = 1
 
 [plot]
 metric = "rms_contour_error"
+axes = ["plant.inertia_scale", "plant.coulomb"]   # default: the first two [grid] settings
 ```
 
 Nested tables (``[grid.plant] coulomb = [...]``) are the same as dotted names. Each case is keyed
@@ -65,6 +66,7 @@ class SweepConfig:
     draws: int = 0
     seed: int = 0
     plot_metric: str | None = None
+    plot_axes: tuple[str, ...] = ()
     source: str = "sweep"
 
     @property
@@ -156,10 +158,18 @@ def read_sweep_config(path_or_table: str | Path | dict[str, Any]) -> SweepConfig
         ):
             raise InvalidParameterError(f"{source}: [random] {name} = {bounds!r}; expected [low, high]")
         ranges[name] = (float(bounds[0]), float(bounds[1]))
-    unknown_plot = set(table.get("plot", {})) - {"metric"}
+    unknown_plot = set(table.get("plot", {})) - {"metric", "axes"}
     if unknown_plot:
         name = sorted(unknown_plot)[0]
-        raise InvalidParameterError(f"{source}: [plot] unknown key {name!r}{nearest(name, ['metric'])}")
+        raise InvalidParameterError(
+            f"{source}: [plot] unknown key {name!r}{nearest(name, ['metric', 'axes'])}"
+        )
+    axes = tuple(table.get("plot", {}).get("axes", ()))
+    for name in axes:
+        if name not in grid:
+            raise InvalidParameterError(
+                f"{source}: [plot] axes: {name!r} is not a [grid] setting{nearest(name, grid)}"
+            )
     return SweepConfig(
         scenario=str(table["scenario"]),
         config=config_path,
@@ -169,5 +179,6 @@ def read_sweep_config(path_or_table: str | Path | dict[str, Any]) -> SweepConfig
         draws=int(draws),
         seed=int(seed),
         plot_metric=table.get("plot", {}).get("metric"),
+        plot_axes=axes,
         source=source,
     )

@@ -24,7 +24,11 @@ CONTROLLERS = ("pvfc", "dccl")
 
 def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     """Panel title → column: one per controller when the metric is per controller, else one."""
-    per_controller = {c.upper(): f"{c}_{metric}" for c in CONTROLLERS if f"{c}_{metric}" in table}
+    per_controller = {
+        label: f"{prefix}_{metric}"
+        for prefix, label in (("pvfc", "PVFC"), ("dccl", "DCCL"), ("dccl_matched", "DCCL at PVFC's speed"))
+        if f"{prefix}_{metric}" in table
+    }
     if per_controller:
         return per_controller
     if metric in table:
@@ -42,9 +46,11 @@ def sweep_figure(
 ) -> Path:
     """Write ``{metric}.png`` into ``folder``: the metric over the first two swept settings.
 
-    One swept setting: a line per panel. Two: a heatmap per panel, on one colour scale.
+    One swept setting: a line per panel. Two: a heatmap per panel, on one colour scale. The axes are
+    the file's ``[plot] axes`` (default: the first two ``[grid]`` settings); cases that differ in the
+    other settings are averaged.
     """
-    axes = [name for name, values in sweep.grid.items() if len(values) > 1][:2]
+    axes = list(sweep.plot_axes) or [name for name, values in sweep.grid.items() if len(values) > 1][:2]
     if not axes:
         raise InvalidParameterError(
             "the sweep has no [grid] setting with more than one value to plot against"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -139,3 +140,22 @@ def test_bad_effect_settings_are_refused():
             HardwarePlant.around(PinocchioPlant(load_robot("scara"))),
             forces=[pvfc.simulation.push(0.5, [1.0, 0.0])],
         )
+
+
+def test_the_hardware_setting_reaches_the_plant_and_the_cli(tmp_path):
+    from conftest import pvfc_command
+
+    from pvfc.experiments.section_vi import HARDWARE, SECTION_VI, make_plant
+
+    robot = load_robot("scara")
+    assert isinstance(make_plant(robot, "arm", HARDWARE), HardwarePlant)
+    assert isinstance(make_plant(robot, "arm", SECTION_VI), PinocchioPlant)
+    result = pvfc_command(
+        "run", "outage", "--setting", "hardware", "--no-plot", "--no-progress", cwd=tmp_path
+    )
+    assert result.returncode == 0, result.stderr
+    with np.load(tmp_path / "pvfc-out" / "outage.npz") as data:
+        meta = json.loads(str(data["meta"]))
+    assert meta["setting"]["actuation"]["delay_samples"] == HARDWARE.actuation.delay_samples
+    refused = pvfc_command("run", "two-task", "--setting", "hardware", "--no-progress", cwd=tmp_path)
+    assert refused.returncode == 2 and "does not take --setting" in refused.stderr
