@@ -38,6 +38,7 @@ nav:
       - Velocity fields: fields.md
       - Task space: task-space.md
       - The fixed-rate loop on hardware: fixed-rate.md
+      - Hardware effects, simulated: hardware.md
       - The viewer: viewer.md
       - Scenarios and the CLI: scenarios.md
       - The energy report: energy-report.md
