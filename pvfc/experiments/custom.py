@@ -126,7 +126,9 @@ def _run_spec(
         result=result,
         metrics=metrics,
         summary=summary,
-        plot=lambda folder: run_figures(result, folder, title=f"PVFC on {robot.name}"),
+        plot=lambda folder: run_figures(
+            result, folder, title=f"PVFC on {robot.name}", joint_names=robot.joint_names
+        ),
         scene=run_scene(robot, result),
     )
 

@@ -5,12 +5,15 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
 import numpy as np
+from matplotlib import colormaps
+from matplotlib.cm import ScalarMappable
+from matplotlib.colors import Normalize
 
 from ..viz.plotting import save_figure, subplots, wrapped_angles
 
 TWO_PI = 2.0 * math.pi
+VIRIDIS = colormaps["viridis"]
 
 __all__ = ["two_task_figures"]
 
@@ -43,8 +46,8 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.legend(loc="upper left", fontsize=8)
     paths.append(save_figure(fig, folder, "fig5_field_and_path.png"))
 
-    # Fig. 6: stick figures in three intervals
-    fig, axes = subplots(1, 3, figsize=(12, 4.2))
+    # Fig. 6: stick figures in three intervals, coloured by time (one colour bar per interval)
+    fig, axes = subplots(1, 3, figsize=(13, 4.4))
     intervals = (
         (0.0, force[0], "(a) t < 8 s: Task 1"),
         (force[0], force[1], "(b) 8–12 s: pushed"),
@@ -53,18 +56,17 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     tool = "tool" if robot.model.existFrame("tool") else None
     for ax, (lo, hi, title) in zip(axes, intervals, strict=True):
         picks = np.flatnonzero((t >= lo) & (t <= hi))[:: max(1, int(round(0.25 / (t[1] - t[0]))))]
+        times = Normalize(lo, max(hi, lo + 1e-9))
         for k in picks:
             points = robot.joint_origins(q[k])[1:]
             if tool:
                 points = np.vstack([points, robot.frame_position(q[k], tool)])
-            shade = (k - picks[0]) / max(1, picks[-1] - picks[0])
-            ax.plot(
-                points[:, 0], points[:, 1], "-o", ms=2, lw=1, color=matplotlib.colormaps["viridis"](shade)
-            )
+            ax.plot(points[:, 0], points[:, 1], "-o", ms=2, lw=1, color=VIRIDIS(times(t[k])))
         ax.set(
             aspect="equal", xlim=(-0.8, 0.8), ylim=(-0.8, 0.8), title=title, xlabel="x [m]", ylabel="y [m]"
         )
-    fig.suptitle("Fig. 6: stick figures (colour: time within the interval)")
+        fig.colorbar(ScalarMappable(times, VIRIDIS), ax=ax, shrink=0.8, label="t [s]")
+    fig.suptitle("Fig. 6: stick figures of the arm, every 0.25 s (colour: time)")
     paths.append(save_figure(fig, folder, "fig6_stick_figures.png"))
 
     # Fig. 7: total energy and external energy input + initial energy
@@ -76,15 +78,45 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.legend(fontsize=8)
     paths.append(save_figure(fig, folder, "fig7_energy.png"))
 
-    # Fig. 8: normalized link-2 velocity vs q2, with ±V2
-    fig, ax = subplots(figsize=(7, 4))
+    # Fig. 8: normalized link-2 velocity vs q2, with ±V2, coloured by time. A transient (in the
+    # standard run, the switch to Task 2 at t ≈ 23 s) drives q̇₂/|β| far off the band, to about
+    # −18 rad/s: the y-axis is set by the band and the bulk of the samples, and the samples beyond
+    # it are drawn at its edge and counted in the legend.
+    fig, ax = subplots(figsize=(7.5, 4.2))
     q2 = np.remainder(q[:, 1], TWO_PI)
     normalized = v[:, 1] / result.beta
     order = np.linspace(0, TWO_PI, 200)
+    band = float(np.max(np.abs(field.link2_speed(order))))
+    limit = max(1.3 * band, 1.1 * float(np.quantile(np.abs(normalized), 0.95)))
     ax.plot(order, field.link2_speed(order), "k-", lw=1, label="+V₂")
     ax.plot(order, -field.link2_speed(order), "k--", lw=1, label="−V₂")
-    ax.scatter(q2, normalized, s=2, c=t, cmap="viridis", label="q̇₂/|β| (colour: time)")
-    ax.set(xlabel="q₂ [rad] (mod 2π)", ylabel="q̇₂ / |β|  [rad/s]", title="Fig. 8: normalized link 2 velocity")
-    ax.legend(fontsize=8)
+    times = Normalize(t[0], t[-1])
+    inside = np.abs(normalized) <= limit
+    dots = ax.scatter(
+        q2[inside], normalized[inside], s=2, c=t[inside], cmap=VIRIDIS, norm=times, label="q̇₂/|β|"
+    )
+    beyond = ~inside
+    if beyond.any():
+        ax.scatter(
+            q2[beyond],
+            np.clip(normalized[beyond], -limit, limit),
+            s=14,
+            marker="x",
+            c=t[beyond],
+            cmap=VIRIDIS,
+            norm=times,
+            lw=0.8,
+            label=f"{int(beyond.sum())} samples off scale at t = {t[beyond].min():.1f}–{t[beyond].max():.1f} s "
+            f"({normalized[beyond].min():.3g} to {normalized[beyond].max():.3g} rad/s), drawn at the edge",
+        )
+    ax.set(
+        xlim=(0, TWO_PI),
+        ylim=(-limit, limit),
+        xlabel="q₂ [rad] (mod 2π)",
+        ylabel="q̇₂ / |β|  [rad/s]",
+        title="Fig. 8: normalized link 2 velocity",
+    )
+    fig.colorbar(dots, ax=ax, label="t [s]")
+    fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7)
     paths.append(save_figure(fig, folder, "fig8_normalized_velocity.png"))
     return paths

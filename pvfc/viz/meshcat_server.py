@@ -7,33 +7,105 @@ entry point makes the bridge's web server listen on loopback (its ZMQ socket alr
 SIGKILL, when no ``atexit`` handler runs) the server stops too.
 
     python -m pvfc.viz.meshcat_server --parent PID      # prints zmq_url=... and web_url=...
+
+The page it serves is meshcat's own with :data:`PAGE_EXTRAS` added (:func:`decorate_page`): a note
+saying where the animation player is, and meshcat's controls panel opened on it. The viewer's
+standalone pages (``Viewer.save_html``) get the same. This module imports neither meshcat nor
+tornado at its top, so the viewer can read :data:`PAGE_EXTRAS` without starting anything.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
+from pathlib import Path
+from typing import Any
 
 LOOPBACK = "127.0.0.1"
 PARENT_POLL_MS = 250
+
+#: Added at the end of every viewer page. meshcat 0.3.2 hides its player behind a closed
+#: "Open Controls" panel, with the long scene tree first: open the panel, fold the tree (the
+#: "Animations" folder then shows at the top right), and say so in a note, which the live page,
+#: a saved page and a notebook's snapshot all show. dat.GUI's ``__folders`` is how meshcat's own
+#: code reaches the folders too.
+PAGE_EXTRAS = """
+<style>
+  #pvfc-note {
+    position: absolute; left: 8px; bottom: 8px; max-width: calc(100vw - 40px);
+    padding: 4px 8px; border-radius: 4px; background: rgba(255, 255, 255, 0.85); color: #222;
+    font: 12px/1.4 sans-serif; pointer-events: none;
+  }
+</style>
+<div id="pvfc-note">&#9654; <b>Animation player</b>: controls panel, top right &rarr; <b>Animations</b>
+  (play, pause, reset, time, timeScale; <i>Open Controls</i> brings the panel back).
+  Drag to orbit, scroll to zoom, right-drag to pan.</div>
+<script>
+  (function () {
+    try {
+      viewer.gui.open();
+      var scene = viewer.gui.__folders["Scene"];
+      if (scene) { scene.close(); }
+    } catch (err) {
+      console.warn("pvfc: could not open meshcat's controls", err);
+    }
+  })();
+</script>
+"""
+
+
+def decorate_page(html: str) -> str:
+    """``html`` (a meshcat viewer page) with :data:`PAGE_EXTRAS` before its last ``</body>``."""
+    end = html.rfind("</body>")
+    if end < 0:
+        return html + PAGE_EXTRAS
+    return html[:end] + PAGE_EXTRAS + html[end:]
 
 
 def main(argv: list[str] | None = None) -> int:
     """Run the loopback bridge until the parent process exits."""
     import tornado.ioloop
-    from meshcat.servers.zmqserver import ZMQWebSocketBridge
+    import tornado.web
+    from meshcat.servers.zmqserver import (
+        VIEWER_HTML,
+        VIEWER_ROOT,
+        StaticFileHandlerNoCache,
+        WebSocketHandler,
+        ZMQWebSocketBridge,
+    )
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--parent", type=int, required=True, help="PID to outlive never")
     args = parser.parse_args(argv)
 
+    page = decorate_page((Path(VIEWER_ROOT) / VIEWER_HTML).read_text(encoding="utf-8"))
+
+    class Page(tornado.web.RequestHandler):
+        def get(self, *_: str) -> None:
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.set_header("Cache-Control", "no-store, no-cache, must-revalidate, max-age=0")
+            self.write(page)
+
+    class LoopbackApplication(tornado.web.Application):
+        def listen(self, port: int, address: str | None = None, **options: Any) -> Any:
+            return super().listen(port, address=LOOPBACK, **options)
+
     class LoopbackBridge(ZMQWebSocketBridge):
         def make_app(self):
-            app = super().make_app()
-            listen = app.listen
-            app.listen = lambda port, **options: listen(port, address=LOOPBACK, **options)
-            return app
+            # meshcat's routes, with its index page served decorated
+            return LoopbackApplication(
+                [
+                    (rf"/static/({re.escape(VIEWER_HTML)})?", Page),
+                    (
+                        r"/static/(.*)",
+                        StaticFileHandlerNoCache,
+                        {"path": VIEWER_ROOT, "default_filename": VIEWER_HTML},
+                    ),
+                    (r"/", WebSocketHandler, {"bridge": self}),
+                ]
+            )
 
     bridge = LoopbackBridge(host=LOOPBACK)
     print(f"zmq_url={bridge.zmq_url}", flush=True)
