@@ -1,7 +1,8 @@
-"""Simulated seconds per wall second: two-task (both modes) and the 7-DoF Panda arm.
+"""Simulated seconds per second of CPU time: two-task (both modes, both flywheel updates) and the Panda.
 
-Target: ≥ 20× real time in sampled mode at 1 kHz on the SCARA. Each figure is the best of three
-runs, measured in this one process, so the ratios between them are meaningful on a noisy machine.
+Target: the sampled two-task run at 1 kHz (SCARA, Pinocchio plant, simulated in-process) ≥ 50× real
+time. Each run is timed RUNS times in this one process (CPU time, so another process's load does not
+count against it); printed as best and range.
 
     python benchmarks/bench_simulation.py
 """
@@ -9,52 +10,56 @@ runs, measured in this one process, so the ratios between them are meaningful on
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import numpy as np
-from common import panda, panda_circle_field
+from common import RUNS, panda, panda_circle_field
 
 import pvfc
 from pvfc.experiments.two_task import two_task
 from pvfc.simulation import simulate
 
 
-def best_of(runs: int, fn) -> float:
-    times = []
-    for _ in range(runs):
-        started = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - started)
-    return min(times)
+def speeds(simulated: float, run: Callable[[], object]) -> list[float]:
+    """Simulated seconds per CPU second of each of RUNS runs."""
+    out = []
+    for _ in range(RUNS):
+        started = time.process_time()
+        run()
+        out.append(simulated / (time.process_time() - started))
+    return out
 
 
 def main() -> None:
     duration = 10.0
-    rows = []
+    rows = {}
     runs = {
-        "SCARA two-task, adaptive": dict(mode="adaptive"),
         "SCARA two-task, sampled 1 kHz": dict(mode="sampled"),
         "SCARA two-task, sampled 1 kHz, explicit": dict(mode="sampled", flywheel_update="explicit"),
         "SCARA two-task, sampled 1 kHz, MuJoCo plant": dict(mode="sampled", plant="mujoco"),
+        "SCARA two-task, adaptive": dict(mode="adaptive"),
     }
+    two_task(duration=0.1, mode="sampled", progress=False)  # warm up: compile the kernels
     for name, options in runs.items():
-        wall = best_of(3, lambda options=options: two_task(duration=duration, progress=False, **options))
-        rows.append((name, duration / wall))
+        rows[name] = speeds(
+            duration, lambda options=options: two_task(duration=duration, progress=False, **options)
+        )
     robot = panda()
-    field = panda_circle_field()
+    controller = pvfc.PVFC(robot, panda_circle_field(), energy=20.0, gamma=0.5)
     q0 = np.array([0.0, 0.4, 0.0, -1.5, 0.0, 1.5, 0.7])
-    controller = pvfc.PVFC(robot, field, energy=20.0, gamma=0.5)
     short = 2.0
-    for mode in ("adaptive", "sampled"):
-        wall = best_of(
-            3,
+    for mode in ("sampled", "adaptive"):
+        name = f"Panda 7-DoF circle, {mode}" + (" 1 kHz" if mode == "sampled" else "")
+        rows[name] = speeds(
+            short,
             lambda mode=mode: simulate(
                 controller, q0, np.zeros(7), short, flywheel_velocity=1.0, mode=mode, progress=False
             ),
         )
-        rows.append((f"Panda 7-DoF circle, {mode}" + (" 1 kHz" if mode == "sampled" else ""), short / wall))
-    print(f"{'run':46s} {'simulated s / wall s':>22s}")
-    for name, speed in rows:
-        print(f"{name:46s} {speed:22.1f}")
+    width = max(map(len, rows))
+    print(f"{'run':{width}s}  {'× real time':>11s}  range over {RUNS} runs")
+    for name, values in rows.items():
+        print(f"{name:{width}s}  {max(values):11.1f}  {min(values):.1f}–{max(values):.1f}")
 
 
 if __name__ == "__main__":

@@ -1,8 +1,13 @@
-"""PVFC step with a task-space field on the 7-DoF Panda, against the raw Pinocchio calls it needs.
+"""PVFC with a task-space field on the 7-DoF Panda, against the raw Pinocchio work it needs, in the same run.
 
-The raw calls: crba, computeCoriolisMatrix, computeGeneralizedGravity for the law, and for the field
-computeJointJacobiansTimeVariation + frame placement + the frame Jacobian and its time variation
-(value and rate each need the kinematics once). Reports the best-of-repeats time and the ratio.
+The raw work: the law's (crba, C(q, q̇)V by two nonLinearEffects, gravity: common.raw_law_work)
+and the field's one pass of kinematics (computeJointJacobiansTimeVariation, the frame's placement,
+its Jacobian and J̇: common.frame_kinematics). Rows, with the hand's orientation free (a 3-row task)
+and held (6 rows):
+
+- torque() / the raw work (target ≤ 3);
+- the field's value_and_rate() / the kinematics it uses;
+- step() / torque() at the same state.
 
     python benchmarks/bench_task_space.py
 """
@@ -10,8 +15,7 @@ computeJointJacobiansTimeVariation + frame placement + the frame Jacobian and it
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
-from common import best
+from common import frame_kinematics, raw_law_work, report, together
 
 import pvfc
 from pvfc.experiments.task_circle import ARMS
@@ -23,38 +27,29 @@ def main() -> None:
     robot = pvfc.Robot.from_example_robot_data("panda", locked_joints=list(setting.locked_joints))
     q = np.array(setting.ready)
     v = 0.2 * np.random.default_rng(0).normal(size=7)
-    frame_id = robot.model.getFrameId(setting.frame)
-    x = robot.frame_position(q, setting.frame)
-    model, data = robot.model, robot.data
-    rotation = np.eye(3)
-    print(f"{'PVFC.step with TaskSpaceField (Panda)':44s} {'[us]':>8s} {'raw [us]':>9s} {'ratio':>6s}")
-    for hold in (False, True):
+    hand = robot.frame_pose(q, setting.frame)
+    kinematics = frame_kinematics(robot, setting.frame, q, v)
+    calls = {
+        "raw: law + kinematics": together(raw_law_work(robot, q, v), kinematics),
+        "kinematics": kinematics,
+    }
+    rows = {}
+    for task, orientation in (("orientation free", None), ("orientation held", hand.rotation)):
         field = TaskSpaceField(
             robot,
             setting.frame,
-            CircleContour(x - [0.1, 0, 0], 0.1),
-            orientation=rotation if hold else None,
+            CircleContour(hand.translation - [0.1, 0, 0], 0.1),
+            orientation=orientation,
             posture=q,
         )
         controller = pvfc.PVFC(robot, field, energy=2.0, gamma=2.5, flywheel_velocity=1.0)
-
-        def raw():
-            for _ in range(2):  # value and rate each need the kinematics
-                pin.computeJointJacobiansTimeVariation(model, data, q, v)
-                pin.updateFramePlacement(model, data, frame_id)
-                pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-            pin.getFrameJacobianTimeVariation(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)
-            pin.crba(model, data, q)
-            pin.computeCoriolisMatrix(model, data, q, v)
-            pin.computeGeneralizedGravity(model, data, q)
-
-        def step(controller=controller):
-            controller.step(q, v, 1e-3)
-            controller.settle(q + 1e-3 * v)
-
-        t_step, t_raw = best(step, 3000), best(raw, 3000)
-        name = "orientation held (6-row task)" if hold else "orientation free (3-row task)"
-        print(f"{name:44s} {t_step * 1e6:8.2f} {t_raw * 1e6:9.2f} {t_step / t_raw:6.2f}")
+        calls[f"{task}: torque()"] = lambda controller=controller: controller.torque(q, v, 1.0)
+        calls[f"{task}: step()"] = lambda controller=controller: controller.step(q, v, 1e-3)
+        calls[f"{task}: value_and_rate()"] = lambda field=field: field.value_and_rate(q, v)
+        rows[f"{task}: torque() / raw"] = (f"{task}: torque()", "raw: law + kinematics")
+        rows[f"{task}: value_and_rate() / kinematics"] = (f"{task}: value_and_rate()", "kinematics")
+        rows[f"{task}: step() / torque()"] = (f"{task}: step()", f"{task}: torque()")
+    report(rows, calls, number=1000, title="task-space field on the Panda (panda_hand on a circle)")
 
 
 if __name__ == "__main__":

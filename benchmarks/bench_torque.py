@@ -1,8 +1,13 @@
-"""Cost of one PVFC torque() call on the 7-DoF Panda, against the unavoidable work in the same run.
+"""One PVFC torque() on the 7-DoF Panda against the work it cannot skip, measured in the same run.
 
-The unavoidable work is what the law cannot skip: Pinocchio's crba (M), computeCoriolisMatrix (C),
-computeGeneralizedGravity (g, for gravity compensation) and the field's own value and rate.
-Reports the best-of-repeats time per call and the ratio; target ratio ≤ 3.
+- FunctionField: torque() / its unavoidable work, the raw Pinocchio calls (crba, 2 × nonLinearEffects,
+  gravity: see common.raw_law_work) plus 3 raw evaluations of the user's function (V at q and at
+  q ± hq̇ for the central difference). Target ≤ 2.0.
+- JointCircleField (analytic): torque() / the same Pinocchio calls plus the field's own value_and_rate.
+- RegulationField: torque() / the Pinocchio calls plus the field, and beside it the C++ law (Pinocchio
+  and Eigen, the same controller) the issue measured, 3.8 µs, on its machine: a reference point.
+
+Gravity compensation is on (the Panda's default). ``PVFC_JIT=0`` times the interpreted kernels.
 
     python benchmarks/bench_torque.py
 """
@@ -10,37 +15,43 @@ Reports the best-of-repeats time per call and the ratio; target ratio ≤ 3.
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
-from common import best, panda, panda_circle_field
+from common import CPP_LAW, measure, panda, panda_circle_field, raw_law_work, report, together
 
 import pvfc
-from pvfc.fields import FunctionField
+from pvfc.fields import FunctionField, RegulationField
+
+
+def user_function(q: np.ndarray) -> np.ndarray:
+    return np.tanh(q[::-1] - q)
 
 
 def main() -> None:
     robot = panda()
-    fields = {
-        "analytic JointCircleField": panda_circle_field(),
-        "FunctionField (central difference)": FunctionField(lambda q: np.tanh(q[::-1] - q)),
-    }
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     v = rng.normal(size=7)
-    model, data = robot.model, robot.data
-    print(f"{'field':38s} {'torque() [us]':>14s} {'raw calls [us]':>15s} {'ratio':>6s}")
+    raw = raw_law_work(robot, q, v)
+    fields = {
+        "FunctionField": FunctionField(user_function),
+        "JointCircleField": panda_circle_field(),
+        "RegulationField": RegulationField(robot.random_configuration(rng), gain=2.0, max_speed=1.0),
+    }
+    calls = {}
     for name, field in fields.items():
-        controller = pvfc.PVFC(robot, field, energy=50.0, gamma=1.0)  # gravity compensation on
-
-        def raw(field=field):
-            field.value(q, 0.0)
-            field.rate(q, v, 0.0)
-            pin.crba(model, data, q)
-            pin.computeCoriolisMatrix(model, data, q, v)
-            pin.computeGeneralizedGravity(model, data, q)
-
-        t_torque = best(lambda controller=controller: controller.torque(q, v, 0.3, 0.0))
-        t_raw = best(raw)
-        print(f"{name:38s} {t_torque * 1e6:14.2f} {t_raw * 1e6:15.2f} {t_torque / t_raw:6.2f}")
+        controller = pvfc.PVFC(robot, field, energy=50.0, gamma=1.0)
+        calls[f"{name}: torque()"] = lambda controller=controller: controller.torque(q, v, 0.3, 0.0)
+        if isinstance(field, FunctionField):
+            own = together(*[lambda: user_function(q)] * 3)  # the 3 raw evaluations of the function
+        else:
+            own = lambda field=field: field.value_and_rate(q, v, 0.0)  # noqa: E731
+        calls[f"{name}: unavoidable work"] = together(raw, own)
+    rows = {f"{name}: ratio": (f"{name}: torque()", f"{name}: unavoidable work") for name in fields}
+    report(rows, calls, title="torque() on the Panda")
+    regulation = measure({"": calls["RegulationField: torque()"]})[""]
+    print(
+        f"RegulationField torque() / the C++ law the issue measured ({CPP_LAW * 1e6:.1f} µs, on its "
+        f"machine): {regulation / CPP_LAW:.2f}×"
+    )
 
 
 if __name__ == "__main__":

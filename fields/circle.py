@@ -72,42 +72,44 @@ class JointCircleField(ContourField):
         self._others = [k for k in range(dimension) if k not in self.joints]
         self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
         self.rest_gain = float(rest_gain)
-
-    def _u(self, x0: float, x1: float) -> tuple[float, float, float]:
-        radial = self.normal_gain * (1.0 - x0 * x0 - x1 * x1)
-        return -self._sense * x1 + radial * x0, self._sense * x0 + radial * x1, radial
+        # what value_and_rate reads, as center and rest are at construction: floats, one whole vector
+        self._center = (float(self.center[0]), float(self.center[1]))
+        self._rest_all = np.zeros(self._n)  # the rest posture on every coordinate (the circle's two unused)
+        self._rest_all[self._others] = self.rest
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q): the normalized circle field on (q_i, q_j), regulation on the other coordinates."""
-        i, j = self.joints
-        r = self.radius
-        x0, x1 = (q[i] - self.center[0]) / r, (q[j] - self.center[1]) / r
-        u0, u1, _ = self._u(x0, x1)
-        factor = self._scale / math.sqrt(1.0 + u0 * u0 + u1 * u1)
-        V = np.zeros(self._n)
-        V[i], V[j] = factor * u0, factor * u1
-        if self._others:
-            V[self._others] = -self.rest_gain * (q[self._others] - self.rest)
-        return V
+        return self.value_and_rate(q, np.zeros(self._n), t)[0]
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = s[u̇ − u(u·u̇)/(1 + |u|²)]/√(1 + |u|²), u̇ = σΩẋ + k(1 − |x|²)ẋ − 2k(x·ẋ)x."""
+        return self.value_and_rate(q, v, t)[1]
+
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """V and V̇ from one pass: the circle's two coordinates in floats, the rest as arrays.
+
+        The other coordinates' regulation ``−g(q − rest)`` is taken on every coordinate and the
+        circle's two entries overwritten: two whole-array operations cost less than indexing.
+        """
         i, j = self.joints
-        r = self.radius
-        x0, x1 = (q[i] - self.center[0]) / r, (q[j] - self.center[1]) / r
-        xd0, xd1 = v[i] / r, v[j] / r
-        u0, u1, radial = self._u(x0, x1)
-        k2xxd = 2.0 * self.normal_gain * (x0 * xd0 + x1 * xd1)
-        ud0 = -self._sense * xd1 + radial * xd0 - k2xxd * x0
-        ud1 = self._sense * xd0 + radial * xd1 - k2xxd * x1
+        r, k, sense = self.radius, self.normal_gain, self._sense
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        q_list, v_list = q.tolist(), v.tolist()
+        x0, x1 = (q_list[i] - self._center[0]) / r, (q_list[j] - self._center[1]) / r
+        xd0, xd1 = v_list[i] / r, v_list[j] / r
+        radial = k * (1.0 - x0 * x0 - x1 * x1)
+        u0, u1 = -sense * x1 + radial * x0, sense * x0 + radial * x1
+        k2xxd = 2.0 * k * (x0 * xd0 + x1 * xd1)
+        ud0 = -sense * xd1 + radial * xd0 - k2xxd * x0
+        ud1 = sense * xd0 + radial * xd1 - k2xxd * x1
         norm2 = 1.0 + u0 * u0 + u1 * u1
         factor = self._scale / math.sqrt(norm2)
         along = (u0 * ud0 + u1 * ud1) / norm2
-        V_dot = np.zeros(self._n)
+        V = -self.rest_gain * (q - self._rest_all)
+        V_dot = -self.rest_gain * v
+        V[i], V[j] = factor * u0, factor * u1
         V_dot[i], V_dot[j] = factor * (ud0 - u0 * along), factor * (ud1 - u1 * along)
-        if self._others:
-            V_dot[self._others] = -self.rest_gain * v[self._others]
-        return V_dot
+        return V, V_dot
 
     # ---- contour quantities (Section VI, Figs. 10–13)
     @property

@@ -18,6 +18,8 @@ from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
 
+from .field import compiled
+
 __all__ = ["CartesianContour", "CircleContour", "ClosedCurveContour", "segment_loop"]
 
 _SQRT2 = math.sqrt(2.0)
@@ -45,6 +47,12 @@ class CartesianContour:
     def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(v(x), ∂v/∂x) together (they share most of their work)."""
         raise NotImplementedError
+
+    def stacked(self, x: np.ndarray) -> np.ndarray:
+        """[v(x); ∂v/∂x] as one 4 × 3 array: what a task-space field's kernel takes."""
+        velocity, jacobian = self.velocity_and_jacobian(x)
+        stacked: np.ndarray = np.vstack((velocity, jacobian)).astype(float)
+        return stacked
 
     def error(self, x: np.ndarray) -> float:
         """Distance from x to the curve [m]."""
@@ -111,28 +119,22 @@ class CircleContour(CartesianContour):
         return self.center
 
     def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
-        # in the plane's frame (B orthonormal, so |u| is the same there), with plain floats: this
-        # runs at every control step and numpy's per-call cost dominates 3-vectors
-        y1, y2, z = ((self.basis @ (np.asarray(x, dtype=float) - self.center)) / self.radius).tolist()
-        k, sigma, kn = self.normal_gain, self._sense, self.plane_gain
-        radial = k * (1.0 - y1 * y1 - y2 * y2)
-        u1, u2, u3 = -sigma * y2 + radial * y1, sigma * y1 + radial * y2, -kn * z
-        d11, d12 = radial - 2 * k * y1 * y1, -sigma - 2 * k * y1 * y2
-        d21, d22 = sigma - 2 * k * y1 * y2, radial - 2 * k * y2 * y2
-        norm2 = 1.0 + u1 * u1 + u2 * u2 + u3 * u3
-        factor = abs(self.speed) * self.radius * _SQRT2 / math.sqrt(norm2)
-        # dv/du = factor (I − u uᵀ/|1 + u|²), times du/dy (block [[d11, d12, 0], [d21, d22, 0], [0, 0, −kn]])
-        a1, a2, a3 = u1 / norm2, u2 / norm2, u3 / norm2
-        g = np.array(
-            [
-                [(1 - u1 * a1) * d11 - u1 * a2 * d21, (1 - u1 * a1) * d12 - u1 * a2 * d22, u1 * a3 * kn],
-                [-u2 * a1 * d11 + (1 - u2 * a2) * d21, -u2 * a1 * d12 + (1 - u2 * a2) * d22, u2 * a3 * kn],
-                [-u3 * a1 * d11 - u3 * a2 * d21, -u3 * a1 * d12 - u3 * a2 * d22, -(1 - u3 * a3) * kn],
-            ]
+        stacked = self.stacked(x)
+        return stacked[0], stacked[1:]
+
+    def stacked(self, x: np.ndarray) -> np.ndarray:  # noqa: D102
+        out = np.empty((4, 3))  # this runs at every control step of a task-space field: one kernel
+        compiled(_circle_kernel)(
+            np.asarray(x, dtype=float),
+            self.center,
+            self.basis,
+            self.radius,
+            self.speed,
+            self.normal_gain,
+            self.plane_gain,
+            out,
         )
-        B = self.basis
-        velocity = B.T @ np.array((factor * u1, factor * u2, factor * u3))
-        return velocity, (factor / self.radius) * (B.T @ g @ B)
+        return out
 
     def error(self, x: np.ndarray) -> float:  # noqa: D102
         y1, y2, z = self.basis @ (np.asarray(x, dtype=float) - self.center)
@@ -150,6 +152,50 @@ class CircleContour(CartesianContour):
             np.outer(np.cos(angle), self.basis[0]) + np.outer(np.sin(angle), self.basis[1])
         )
         return points
+
+
+def _circle_kernel(
+    x: np.ndarray,
+    center: np.ndarray,
+    basis: np.ndarray,
+    radius: float,
+    speed: float,
+    normal_gain: float,
+    plane_gain: float,
+    out: np.ndarray,
+) -> None:
+    """``out`` (4 × 3) ← [v(x); ∂v/∂x] of :class:`CircleContour`, worked in the plane's frame.
+
+    The plane's frame is ``basis``' rows, B. B is orthonormal, so |u| is the same in either frame; v = Bᵀ(f u) and ∂v/∂x = (f/r) Bᵀ G B
+    with f = |ω| r √2/√(1 + |u|²) and G = (I − u uᵀ/(1 + |u|²)) ∂u/∂y. A kernel
+    (:func:`~pvfc.fields.field.compiled`).
+    """
+    y = np.zeros(3)  # (y₁, y₂, z): in-plane offset / r, out-of-plane offset / r
+    for a in range(3):
+        for b in range(3):
+            y[a] += basis[a, b] * (x[b] - center[b])
+        y[a] /= radius
+    k, kn, sigma = normal_gain, plane_gain, math.copysign(1.0, speed)
+    radial = k * (1.0 - y[0] * y[0] - y[1] * y[1])
+    u = np.array([-sigma * y[1] + radial * y[0], sigma * y[0] + radial * y[1], -kn * y[2]])
+    du_dy = np.zeros((3, 3))
+    du_dy[0, 0], du_dy[0, 1] = radial - 2.0 * k * y[0] * y[0], -sigma - 2.0 * k * y[0] * y[1]
+    du_dy[1, 0], du_dy[1, 1] = sigma - 2.0 * k * y[0] * y[1], radial - 2.0 * k * y[1] * y[1]
+    du_dy[2, 2] = -kn
+    norm2 = 1.0 + u[0] * u[0] + u[1] * u[1] + u[2] * u[2]
+    factor = abs(speed) * radius * _SQRT2 / math.sqrt(norm2)
+    GB = np.zeros((3, 3))  # G B
+    for j in range(3):
+        along = (u[0] * du_dy[0, j] + u[1] * du_dy[1, j] + u[2] * du_dy[2, j]) / norm2
+        for a in range(3):
+            for d in range(3):
+                GB[a, d] += (du_dy[a, j] - u[a] * along) * basis[j, d]
+    out[:] = 0.0
+    for c in range(3):
+        for a in range(3):
+            out[0, c] += basis[a, c] * u[a] * factor
+            for d in range(3):
+                out[1 + c, d] += basis[a, c] * GB[a, d] * (factor / radius)
 
 
 class ClosedCurveContour(CartesianContour):

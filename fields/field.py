@@ -3,19 +3,27 @@
 A field gives the desired velocity V(q[, t]) ∈ Rⁿ and its rate along the motion,
 ``rate(q, v, t) = (∂V/∂q) v + ∂V/∂t`` — the V̇ of eq. (15), with the ∂V/∂t of eq. (43) for
 time-varying fields. PVFC needs both: V̇ enters the inverse-dynamics term w̄ of eq. (14).
+
+:func:`compiled` is how the control step's small-array kernels (the law's, the task-space
+field's, the central difference's here) get compiled by numba.
 """
 
 from __future__ import annotations
 
 import abc
 import inspect
+import os
 from collections.abc import Callable
+from typing import Any, TypeVar, cast
 
 import numpy as np
 
 from pvfc.errors import InvalidParameterError
 
-__all__ = ["ContourField", "FunctionField", "VelocityField"]
+__all__ = ["ContourField", "FunctionField", "VelocityField", "compiled"]
+
+Kernel = TypeVar("Kernel", bound=Callable[..., Any])
+_COMPILED: dict[Callable[..., Any], Callable[..., Any]] = {}
 
 _CENTRAL_STEP = np.finfo(float).eps ** (1.0 / 3.0)
 _COMPLEX_STEP = 1e-30
@@ -93,23 +101,68 @@ class FunctionField(VelocityField):
             if self.time_varying:
                 return np.imag(np.asarray(fn(q + 1j * h * v, t + 1j * h))) / h
             return np.imag(np.asarray(fn(q + 1j * h * v))) / h
-        # Step along the direction (v, 1): big enough to beat rounding, small against q's scale.
-        reach = float(np.max(np.abs(v))) if np.size(v) else 0.0
-        scale = max(1.0, float(np.max(np.abs(q))) if np.size(q) else 1.0)
-        if self.time_varying:
-            reach, scale = max(reach, 1.0), max(scale, abs(t))
-        if reach == 0.0:
+        points = np.empty((2, len(q)))
+        h = compiled(_central_points)(
+            np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(t), self.time_varying, points
+        )
+        if h == 0.0:
             return np.zeros(np.shape(q))
-        h = _CENTRAL_STEP * scale / reach
         rate: np.ndarray
         if self.time_varying:
-            rate = (np.asarray(fn(q + h * v, t + h)) - np.asarray(fn(q - h * v, t - h))) / (2.0 * h)
+            rate = (np.asarray(fn(points[0], t + h)) - np.asarray(fn(points[1], t - h))) / (2.0 * h)
         else:
-            rate = (np.asarray(fn(q + h * v)) - np.asarray(fn(q - h * v))) / (2.0 * h)
+            rate = (np.asarray(fn(points[0])) - np.asarray(fn(points[1]))) / (2.0 * h)
         return rate
 
     def __repr__(self) -> str:
         return f"FunctionField({getattr(self.fn, '__name__', self.fn)!r}, method={self.method!r})"
+
+
+def compiled(kernel: Kernel) -> Kernel:
+    """``kernel`` compiled by numba, or ``kernel`` itself where numba is missing or ``PVFC_JIT=0``.
+
+    A kernel is the small-array work of one control step written as plain loops: at n ≤ 7 each
+    numpy call costs more than its arithmetic, and compiled the whole kernel costs less than one
+    call. Both paths compute the same to rounding (tests hold them to it); the interpreted one is
+    several times slower. numba is imported at the first kernel a controller needs, not by
+    ``import pvfc``, and caches what it compiles on disk (next to the source, in
+    ``__pycache__``), so only the first run on a machine pays for compiling (about a second a
+    kernel).
+    """
+    if kernel not in _COMPILED:
+        _COMPILED[kernel] = _compile(kernel)
+    return cast(Kernel, _COMPILED[kernel])
+
+
+def _compile(kernel: Callable[..., Any]) -> Callable[..., Any]:
+    if os.environ.get("PVFC_JIT", "1") == "0":
+        return kernel
+    try:
+        import numba
+    except ImportError:  # numba is a dependency; without it the kernels run, several times slower
+        return kernel
+    return cast(Callable[..., Any], numba.njit(cache=True)(kernel))
+
+
+def _central_points(q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, points: np.ndarray) -> float:
+    """The step h of the central difference along (v, 1), and ``points`` ← [q + hv; q − hv].
+
+    h is big enough to beat rounding and small against the scale of q (and t); 0 where v = 0 (and
+    the field does not vary in time): then there is nothing to difference. A kernel
+    (:func:`compiled`): the step costs less than the numpy calls it replaces.
+    """
+    reach, scale = 0.0, 1.0
+    for i in range(q.shape[0]):
+        reach, scale = max(reach, abs(v[i])), max(scale, abs(q[i]))
+    if time_varying:
+        reach, scale = max(reach, 1.0), max(scale, abs(t))
+    if reach == 0.0:
+        return 0.0
+    h = _CENTRAL_STEP * scale / reach
+    for i in range(q.shape[0]):
+        points[0, i] = q[i] + h * v[i]
+        points[1, i] = q[i] - h * v[i]
+    return h
 
 
 def _takes_time(fn: Callable[..., np.ndarray]) -> bool:

@@ -33,17 +33,19 @@ class RegulationField(VelocityField):
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = −k e s(e), s = (1 + k²|e|²/v_max²)^(−½)."""
-        y: np.ndarray = self.gain * (q - self.target)
-        if self.max_speed is None:
-            return -y
-        return -y / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
+        return self.value_and_rate(q, np.zeros_like(q, dtype=float), t)[0]
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = −ẏ s + y s³ (y·ẏ)/v_max², with y = k e and ẏ = k v."""
+        return self.value_and_rate(q, v, t)[1]
+
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """V and V̇ sharing y, |y|² and s."""
+        y: np.ndarray = self.gain * (q - self.target)
         y_dot: np.ndarray = self.gain * v
         if self.max_speed is None:
-            return -y_dot
-        y = self.gain * (q - self.target)
-        s = 1.0 / math.sqrt(1.0 + (y @ y) / self.max_speed**2)
-        V_dot: np.ndarray = -s * y_dot + (s**3 * (y @ y_dot) / self.max_speed**2) * y
-        return V_dot
+            return -y, -y_dot
+        s = 1.0 / math.sqrt(1.0 + y.dot(y) / self.max_speed**2)
+        V: np.ndarray = y * -s
+        V_dot: np.ndarray = -s * y_dot + (s**3 * y.dot(y_dot) / self.max_speed**2) * y
+        return V, V_dot

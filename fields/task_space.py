@@ -15,11 +15,18 @@ The rate ``(∂V/∂q) q̇`` is exact: J̇ from Pinocchio's ``getFrameJacobianTi
 d(J⁺)/dt = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ + λ²I (used in the equivalent form of
 :meth:`TaskSpaceField.value_and_rate`), ẇ = (∂v/∂x) ẋ and d/dt log₃(R_d Rᵀ) = −Jlog₃(R_d Rᵀ) ω
 (ẋ, ω from J q̇).
+
+One pass of Pinocchio's kinematics gives the frame's pose, J and J̇; the contour and log₃ give w
+and the pieces of ẇ; the rest (the pull, A's Cholesky factor, two solves, V and V̇) is one kernel
+(:func:`~pvfc.fields.field.compiled`).
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, overload
+import functools
+import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -28,7 +35,7 @@ from numpy.typing import ArrayLike
 from pvfc.errors import InvalidParameterError
 
 from .contours import CartesianContour
-from .field import ContourField
+from .field import ContourField, compiled
 
 if TYPE_CHECKING:
     from pvfc.model.robot import Robot
@@ -89,82 +96,62 @@ class TaskSpaceField(ContourField):
         self.posture_speed = float(posture_speed)
         self._rows = 3 if self.orientation is None else 6
         self._data = robot.model.createData()  # the field's own workspace: the controller's stays intact
-        self._damping_matrix = self.damping**2 * np.eye(self._rows)
+        self._no_rotation = (np.zeros(3), np.zeros((3, 3)))  # log₃, Jlog₃ where the orientation is free
 
-    # ---- pieces
-    @overload
-    def _kinematics(self, q: np.ndarray, v: None) -> tuple[pin.SE3, np.ndarray, None]: ...
-    @overload
-    def _kinematics(self, q: np.ndarray, v: np.ndarray) -> tuple[pin.SE3, np.ndarray, np.ndarray]: ...
-    def _kinematics(
-        self, q: np.ndarray, v: np.ndarray | None
-    ) -> tuple[pin.SE3, np.ndarray, np.ndarray | None]:
-        model, data = self.robot.model, self._data
-        q_pin = self.robot.to_pinocchio(q)
-        if v is None:
-            pin.computeJointJacobians(model, data, q_pin)
-        else:
-            pin.computeJointJacobiansTimeVariation(model, data, q_pin, v)
-        pin.updateFramePlacement(model, data, self.frame_id)
-        J = pin.getFrameJacobian(model, data, self.frame_id, WORLD)[: self._rows]
-        J_dot = (
-            None
-            if v is None
-            else pin.getFrameJacobianTimeVariation(model, data, self.frame_id, WORLD)[: self._rows]
-        )
-        return data.oMf[self.frame_id], J, J_dot
-
-    def _task(self, placement: pin.SE3) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-        """W (and the pieces of ẇ) at the frame's placement."""
-        x = placement.translation
-        v_x, dv_dx = self.contour.velocity_and_jacobian(x)
-        if self.orientation is None:
-            return v_x, dv_dx, None
-        error_rotation = self.orientation @ placement.rotation.T
-        w = np.concatenate((v_x, self.orientation_gain * pin.log3(error_rotation)))
-        return w, dv_dx, error_rotation
-
-    def _null(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s, g = self.posture_speed, self.posture_gain
-        z = np.tanh(g * (q - self.posture) / s)
-        return -s * z, -g * (1.0 - z * z)  # v_null and its diagonal ∂v_null/∂q
+    @functools.cached_property
+    def _kernel(self) -> Callable[..., None]:
+        return compiled(_task_space_kernel)
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = J⁺w + (I − J⁺J)v_null = v_null + Jᵀc with c = A⁻¹(w − J v_null) [rad/s]."""
-        q = self.robot.check_vector(q, "q")
-        placement, J, _ = self._kinematics(q, None)
-        w, _, _ = self._task(placement)
-        v_null, _ = self._null(q)
-        c = np.linalg.solve(J @ J.T + self._damping_matrix, w - J @ v_null)
-        V: np.ndarray = v_null + J.T @ c
-        return V
+        return self.value_and_rate(self.robot.check_vector(q, "q"), np.zeros(self.robot.nv), t)[0]
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """(∂V/∂q) q̇, exact (module docstring)."""
-        return self.value_and_rate(q, v, t)[1]
+        robot = self.robot
+        return self.value_and_rate(robot.check_vector(q, "q"), robot.check_vector(v, "v"), t)[1]
 
     def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """V and (∂V/∂q)q̇ from one pass of the kinematics.
 
         With A = JJᵀ + λ²I and c = A⁻¹(w − J v_null): V = v_null + Jᵀc, and
         V̇ = v̇_null + J̇ᵀc + Jᵀċ, ċ = A⁻¹(ẇ − J̇v_null − Jv̇_null − Ȧc), Ȧ = J̇Jᵀ + JJ̇ᵀ
-        (the same as differentiating J⁺ = JᵀA⁻¹, with one matrix inverse).
+        (the same as differentiating J⁺ = JᵀA⁻¹, with one Cholesky factor of A for both solves).
+
+        q and q̇ are checked unless they are float arrays of the robot's size already, as the
+        controller passes them (it has checked them); as with any field, nan in gives nan out.
         """
-        q = self.robot.check_vector(q, "q")
-        v = self.robot.check_vector(v, "v")
-        placement, J, J_dot = self._kinematics(q, v)
-        w, dv_dx, error_rotation = self._task(placement)
-        twist = J @ v  # [ẋ; ω]
-        w_dot = dv_dx @ twist[:3]
-        if error_rotation is not None:
-            w_dot = np.concatenate((w_dot, -self.orientation_gain * pin.Jlog3(error_rotation) @ twist[3:]))
-        v_null, dv_null = self._null(q)
-        v_null_dot = dv_null * v
-        A_inv = _inverse(J @ J.T + self._damping_matrix)
-        c = A_inv @ (w - J @ v_null)
-        JdotJT = J_dot @ J.T
-        c_dot = A_inv @ (w_dot - J_dot @ v_null - J @ v_null_dot - (JdotJT + JdotJT.T) @ c)
-        return v_null + J.T @ c, v_null_dot + J_dot.T @ c + J.T @ c_dot
+        robot = self.robot
+        if not (_is_vector(q, robot.nv) and _is_vector(v, robot.nv)):
+            q, v = robot.check_vector(q, "q"), robot.check_vector(v, "v")
+        model, data, frame = robot.model, self._data, self.frame_id
+        pin.computeJointJacobiansTimeVariation(model, data, robot.to_pinocchio(q), v)
+        pose = pin.updateFramePlacement(model, data, frame).homogeneous
+        J = pin.getFrameJacobian(model, data, frame, WORLD)
+        J_dot = pin.getFrameJacobianTimeVariation(model, data, frame, WORLD)
+        if self.orientation is None:
+            log_error, log_jacobian = self._no_rotation
+        else:
+            error_rotation = self.orientation.dot(pose[:3, :3].T)  # R_d Rᵀ
+            log_error, log_jacobian = pin.log3(error_rotation), pin.Jlog3(error_rotation)
+        rows = np.empty((2, robot.nv))  # V, V̇: filled by the kernel
+        self._kernel(
+            J,
+            J_dot,
+            q,
+            v,
+            self._rows,
+            self.contour.stacked(pose[:3, 3]),
+            log_error,
+            log_jacobian,
+            self.orientation_gain,
+            self.posture,
+            self.posture_gain,
+            self.posture_speed,
+            self.damping,
+            rows,
+        )
+        return rows[0], rows[1]
 
     # ---- contour quantities of a run (q time-major)
     def frame_positions(self, q: np.ndarray) -> np.ndarray:
@@ -197,13 +184,94 @@ class TaskSpaceField(ContourField):
         return np.array(out)
 
 
-def _inverse(A: np.ndarray) -> np.ndarray:
-    """A⁻¹ of the symmetric positive definite A; a 3 × 3 by its adjugate (LAPACK's call costs more)."""
-    if A.shape != (3, 3):
-        return np.linalg.inv(A)
-    (a, b, c), (_, d, e), (_, _, f) = A.tolist()
-    co_a, co_b, co_c = d * f - e * e, c * e - b * f, b * e - c * d
-    det = a * co_a + b * co_b + c * co_c
-    co_d, co_e, co_f = a * f - c * c, b * c - a * e, a * d - b * b
-    inverse: np.ndarray = np.array([[co_a, co_b, co_c], [co_b, co_d, co_e], [co_c, co_e, co_f]]) / det
-    return inverse
+def _is_vector(x: object, n: int) -> bool:
+    """Whether x is a float array of n entries (what a controller passes, checked)."""
+    return type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
+
+
+def _task_space_kernel(
+    J: np.ndarray,
+    J_dot: np.ndarray,
+    q: np.ndarray,
+    v: np.ndarray,
+    rows: int,
+    contour: np.ndarray,
+    log_error: np.ndarray,
+    log_jacobian: np.ndarray,
+    orientation_gain: float,
+    posture: np.ndarray,
+    posture_gain: float,
+    posture_speed: float,
+    damping: float,
+    out: np.ndarray,
+) -> None:
+    """``out`` (2 × n) ← [V; V̇] of :meth:`TaskSpaceField.value_and_rate`, from the frame's J and J̇ (6 × n).
+
+    ``rows`` of the task are used: 3 (position) or 6 (orientation too, from ``log_error`` =
+    log₃(R_d Rᵀ) and ``log_jacobian`` = Jlog₃(R_d Rᵀ)); ``contour`` holds the contour's v(x) and
+    ∂v/∂x (:meth:`~pvfc.fields.contours.CartesianContour.stacked`). A kernel
+    (:func:`~pvfc.fields.field.compiled`): plain loops over the r ≤ 6 task rows and n joints.
+    """
+    n = q.shape[0]
+    # out's rows V, V̇ start as the pull v_null and its rate
+    for j in range(n):
+        z = math.tanh(posture_gain * (q[j] - posture[j]) / posture_speed)
+        out[0, j] = -posture_speed * z
+        out[1, j] = -posture_gain * (1.0 - z * z) * v[j]
+    # the twist [ẋ; ω] = Jq̇, A = JJᵀ + λ²I, B = J̇Jᵀ (so Ȧ = B + Bᵀ), and the right-hand sides
+    # w − J v_null and ẇ − J̇ v_null − J v̇_null
+    twist = np.zeros(rows)
+    A = np.empty((rows, rows))
+    B = np.empty((rows, rows))
+    rhs = np.empty((2, rows))
+    for a in range(rows):
+        twist_a = rhs_a = rhs_dot_a = 0.0
+        for j in range(n):
+            twist_a += J[a, j] * v[j]
+            rhs_a -= J[a, j] * out[0, j]
+            rhs_dot_a -= J_dot[a, j] * out[0, j] + J[a, j] * out[1, j]
+        twist[a], rhs[0, a], rhs[1, a] = twist_a, rhs_a, rhs_dot_a
+        for b in range(rows):
+            A_ab = B_ab = 0.0
+            for j in range(n):
+                A_ab += J[a, j] * J[b, j]
+                B_ab += J_dot[a, j] * J[b, j]
+            A[a, b], B[a, b] = A_ab, B_ab
+        A[a, a] += damping * damping
+    # w = [v(x); k_o log₃(R_d Rᵀ)], ẇ = [(∂v/∂x)ẋ; −k_o Jlog₃(R_d Rᵀ) ω]
+    for a in range(3):
+        rhs[0, a] += contour[0, a]
+        for b in range(3):
+            rhs[1, a] += contour[1 + a, b] * twist[b]
+    for a in range(3, rows):
+        rhs[0, a] += orientation_gain * log_error[a - 3]
+        for b in range(3):
+            rhs[1, a] -= orientation_gain * log_jacobian[a - 3, b] * twist[3 + b]
+    # A = LLᵀ (Cholesky; A is symmetric positive definite, λ > 0), L in A's lower triangle
+    for a in range(rows):
+        for b in range(a + 1):
+            s = A[a, b]
+            for k in range(b):
+                s -= A[a, k] * A[b, k]
+            A[a, b] = math.sqrt(s) if a == b else s / A[b, b]
+    # c = A⁻¹rhs₀, then ċ = A⁻¹(rhs₁ − Ȧc): two solves with the one factor, each L then Lᵀ
+    for k in range(2):
+        if k == 1:
+            for a in range(rows):
+                for b in range(rows):
+                    rhs[1, a] -= (B[a, b] + B[b, a]) * rhs[0, b]
+        for a in range(rows):
+            s = rhs[k, a]
+            for b in range(a):
+                s -= A[a, b] * rhs[k, b]
+            rhs[k, a] = s / A[a, a]
+        for a in range(rows - 1, -1, -1):
+            s = rhs[k, a]
+            for b in range(a + 1, rows):
+                s -= A[b, a] * rhs[k, b]
+            rhs[k, a] = s / A[a, a]
+    # V = v_null + Jᵀc, V̇ = v̇_null + J̇ᵀc + Jᵀċ
+    for j in range(n):
+        for a in range(rows):
+            out[0, j] += J[a, j] * rhs[0, a]
+            out[1, j] += J_dot[a, j] * rhs[0, a] + J[a, j] * rhs[1, a]

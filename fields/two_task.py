@@ -35,14 +35,19 @@ class TwoTaskField(VelocityField):
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = [−k cos q₁, s(1 + m cos q₂)]."""
-        return np.array(
-            [-self.settle_gain * math.cos(q[0]), self.spin * (1.0 + self.modulation * math.cos(q[1]))]
-        )
+        return self.value_and_rate(q, np.zeros(2), t)[0]
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """(∂V/∂q) v = [k sin q₁ · v₁, −s m sin q₂ · v₂]."""
-        return np.array(
-            [self.settle_gain * math.sin(q[0]) * v[0], -self.spin * self.modulation * math.sin(q[1]) * v[1]]
+        return self.value_and_rate(q, v, t)[1]
+
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """V and V̇ from one pass over the two angles, in floats."""
+        (q1, q2), (v1, v2) = np.asarray(q, dtype=float).tolist(), np.asarray(v, dtype=float).tolist()
+        k, s, m = self.settle_gain, self.spin, self.modulation
+        return (
+            np.array([-k * math.cos(q1), s * (1.0 + m * math.cos(q2))]),
+            np.array([k * math.sin(q1) * v1, -s * m * math.sin(q2) * v2]),
         )
 
     def link2_speed(self, q2: np.ndarray | float) -> np.ndarray:

@@ -38,12 +38,18 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameterError, NonFiniteError
-from .law import PVFCLaw, TorqueParts
+from .law import PVFCLaw, TorqueParts, _Sample
 
 __all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
 
 UPDATES = ("energy-consistent", "explicit")
 PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
+_REAL = (int, float)
+
+
+def _check_period(dt: float) -> None:
+    if not (isinstance(dt, _REAL) and 0.0 < dt < math.inf):
+        raise InvalidParameterError(f"dt = {dt!r}; expected a sample period > 0 and finite [s]")
 
 
 @dataclass
@@ -83,10 +89,10 @@ class HeldSample(NamedTuple):
     """What a held torque needs to be settled once the next measured q is known."""
 
     q: np.ndarray  # where the sample was taken
-    coupling_robot: np.ndarray  # the coupling torque on the joints, as applied (scaled) ∈ Rⁿ
-    regulation: np.ndarray | None  # the regulation torque as applied ∈ Rⁿ⁺¹
-    compensation: np.ndarray | None  # friction + gravity compensation as applied ∈ Rⁿ
-    friction: np.ndarray | None  # its friction part ∈ Rⁿ
+    # rows [coupling; regulation; friction + gravity compensation; τ̄] ∈ Rⁿ⁺¹ as applied (scaled,
+    # saturated, clipped; zero where off): one product with Δq gives the work of each
+    torques: np.ndarray
+    friction: np.ndarray | None  # the compensation's friction part ∈ Rⁿ
     v_predicted: float  # the explicit-Euler flywheel velocity at the next sample [rad/s]
     dt: float  # [s]
 
@@ -109,6 +115,10 @@ class FixedRateFlywheel:
         self.law = law
         self.update = update
         self._consistent = update == "energy-consistent"
+        self._regulated = bool(law.speed_gain)
+        self._compensated = law.friction is not None or law.gravity_compensation
+        self._dq = np.zeros(law.robot.nv + 1)  # settle's workspace, [Δq; 0]: see _pay
+        self._dq_robot = self._dq[:-1]
         self.reset(flywheel_velocity)
 
     def reset(self, flywheel_velocity: float = 0.0) -> None:
@@ -141,29 +151,36 @@ class FixedRateFlywheel:
     # ---- the two halves of a sample
     def settle(self, q: ArrayLike) -> None:
         """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
-        if self._held is None:
+        held = self._held
+        if held is None:
             return
-        dq = np.asarray(q, dtype=float) - self._held.q
-        if dq.shape != self._held.q.shape or not math.isfinite(sum(dq.tolist())):
+        measured = np.asarray(q, dtype=float)
+        if measured.shape != held.q.shape or not math.isfinite(sum(measured.tolist())):
             # checked before anything is paid: a bad measurement must not corrupt the flywheel
             raise NonFiniteError(
-                f"measured q = {np.asarray(q).tolist()}; expected {self._held.q.size} finite positions"
+                f"measured q = {np.asarray(q).tolist()}; expected {held.q.size} finite positions"
             )
-        held, self._held = self._held, None
-        _, coupling_robot, regulation, compensation, friction_part, v_predicted, dt = held
+        self._pay(held, measured)
+
+    def _pay(self, held: HeldSample, q: np.ndarray) -> None:
+        """:meth:`settle` the ``held`` sample at a checked measurement q."""
+        self._held = None
+        q_held, torques, friction_part, v_predicted, dt = held
+        # [q − q_held; 0]: the torques' flywheel column does no work on the robot
+        np.subtract(q, q_held, out=self._dq_robot)
+        coupling_work, regulation_work, compensation_work, _ = torques.dot(self._dq).tolist()
         ledger = self._ledger
         ledger.samples += 1
-        coupling_work = float(coupling_robot @ dq)
         self._coupling_work += coupling_work
         flywheel_share = 0.0
-        if regulation is not None:
-            flywheel_share = float(regulation[-1]) * self.flywheel_velocity * dt
+        if self._regulated:
+            flywheel_share = float(torques[1, -1]) * self.flywheel_velocity * dt
             self._regulation_flywheel += flywheel_share
-            ledger.regulation += float(regulation[:-1] @ dq) + flywheel_share
-        if compensation is not None:
-            friction_work = 0.0 if friction_part is None else float(friction_part @ dq)
+            ledger.regulation += regulation_work + flywheel_share
+        if self._compensated:
+            friction_work = 0.0 if friction_part is None else float(friction_part.dot(self._dq_robot))
             ledger.friction_compensation += friction_work
-            ledger.gravity_compensation += float(compensation @ dq) - friction_work
+            ledger.gravity_compensation += compensation_work - friction_work
         M_F = self.law.flywheel_inertia
         if not self._consistent:
             self.flywheel_velocity = v_predicted
@@ -183,13 +200,13 @@ class FixedRateFlywheel:
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
-        if not (isinstance(dt, int | float) and 0.0 < dt < math.inf):
-            raise InvalidParameterError(f"dt = {dt!r}; expected a sample period > 0 and finite [s]")
+        _check_period(dt)
+        law = self.law
+        q = law.robot.check_vector(q, "q")  # the measurement, checked once for the settling and the law
         if self._held is not None:
-            self.settle(q)
-        q = np.asarray(q, dtype=float)  # split_torque checks shapes and values
-        v = np.asarray(v, dtype=float)
-        return self.hold(q, v, dt, self.law.split_torque(q, v, self.flywheel_velocity, t))
+            self._pay(self._held, q)
+        v = law.robot.check_vector(v, "v")
+        return self._hold(q, dt, law._evaluate(q, v, self.flywheel_velocity, t))
 
     def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
         """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.
@@ -197,54 +214,72 @@ class FixedRateFlywheel:
         For loops that evaluate the law themselves, e.g. many runs at once with
         :func:`pvfc.control.batch.split_torque_batch`; the previous sample must be settled already.
         """
+        _check_period(dt)
+        coupling, regulation, friction, gravity = parts
+        rows = np.zeros((4, coupling.size))  # as the law's kernel lays them out (PVFCLaw._evaluate)
+        rows[0] = coupling
+        if regulation is not None:
+            rows[1] = regulation
+        for compensation in (friction, gravity):
+            if compensation is not None:
+                rows[2, :-1] += compensation
+        rows[3] = rows[0] + rows[1] + rows[2]
+        return self._hold(np.asarray(q, dtype=float), dt, _Sample(rows, friction, gravity))
+
+    def _hold(self, q: np.ndarray, dt: float, sample: _Sample) -> np.ndarray:
+        """Scale the law's torque to what the flywheel affords, saturate it, and hold it."""
         law = self.law
         vF = self.flywheel_velocity
-        coupling, regulation, friction, gravity = parts
-        if self._consistent:
-            scale = self._affordable(coupling, regulation, v, dt)
+        torques = sample.rows  # [coupling; regulation; compensation; τ̄], regulation 0 where off
+        coupling_F, regulation_F, _, tau_F = torques[:, -1].tolist()
+        scale = self._affordable(coupling_F, regulation_F, dt) if self._consistent else 1.0
+        if scale < 1.0 or law.torque_limit is not None:
             if scale < 1.0:
-                coupling = scale * coupling
-                regulation = None if regulation is None else scale * regulation
-                parts = parts._replace(coupling=coupling, regulation=regulation)
                 self._ledger.scaled_samples += 1
-        if regulation is None and friction is None and gravity is None and law.torque_limit is None:
-            tau_bar = coupling  # the plain coupling law: nothing to add or saturate
-        else:
-            tau_bar, saturation = law.saturate(parts)
-            if saturation < 1.0:  # saturation scaled the active part too
-                coupling = saturation * coupling
-                regulation = None if regulation is None else saturation * regulation
-        applied_compensation = (
-            None
-            if friction is None and gravity is None
-            else tau_bar[:-1] - coupling[:-1] - (0.0 if regulation is None else regulation[:-1])
-        )
-        tau_F = float(tau_bar[-1])
-        v_predicted = vF + dt * tau_F / law.flywheel_inertia
+            torques = self._applied(sample, scale)
+            tau_F = float(torques[3, -1])
         self._held = HeldSample(
-            q.copy(), coupling[:-1], regulation, applied_compensation, friction, v_predicted, dt
+            q.copy(), torques, sample.friction, vF + dt * tau_F / law.flywheel_inertia, dt
         )
         self.last_flywheel_torque = tau_F
-        return tau_bar[:-1]
+        return torques[3, :-1]
 
-    def _affordable(
-        self, coupling: np.ndarray, regulation: np.ndarray | None, v: np.ndarray, dt: float
-    ) -> float:
+    def _applied(self, sample: _Sample, scale: float) -> np.ndarray:
+        """The rows of ``sample`` as applied (the rare path: scaled or within torque limits).
+
+        Coupling and regulation scaled by what the flywheel affords, then all of τ̄ saturated as
+        :meth:`PVFCLaw.saturate` does.
+        """
+        coupling, regulation, _, _ = sample.rows
+        parts = TorqueParts(
+            scale * coupling, scale * regulation if self._regulated else None, sample.friction, sample.gravity
+        )
+        tau_bar, saturation, compensation = self.law._combine(parts)
+        applied = np.zeros_like(sample.rows)
+        applied[0] = saturation * parts.coupling
+        if parts.regulation is not None:
+            applied[1] = saturation * parts.regulation
+        if compensation is not None:
+            applied[2, :-1] = compensation
+        applied[3] = tau_bar
+        return applied
+
+    def _affordable(self, tau_F: float, regulation_F: float, dt: float) -> float:
         """The scale ≤ 1 at which the coming sample's predicted payment fits the flywheel's energy.
+
+        ``tau_F`` and ``regulation_F``: the flywheel entries of the coupling and regulation torques.
 
         The payment predicted is the flywheel's energy change under the coupling's own torque,
         ``−τ_F (ẋ_F + ½dt τ_F/M_F) dt`` (= ``τ_cᵀq̇ dt`` to first order): a flywheel about to pass
         through zero pays its last bit of energy and is paid back within the same sample, so
         it must not be held at zero by a first-order estimate.
         """
-        tau_F = float(coupling[-1])
         mid_velocity = self.flywheel_velocity + 0.5 * dt * tau_F / self.law.flywheel_inertia
         payment = -tau_F * mid_velocity * dt
         if payment <= 0.0:
             return 1.0
         available = PAYMENT_SHARE * (self._flywheel_energy() - self._ledger.debt)
-        if regulation is not None:
-            available += float(regulation[-1]) * self.flywheel_velocity * dt
+        available += regulation_F * self.flywheel_velocity * dt  # 0 without regulation
         if payment <= available:
             return 1.0
         return max(0.0, available) / payment

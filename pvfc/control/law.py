@@ -16,14 +16,20 @@ Optional terms, each doing work on purpose: speed regulation (Section VI, sign d
 compensation ``τ += g(q)``.
 
 :class:`PVFCLaw` holds the law and nothing that changes: every method is a pure function of its
-arguments. The flywheel's state lives in :class:`~pvfc.control.fixed_rate.FixedRateFlywheel`
+arguments. :meth:`~PVFCLaw.torque` and :meth:`~PVFCLaw.split_torque` cost the field's
+``value_and_rate``, three Pinocchio calls (M, C(q, q̇), g) and one compiled kernel for the rest
+(at n ≤ 7 the small-array work, not Pinocchio, is what costs); :meth:`~PVFCLaw.terms` and
+:meth:`~PVFCLaw.augmented` write the same law out term by term, the reference they are tested
+against. The flywheel's state lives in :class:`~pvfc.control.fixed_rate.FixedRateFlywheel`
 (fixed-rate loops) or in the integrator (continuous time); :class:`~pvfc.PVFC` puts the two
 together as a :class:`~pvfc.control.Controller`.
 """
 
 from __future__ import annotations
 
+import functools
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -32,6 +38,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields import VelocityField
+from pvfc.fields.field import compiled
 
 from ..arguments import finite_number
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
@@ -140,22 +147,20 @@ class Saturation(NamedTuple):
     compensation: np.ndarray | None
 
 
-class _Evaluation(NamedTuple):
-    """What :meth:`PVFCLaw.torque`, :meth:`~PVFCLaw.terms` and :meth:`~PVFCLaw.augmented` share at one state."""
+class _Sample(NamedTuple):
+    """The law at one state: the kernel's rows [τ̄_coupling; τ̄_regulation; compensation; τ̄] and their parts."""
 
-    q: np.ndarray
-    q_pin: np.ndarray  # Pinocchio's configuration vector of q
-    v: np.ndarray
-    vF: float  # flywheel velocity ẋ_F
-    M: np.ndarray
-    V: np.ndarray
-    VF: float  # V_F of eq. (11)
-    MX: np.ndarray  # rows [MV; w; Mv], w of eq. (14) (robot part)
-    wF: float  # M_F dV_F/dt
-    vMV: float  # q̇ᵀMV
-    vw: float  # q̇ᵀw
-    vMv: float  # q̇ᵀMq̇
-    field_energy: float  # ½VᵀMV
+    rows: np.ndarray  # 4 × (n + 1), see _law_kernel
+    friction: np.ndarray | None
+    gravity: np.ndarray | None
+
+
+class _Combined(NamedTuple):
+    """What :meth:`PVFCLaw._combine` returns: τ̄, the scale s and the compensation as applied."""
+
+    tau_bar: np.ndarray
+    scale: float
+    compensation: np.ndarray | None
 
 
 class PVFCLaw:
@@ -240,40 +245,77 @@ class PVFCLaw:
             raise InvalidParameterError(
                 f"torque_limit = {self.torque_limit.tolist()}; expected every limit > 0"
             )
+        self._no_compensation = np.zeros(robot.nv)
 
     # ------------------------------------------------------------------ the law
-    def _evaluate(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float) -> _Evaluation:
-        """The shared core: V, V̇, M, C at one state and the inner products the law needs.
-
-        The products are batched into a few matrix calls: at n ≤ 7 each numpy call costs about as
-        much as a Pinocchio algorithm.
-        """
+    def _state(
+        self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(q, q̇, ẋ_F) checked: float vectors of the robot's size and a float, all finite."""
         robot = self.robot
         q = robot.check_vector(q, "q")
         v = robot.check_vector(v, "v")
         vF = float(flywheel_velocity)
         if not math.isfinite(vF):
             raise NonFiniteError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number")
-        model, data = robot.model, robot.data
-        q_pin = robot.to_pinocchio(q)
-        V, V_dot = self.field.value_and_rate(q, v, t)
-        X = np.array((V, V_dot, v))  # (3, n): rows V, V̇, v
-        M = pin.crba(model, data, q_pin)
-        C = pin.computeCoriolisMatrix(model, data, q_pin, v)
-        MX = X @ M  # (3, n): rows MV, MV̇, Mv (M is symmetric)
-        MX[1] += C @ V  # w = MV̇ + C(q, q̇)V, eq. (14)
-        (VMV, Vw, _), _, (vMV, vw, vMv) = (X @ MX.T).tolist()
-        field_energy = 0.5 * VMV
+        return q, v, vF
+
+    def _flywheel_on_field(self, q: np.ndarray, V: np.ndarray, field_energy: float, t: float) -> float:
+        """V_F of eq. (11) where ½VᵀMV = ``field_energy``, or the error that says why there is none."""
         slack = self.energy - field_energy
         if not slack > 0.0:
             if not math.isfinite(field_energy):
                 raise NonFiniteError(
-                    f"field {type(self.field).__name__} returned {V.tolist()} at q = {q.tolist()}"
+                    f"field {type(self.field).__name__} returned {np.asarray(V).tolist()} at q = {q.tolist()}"
                 )
             raise EnergyTooLowError(q, field_energy, self.energy, t)
-        VF = math.sqrt(2.0 * slack / self.flywheel_inertia)  # eq. (11)
-        wF = -Vw / VF  # M_F dV_F/dt: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
-        return _Evaluation(q, q_pin, v, vF, M, V, VF, MX, wF, vMV, vw, vMv, field_energy)
+        return math.sqrt(2.0 * slack / self.flywheel_inertia)
+
+    @functools.cached_property
+    def _kernel(self) -> Callable[..., float]:
+        kernel: Callable[..., float] = compiled(_law_kernel)
+        return kernel
+
+    def _evaluate(self, q: np.ndarray, v: np.ndarray, vF: float, t: float) -> _Sample:
+        """The law at a checked state (:meth:`_state`): the field, three Pinocchio calls, one kernel."""
+        robot = self.robot
+        model, data = robot.model, robot.data
+        q_pin = robot.to_pinocchio(q)
+        V, V_dot = self.field.value_and_rate(q, v, t)
+        V, V_dot = np.asarray(V, dtype=float), np.asarray(V_dot, dtype=float)  # what the kernel compiles for
+        M = pin.crba(model, data, q_pin)
+        C = pin.computeCoriolisMatrix(model, data, q_pin, v)
+        friction = None if self.friction is None else self.friction.torque(v)
+        gravity = pin.computeGeneralizedGravity(model, data, q_pin) if self.gravity_compensation else None
+        compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
+        rows = np.empty((4, robot.nv + 1))  # filled by the kernel (numba returns a new array more slowly)
+        field_energy = self._kernel(
+            M,
+            C,
+            V,
+            V_dot,
+            v,
+            self._no_compensation if compensation is None else compensation,
+            vF,
+            self.flywheel_inertia,
+            self.energy,
+            self.gamma(t),
+            self.speed_gain,
+            self.desired_speed,
+            rows,
+        )
+        if not math.isfinite(sum(rows[3].tolist())):  # summing a list beats a numpy reduction here
+            self._flywheel_on_field(q, V, float(field_energy), t)  # raises where eq. (11) has no V_F
+            raise NonFiniteError(
+                f"the coupling torque is not finite at q = {q.tolist()}, v = {v.tolist()}, "
+                f"flywheel_velocity = {vF}: the state overflows the law's products (|q̇| or ẋ_F too large)"
+            )
+        return _Sample(rows, friction, gravity)
+
+    def _parts(self, sample: _Sample) -> TorqueParts:
+        """The sample as :class:`TorqueParts` (views of its rows)."""
+        rows = sample.rows
+        return TorqueParts(rows[0], rows[1] if self.speed_gain else None, sample.friction, sample.gravity)
 
     def torque(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
         """Control torque τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m].
@@ -282,43 +324,17 @@ class PVFCLaw:
         when enabled), the last one to the flywheel: ``M_F ẍ_F = τ̄[-1]`` (eq. 6). A pure
         function of (q, q̇, flywheel velocity, t); saturated as :meth:`saturate` says.
         """
-        return self.saturate(self.split_torque(q, v, flywheel_velocity, t)).tau_bar
+        sample = self._evaluate(*self._state(q, v, flywheel_velocity), t)
+        if self.torque_limit is None:
+            tau_bar: np.ndarray = sample.rows[3]
+            return tau_bar
+        return self._combine(self._parts(sample)).tau_bar
 
     def split_torque(
         self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
     ) -> TorqueParts:
         """The parts of τ̄ before saturation (:class:`TorqueParts`)."""
-        e = self._evaluate(q, v, flywheel_velocity, t)
-        M_F, two_E = self.flywheel_inertia, 2.0 * self.energy
-        vF, MX, wF = e.vF, e.MX, e.wF
-        PF, pF = M_F * e.VF, M_F * vF
-        a = e.vMV + PF * vF  # P̄ᵀq̄̇
-        b = e.vw + wF * vF  # w̄ᵀq̄̇
-        c = e.vMv + pF * vF  # p̄ᵀq̄̇ = 2k̄
-        # coupling (16): τ̄ = (a/2Ē) w̄ + (γc − b/2Ē) P̄ − γa p̄, rows of MX = [P; w; p] (robot part)
-        gamma = self.gamma(t)
-        k_w = a / two_E
-        k_P = gamma * c - b / two_E
-        k_p = -gamma * a
-        coupling = np.empty(self.robot.nv + 1)
-        coupling[:-1] = np.array((k_P, k_w, k_p)) @ MX
-        coupling[-1] = k_w * wF + k_P * PF + k_p * pF
-        if not math.isfinite(sum(coupling.tolist())):  # summing a list beats a numpy reduction here
-            raise NonFiniteError(
-                f"the coupling torque is not finite at q = {e.q.tolist()}, v = {e.v.tolist()}, "
-                f"flywheel_velocity = {vF}: the state overflows the law's products (|q̇| or ẋ_F too large)"
-            )
-        regulation = None
-        if self.speed_gain:
-            k_reg = self.speed_gain * (self.desired_speed - k_w)  # δ(ω_d − P̄ᵀq̄̇/2Ē), sign from (46)
-            regulation = np.append(k_reg * MX[0], k_reg * PF)
-        friction = None if self.friction is None else self.friction.torque(e.v)
-        gravity = (
-            pin.computeGeneralizedGravity(self.robot.model, self.robot.data, e.q_pin)
-            if self.gravity_compensation
-            else None
-        )
-        return TorqueParts(coupling, regulation, friction, gravity)
+        return self._parts(self._evaluate(*self._state(q, v, flywheel_velocity), t))
 
     def saturate(self, parts: TorqueParts) -> SaturatedTorque:
         """τ̄ from its parts, within ``torque_limit``.
@@ -328,6 +344,11 @@ class PVFCLaw:
         the closed loop stays passive under saturation (clipping each joint on its own would not).
         Compensation that alone exceeds a limit is clipped there.
         """
+        tau_bar, scale, _ = self._combine(parts)
+        return SaturatedTorque(tau_bar, scale)
+
+    def _combine(self, parts: TorqueParts) -> _Combined:
+        """:meth:`saturate`, with the compensation as applied (what the fixed-rate ledger accounts)."""
         coupling, regulation, friction, gravity = parts
         compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
         tau_bar = coupling if regulation is None else coupling + regulation
@@ -337,12 +358,13 @@ class PVFCLaw:
             if scale < 1.0:
                 tau_bar = scale * tau_bar
         if compensation is not None:
-            tau_bar = tau_bar.copy()
+            if tau_bar is coupling:  # the parts are the caller's: add to a copy
+                tau_bar = coupling.copy()
             tau_bar[:-1] += compensation
-        return SaturatedTorque(tau_bar, scale)
+        return _Combined(tau_bar, scale, compensation)
 
     def terms(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
-        """The parts of :meth:`torque`, each in Rⁿ⁺¹.
+        """The parts of :meth:`torque`, each in Rⁿ⁺¹, written out term by term from :meth:`augmented`.
 
         Speed regulation: ``τ̄_reg = δP̄[ω_d − P̄ᵀq̄̇/(2Ē)]``. Eq. (45) prints a leading minus; with
         it the term adds energy when the robot is too fast, and (46) — whose last term
@@ -371,24 +393,34 @@ class PVFCLaw:
     def augmented(
         self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
     ) -> AugmentedQuantities:
-        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15)."""
-        e = self._evaluate(q, v, flywheel_velocity, t)
-        MV, w, Mv = e.MX
-        M_F, vF = self.flywheel_inertia, e.vF
-        n = self.robot.nv
-        M_bar = np.zeros((n + 1, n + 1))
-        M_bar[:n, :n] = e.M
-        M_bar[n, n] = M_F
+        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15), one matrix at a time.
+
+        The straightforward form of what :meth:`split_torque` computes fused: :meth:`terms`
+        builds on it, and the tests compare the two.
+        """
+        robot, field = self.robot, self.field
+        q, v, vF = self._state(q, v, flywheel_velocity)
+        V, V_dot = field.value(q, t), field.rate(q, v, t)
+        M, C = robot.mass_matrix(q), robot.coriolis_matrix(q, v)
+        field_energy = 0.5 * float(V @ M @ V)
+        VF = self._flywheel_on_field(q, V, field_energy, t)  # eq. (11)
+        w = M @ V_dot + C @ V  # eq. (14), the robot's part
+        n = robot.nv
+        M_bar = np.zeros((n + 1, n + 1))  # eq. (7)
+        M_bar[:n, :n] = M
+        M_bar[n, n] = self.flywheel_inertia
+        V_bar, q_bar_dot = np.append(V, VF), np.append(v, vF)
         return AugmentedQuantities(
-            q=e.q,
-            V_bar=np.append(e.V, e.VF),
-            P_bar=np.append(MV, M_F * e.VF),
-            p_bar=np.append(Mv, M_F * vF),
-            w_bar=np.append(w, e.wF),
-            q_bar_dot=np.append(e.v, vF),
+            q=q,
+            V_bar=V_bar,
+            P_bar=M_bar @ V_bar,
+            p_bar=M_bar @ q_bar_dot,
+            # M_F dV_F/dt = −Vᵀw / V_F: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
+            w_bar=np.append(w, -float(V @ w) / VF),
+            q_bar_dot=q_bar_dot,
             M_bar=M_bar,
-            kinetic_energy=0.5 * float(e.v @ Mv) + 0.5 * M_F * vF * vF,
-            field_energy=e.field_energy,
+            kinetic_energy=0.5 * float(q_bar_dot @ M_bar @ q_bar_dot),
+            field_energy=field_energy,
         )
 
     # ------------------------------------------------------------------ energy, eqs. (8), (11)
@@ -406,6 +438,74 @@ class PVFCLaw:
         if not field_energy < self.energy:
             raise EnergyTooLowError(q, field_energy, self.energy, t)
         return math.sqrt(2.0 * (self.energy - field_energy) / self.flywheel_inertia)
+
+
+def _law_kernel(
+    M: np.ndarray,
+    C: np.ndarray,
+    V: np.ndarray,
+    V_dot: np.ndarray,
+    v: np.ndarray,
+    compensation: np.ndarray,
+    flywheel_velocity: float,
+    flywheel_inertia: float,
+    energy: float,
+    gamma: float,
+    speed_gain: float,
+    desired_speed: float,
+    rows: np.ndarray,
+) -> float:
+    """Eqs. (11)–(18) and the speed regulation at one state, from M, C(q, q̇), V, V̇ and q̇.
+
+    Fills ``rows`` (4 × (n + 1)) with [τ̄_coupling; τ̄_regulation; [compensation; 0]; τ̄], τ̄ their
+    sum before saturation, and returns ½VᵀMV. Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are
+    nan and the caller raises. A kernel (:func:`pvfc.fields.field.compiled`): plain loops, which
+    numba compiles to less than one numpy call costs; :meth:`PVFCLaw.terms` is the same law
+    written out term by term, the reference the tests hold it to.
+    """
+    n = V.shape[0]
+    P = np.empty(n)  # MV, eq. (13)
+    w = np.empty(n)  # MV̇ + C(q, q̇)V, eq. (14)
+    p = np.empty(n)  # Mq̇, eq. (12)
+    for i in range(n):
+        P_i = w_i = p_i = 0.0
+        for j in range(n):
+            P_i += M[i, j] * V[j]
+            w_i += M[i, j] * V_dot[j] + C[i, j] * V[j]
+            p_i += M[i, j] * v[j]
+        P[i], w[i], p[i] = P_i, w_i, p_i
+    VP = Vw = vP = vw = vp = 0.0
+    for i in range(n):
+        VP += V[i] * P[i]
+        Vw += V[i] * w[i]
+        vP += v[i] * P[i]
+        vw += v[i] * w[i]
+        vp += v[i] * p[i]
+    field_energy = 0.5 * VP
+    slack = energy - field_energy
+    if not slack > 0.0:
+        rows[:] = np.nan
+        return field_energy
+    VF = math.sqrt(2.0 * slack / flywheel_inertia)  # eq. (11)
+    wF = -Vw / VF  # M_F dV_F/dt: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
+    PF, pF = flywheel_inertia * VF, flywheel_inertia * flywheel_velocity
+    a = vP + PF * flywheel_velocity  # P̄ᵀq̄̇
+    b = vw + wF * flywheel_velocity  # w̄ᵀq̄̇
+    c = vp + pF * flywheel_velocity  # p̄ᵀq̄̇ = 2k̄
+    two_E = 2.0 * energy
+    # coupling (16): τ̄ = (a/2Ē) w̄ + (γc − b/2Ē) P̄ − γa p̄; regulation δ(ω_d − a/2Ē) P̄, sign from (46)
+    k_w, k_P, k_p = a / two_E, gamma * c - b / two_E, -gamma * a
+    k_reg = speed_gain * (desired_speed - k_w)
+    for i in range(n):
+        rows[0, i] = k_P * P[i] + k_w * w[i] + k_p * p[i]
+        rows[1, i] = k_reg * P[i]
+        rows[2, i] = compensation[i]
+        rows[3, i] = rows[0, i] + rows[1, i] + compensation[i]
+    rows[0, n] = k_P * PF + k_w * wF + k_p * pF
+    rows[1, n] = k_reg * PF
+    rows[2, n] = 0.0
+    rows[3, n] = rows[0, n] + rows[1, n]
+    return field_energy
 
 
 def saturation_scale(active: np.ndarray, compensation: np.ndarray | None, limit: np.ndarray) -> Saturation:
