@@ -30,6 +30,7 @@ def main() -> None:
     Q = np.array([robot.random_configuration(rng) for _ in range(STATES)])
     V, F = rng.normal(size=(STATES, 7)), rng.normal(size=STATES)
     controller.torque_batch(Q, V, F)  # builds the model pool once
+    controller.torque(Q[0], V[0], F[0])  # and compiles (or loads) the law's kernel once
     ratios, batch_times, loop_times = [], [], []
     for _ in range(3):
         started = time.perf_counter()
