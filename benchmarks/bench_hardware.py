@@ -33,8 +33,8 @@ def wall(plant: object, repeats: int = 3) -> list[float]:
     return times
 
 
-def created(sensing: Sensing, actuation: Actuation) -> float:
-    setting = replace(SECTION_VI, sensing=sensing, actuation=actuation)
+def created(sensing: Sensing, actuation: Actuation, delay_aware: bool = False) -> float:
+    setting = replace(SECTION_VI, sensing=sensing, actuation=actuation, delay_aware=delay_aware)
     run = ContourRig(pvfc.robots.scara(), "arm", "sampled", setting.duration, setting).regulated_run(
         "pvfc", 3.0
     )
@@ -65,6 +65,11 @@ def main() -> None:
     )
     for label, (sensing, actuation) in effects.items():
         print(f"  {label:40s} {created(sensing, actuation):+.4e}")
+    for label, (sensing, actuation) in (
+        ("delay 1 sample, delay-aware payment", effects["delay 1 sample"]),
+        ("all, delay-aware payment", effects["all (the hardware setting)"]),
+    ):
+        print(f"  {label:40s} {created(sensing, actuation, delay_aware=True):+.4e}")
 
 
 if __name__ == "__main__":

@@ -31,6 +31,7 @@ accounted in :class:`EnergyLedger` on its own, so a run's report shows where ene
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -109,9 +110,20 @@ class FixedRateFlywheel:
         update: ``"energy-consistent"`` or ``"explicit"``.
     """
 
-    def __init__(self, law: PVFCLaw, flywheel_velocity: float = 0.0, update: str = "energy-consistent"):
+    def __init__(
+        self,
+        law: PVFCLaw,
+        flywheel_velocity: float = 0.0,
+        update: str = "energy-consistent",
+        delay_samples: int = 0,
+    ):
         if update not in UPDATES:
             raise InvalidParameterError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
+        if not (isinstance(delay_samples, int) and delay_samples >= 0):
+            raise InvalidParameterError(
+                f"actuation_delay = {delay_samples!r}; expected a whole number of samples >= 0"
+            )
+        self.delay_samples = delay_samples
         self.law = law
         self.update = update
         self._consistent = update == "energy-consistent"
@@ -129,6 +141,7 @@ class FixedRateFlywheel:
         self._ledger = EnergyLedger()
         self._initial_flywheel_energy = self._flywheel_energy()
         self._held: HeldSample | None = None  # what the held torque needs to be settled
+        self._pending: deque[tuple[np.ndarray, np.ndarray | None]] = deque()  # commands not applied yet
         self._coupling_work = 0.0  # Σ τ_cᵀΔq
         self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
         self.last_flywheel_torque = 0.0
@@ -238,11 +251,21 @@ class FixedRateFlywheel:
                 self._ledger.scaled_samples += 1
             torques = self._applied(sample, scale)
             tau_F = float(torques[3, -1])
-        self._held = HeldSample(
-            q.copy(), torques, sample.friction, vF + dt * tau_F / law.flywheel_inertia, dt
-        )
+        command = torques[3, :-1]
+        paid, friction = torques, sample.friction
+        if self.delay_samples:  # the actuators apply the command of d samples ago: pay for that one
+            self._pending.append((torques, sample.friction))
+            if len(self._pending) > self.delay_samples:
+                paid, friction = self._pending.popleft()
+            else:  # nothing applied yet (the drives hold zero until the first command arrives)
+                paid, friction = (
+                    np.zeros_like(torques),
+                    None if sample.friction is None else np.zeros_like(sample.friction),
+                )
+            tau_F = float(paid[3, -1])
+        self._held = HeldSample(q.copy(), paid, friction, vF + dt * tau_F / law.flywheel_inertia, dt)
         self.last_flywheel_torque = tau_F
-        return torques[3, :-1]
+        return command
 
     def _applied(self, sample: _Sample, scale: float) -> np.ndarray:
         """The rows of ``sample`` as applied (the rare path: scaled or within torque limits).

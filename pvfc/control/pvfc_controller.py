@@ -42,6 +42,9 @@ class PVFC(Controller):
             ``"energy-consistent"`` (the flywheel pays exactly the work the held torque did,
             lossless in discrete time, :mod:`pvfc.control.fixed_rate`) or ``"explicit"`` (explicit
             Euler on M_F ẍ_F = τ_F, which creates energy at first order in the period).
+        actuation_delay: d ≥ 0 whole samples after which the actuators apply a commanded torque (a
+            computation delay). The flywheel then pays for the torque actually applied, the
+            command of d samples ago, so the delay creates no energy (a delay-aware payment).
     """
 
     state_names = ("flywheel",)
@@ -62,6 +65,7 @@ class PVFC(Controller):
         flywheel_velocity: float = 0.0,
         torque_limit: ArrayLike | str | None = None,
         flywheel_update: str = "energy-consistent",
+        actuation_delay: int = 0,
     ):
         self.law = PVFCLaw(
             robot,
@@ -76,7 +80,7 @@ class PVFC(Controller):
             gravity_compensation=gravity_compensation,
             torque_limit=torque_limit,
         )
-        self.flywheel = FixedRateFlywheel(self.law, flywheel_velocity, flywheel_update)
+        self.flywheel = FixedRateFlywheel(self.law, flywheel_velocity, flywheel_update, actuation_delay)
         self.robot = robot
         self.energy = self.law.energy
         self.state_inertia = np.array([self.law.flywheel_inertia])

@@ -91,6 +91,7 @@ class SectionVISetting:
     nonlinear_gain: float = 10.0  # DCCL σ [N·m·s/rad³]
     sensing: Sensing = Sensing()  # what the controllers measure (exact here)
     actuation: Actuation = Actuation()  # what the actuators apply (the command here)
+    delay_aware: bool = False  # PVFC's flywheel pays for the delayed torque actually applied
 
     @property
     def compensation(self) -> tuple[float, float]:
@@ -155,6 +156,7 @@ def pvfc_controller(
         friction_compensation=setting.compensation if compensate else None,
         friction_smoothing=setting.friction_smoothing,
         torque_limit="urdf" if compensate else None,  # saturate by scaling: passivity kept
+        actuation_delay=setting.actuation.delay_samples if setting.delay_aware else 0,
     )
 
 

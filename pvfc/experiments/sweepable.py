@@ -58,6 +58,7 @@ _SECTION_VI_FIELDS = {
     "dccl.velocity_gain": "velocity_gain",
     "dccl.sliding_gain": "sliding_gain",
     "dccl.nonlinear_gain": "nonlinear_gain",
+    "controller.delay_aware": "delay_aware",
 }
 _PER_JOINT = ("coulomb", "viscous", "inertia_scale")
 #: dotted name → field of the setting's Sensing or Actuation (pvfc.simulation.hardware)
