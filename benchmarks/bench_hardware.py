@@ -66,8 +66,8 @@ def main() -> None:
     for label, (sensing, actuation) in effects.items():
         print(f"  {label:40s} {created(sensing, actuation):+.4e}")
     for label, (sensing, actuation) in (
-        ("delay 1 sample, delay-aware payment", effects["delay 1 sample"]),
-        ("all, delay-aware payment", effects["all (the hardware setting)"]),
+        ("delay 1 sample, aware payment", effects["delay 1 sample"]),
+        ("all, delay- and lag-aware payment", effects["all (the hardware setting)"]),
     ):
         print(f"  {label:40s} {created(sensing, actuation, delay_aware=True):+.4e}")
 

@@ -116,6 +116,7 @@ class FixedRateFlywheel:
         flywheel_velocity: float = 0.0,
         update: str = "energy-consistent",
         delay_samples: int = 0,
+        lag: float = 0.0,
     ):
         if update not in UPDATES:
             raise InvalidParameterError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
@@ -124,6 +125,9 @@ class FixedRateFlywheel:
                 f"actuation_delay = {delay_samples!r}; expected a whole number of samples >= 0"
             )
         self.delay_samples = delay_samples
+        if not (isinstance(lag, int | float) and math.isfinite(lag) and lag >= 0.0):
+            raise InvalidParameterError(f"actuation_lag = {lag!r}; expected a time constant >= 0 [s]")
+        self.lag = float(lag)
         self.law = law
         self.update = update
         self._consistent = update == "energy-consistent"
@@ -142,6 +146,7 @@ class FixedRateFlywheel:
         self._initial_flywheel_energy = self._flywheel_energy()
         self._held: HeldSample | None = None  # what the held torque needs to be settled
         self._pending: deque[tuple[np.ndarray, np.ndarray | None]] = deque()  # commands not applied yet
+        self._lagged: tuple[np.ndarray, np.ndarray | None] | None = None  # the actuators' lagged torque
         self._coupling_work = 0.0  # Σ τ_cᵀΔq
         self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
         self.last_flywheel_torque = 0.0
@@ -262,6 +267,15 @@ class FixedRateFlywheel:
                     np.zeros_like(torques),
                     None if sample.friction is None else np.zeros_like(sample.friction),
                 )
+            tau_F = float(paid[3, -1])
+        if self.lag:  # the drives' first-order lag, held over the sample: pay what they apply
+            decay = math.exp(-dt / self.lag)
+            before, before_friction = self._lagged or (np.zeros_like(paid), None)
+            paid = paid + (before - paid) * decay
+            if friction is not None:
+                previous = np.zeros_like(friction) if before_friction is None else before_friction
+                friction = friction + (previous - friction) * decay
+            self._lagged = (paid, friction)
             tau_F = float(paid[3, -1])
         self._held = HeldSample(q.copy(), paid, friction, vF + dt * tau_F / law.flywheel_inertia, dt)
         self.last_flywheel_torque = tau_F

@@ -45,6 +45,8 @@ class PVFC(Controller):
         actuation_delay: d ≥ 0 whole samples after which the actuators apply a commanded torque (a
             computation delay). The flywheel then pays for the torque actually applied, the
             command of d samples ago, so the delay creates no energy (a delay-aware payment).
+        actuation_lag: the actuators' first-order time constant T ≥ 0 [s]; the flywheel then pays
+            for the lagged torque, modelled as the drives apply it (held over each sample).
     """
 
     state_names = ("flywheel",)
@@ -66,6 +68,7 @@ class PVFC(Controller):
         torque_limit: ArrayLike | str | None = None,
         flywheel_update: str = "energy-consistent",
         actuation_delay: int = 0,
+        actuation_lag: float = 0.0,
     ):
         self.law = PVFCLaw(
             robot,
@@ -80,7 +83,9 @@ class PVFC(Controller):
             gravity_compensation=gravity_compensation,
             torque_limit=torque_limit,
         )
-        self.flywheel = FixedRateFlywheel(self.law, flywheel_velocity, flywheel_update, actuation_delay)
+        self.flywheel = FixedRateFlywheel(
+            self.law, flywheel_velocity, flywheel_update, actuation_delay, actuation_lag
+        )
         self.robot = robot
         self.energy = self.law.energy
         self.state_inertia = np.array([self.law.flywheel_inertia])

@@ -91,7 +91,7 @@ class SectionVISetting:
     nonlinear_gain: float = 10.0  # DCCL σ [N·m·s/rad³]
     sensing: Sensing = Sensing()  # what the controllers measure (exact here)
     actuation: Actuation = Actuation()  # what the actuators apply (the command here)
-    delay_aware: bool = False  # PVFC's flywheel pays for the delayed torque actually applied
+    delay_aware: bool = False  # PVFC's flywheel pays for the delayed, lagged torque actually applied
 
     @property
     def compensation(self) -> tuple[float, float]:
@@ -157,6 +157,7 @@ def pvfc_controller(
         friction_smoothing=setting.friction_smoothing,
         torque_limit="urdf" if compensate else None,  # saturate by scaling: passivity kept
         actuation_delay=setting.actuation.delay_samples if setting.delay_aware else 0,
+        actuation_lag=setting.actuation.lag if setting.delay_aware else 0.0,
     )
 
 

@@ -161,19 +161,20 @@ def test_the_hardware_setting_reaches_the_plant_and_the_cli(tmp_path):
     assert refused.returncode == 2 and "does not take --setting" in refused.stderr
 
 
-@pytest.mark.parametrize("delay", [1, 3])
-def test_a_delay_aware_payment_makes_the_delay_lossless(delay):
-    """The flywheel pays for the torque the actuators really apply (the command of d samples ago)."""
+@pytest.mark.parametrize(("delay", "lag"), [(1, 0.0), (3, 0.0), (1, 5e-4), (0, 2e-3)])
+def test_a_delay_and_lag_aware_payment_makes_them_lossless(delay, lag):
+    """The flywheel pays for the torque the actuators really apply: delayed d samples, then lagged."""
     robot = load_robot("scara")
     created = {}
     for aware in (False, True):
-        plant = HardwarePlant.around(PinocchioPlant(robot), actuation=Actuation(delay_samples=delay))
+        plant = HardwarePlant.around(PinocchioPlant(robot), actuation=Actuation(delay_samples=delay, lag=lag))
         controller = pvfc.PVFC(
             robot,
             JointCircleField(normal_gain=3.0),
             energy=5.0,
             gamma=1.0,
             actuation_delay=delay if aware else 0,
+            actuation_lag=lag if aware else 0.0,
         )
         result = simulate(
             controller,
@@ -185,7 +186,6 @@ def test_a_delay_aware_payment_makes_the_delay_lossless(delay):
             plant=plant,
             progress=False,
         )
-        balance = result.energy[-1] - result.energy[0]  # no friction, no forces: the coupling alone
-        created[aware] = balance
-    assert abs(created[False]) > 1e-3  # the plain payment lets the delay create (or burn) energy
-    assert abs(created[True]) < 1e-9 * 5.0  # paid for the applied torque: lossless to rounding and RK4
+        created[aware] = result.energy[-1] - result.energy[0]  # no friction, no forces: the coupling alone
+    assert abs(created[False]) > 1e-3  # the plain payment lets the delay or lag create energy
+    assert abs(created[True]) < 1e-9  # paid for the applied torque: lossless to rounding
