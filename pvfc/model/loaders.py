@@ -22,7 +22,7 @@ from lxml import etree
 
 from ..errors import InvalidParameterError, MissingDependencyError, URDFError
 from .description_text import DescriptionText, parse_xml, read_description
-from .urdf_validation import URDFSource, urdf_tree
+from .urdf_validation import URDFSource, finite_numbers, urdf_tree
 
 __all__ = [
     "ExampleRobot",
@@ -201,17 +201,8 @@ def _check_mjcf_numbers(name: str, root: etree._Element) -> None:
             parent = element.getparent()
             label = f"{_mjcf_label(parent)} {label}" if parent is not None else label
         for attribute, count in _MJCF_NUMBERS[element.tag]:
-            text = element.get(attribute)
-            if text is None:
-                continue
-            try:
-                values = [float(item) for item in text.split()]
-            except ValueError:
-                values = []
-            if len(values) != count or not all(math.isfinite(v) for v in values):
-                what = "a finite number" if count == 1 else f"{count} finite numbers"
-                raise URDFError(name, label, f"{attribute}={text!r}; expected {what}")
-            if attribute == "mass" and values[0] < 0.0:
+            values = finite_numbers(name, label, element, attribute, count)
+            if attribute == "mass" and values is not None and values[0] < 0.0:
                 raise URDFError(name, label, f"mass = {values[0]:g} kg; expected mass >= 0")
 
 

@@ -173,19 +173,27 @@ def _elements(root: etree._Element) -> Iterator[tuple[str, str, etree._Element]]
             yield label, "".join(reversed(path)), element
 
 
+def finite_numbers(
+    name: str, where: str, element: etree._Element, attribute: str, count: int
+) -> list[float] | None:
+    """The ``count`` finite numbers of an attribute (None when it is absent), else a URDFError naming it."""
+    text = element.get(attribute)
+    if text is None:
+        return None
+    try:
+        values = [float(item) for item in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        what = "a finite number" if count == 1 else f"{count} finite numbers"
+        raise URDFError(name, where, f"{attribute}={text!r}; expected {what}")
+    return values
+
+
 def _check_numbers(name: str, root: etree._Element) -> None:
     for owner, path, element in _elements(root):
         for attribute, count in _NUMBERS.get(element.tag, ()):
-            text = element.get(attribute)
-            if text is None:
-                continue
-            try:
-                values = [float(item) for item in text.split()]
-            except ValueError:
-                values = []
-            if len(values) != count or not all(math.isfinite(v) for v in values):
-                what = "a finite number" if count == 1 else f"{count} finite numbers"
-                raise URDFError(name, f"{owner} {path}", f"{attribute}={text!r}; expected {what}")
+            finite_numbers(name, f"{owner} {path}", element, attribute, count)
 
 
 def _check_tree(name: str, robot: yourdfpy.Robot) -> None:
