@@ -5,9 +5,15 @@ flywheel (eq. 6) is one, with inertia M_F. Each has a velocity, an inertia and a
 the augmented kinetic energy k̄ = ½q̇ᵀMq̇ + ½Σ Iᵢ ẋᵢ² (eq. 8) is the robot's plus the controller
 state's. A controller without such a state (DCCL, law (20)) has none: no fake flywheel.
 
+Some of the state's coordinates may also have a position the law depends on: the curve parameter
+s of a suspended configuration space (:class:`~pvfc.control.suspended.SuspendedPVFC`, Remark 4)
+is one. They are named by ``state_position_names``, the first ``p`` of ``state_names``, and the
+state vector a controller takes and gives is then ``[positions ∈ Rᵖ; velocities ∈ Rᵐ]`` (just
+the velocities when p = 0, as for PVFC's flywheel).
+
 Two ways to drive one:
 
-- continuous time, :meth:`Controller.action`: a pure function of (q, q̇, the state's velocity, t)
+- continuous time, :meth:`Controller.action`: a pure function of (q, q̇, the state, t)
   giving the joint torque and the torque on the controller state (the adaptive simulator
   integrates the state itself);
 - fixed rate, :meth:`Controller.step`: the controller advances the state it owns between
@@ -56,6 +62,8 @@ class Controller(abc.ABC):
         state_names: one name per coordinate of the controller state (PVFC: ``("flywheel",)``).
         state_inertia: the inertia of each, Iᵢ > 0 [kg·m²]; ``state_torque / state_inertia`` is
             the state's acceleration.
+        state_position_names: the first p of ``state_names`` whose position the controller also
+            carries (a suspended curve's parameter s); ``()`` for a state of velocities only.
         energy: Ē [J] for controllers whose closed loop converges to a multiple β = √(k̄/Ē) of a
             field (eq. 34), else None.
         contour: a contour the run is judged against (contour error, contouring speed), or None.
@@ -66,6 +74,7 @@ class Controller(abc.ABC):
     robot: Robot
     state_names: tuple[str, ...] = ()
     state_inertia: np.ndarray = _EMPTY
+    state_position_names: tuple[str, ...] = ()
     energy: float | None = None
     contour: ContourField | None = None
     switch_times: tuple[float, ...] = ()
@@ -73,18 +82,23 @@ class Controller(abc.ABC):
     # ---------------------------------------------------------------- continuous time
     @abc.abstractmethod
     def action(self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float = 0.0) -> ControlAction:
-        """Torques at one state: a pure function of q, q̇ ∈ Rⁿ, the state's velocity ∈ Rᵐ and t [s]."""
+        """Torques at one state: a pure function of q, q̇ ∈ Rⁿ, the controller state ∈ Rᵖ⁺ᵐ and t [s]."""
 
     def state_energy(self, state: np.ndarray) -> float:
-        """½Σ Iᵢ ẋᵢ², the kinetic energy stored in the controller state [J]."""
+        """½Σ Iᵢ ẋᵢ², the kinetic energy stored in the controller state [J] (its velocities' part)."""
         if not self.state_names:
             return 0.0
-        return 0.5 * float(self.state_inertia @ (state * state))
+        velocity = state[len(self.state_position_names) :]
+        return 0.5 * float(self.state_inertia @ (velocity * velocity))
+
+    def initial_state_positions(self, q: np.ndarray) -> np.ndarray:
+        """Where the state's positions start when a run starts at q (∈ Rᵖ; empty when p = 0)."""
+        return _EMPTY
 
     # ---------------------------------------------------------------- fixed rate
     @abc.abstractmethod
     def reset(self, state: np.ndarray | None = None) -> None:
-        """Start a fixed-rate run with the controller state at ``state`` (velocities ∈ Rᵐ)."""
+        """Start a fixed-rate run with the controller state at ``state`` (∈ Rᵖ⁺ᵐ; None: the default)."""
 
     @abc.abstractmethod
     def step(self, q: np.ndarray, v: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
@@ -95,7 +109,7 @@ class Controller(abc.ABC):
 
     @property
     def state(self) -> np.ndarray:
-        """The controller state's velocity in the fixed-rate loop, ∈ Rᵐ."""
+        """The controller state in the fixed-rate loop, ∈ Rᵖ⁺ᵐ (positions, then velocities)."""
         return _EMPTY
 
     @property

@@ -51,7 +51,7 @@ class _Samples(NamedTuple):
     t: np.ndarray
     q: np.ndarray  # (N, n)
     v: np.ndarray  # (N, n)
-    state: np.ndarray  # (N, m) the controller state's velocity
+    state: np.ndarray  # (N, p + m) the controller state: positions, then velocities
     tau: np.ndarray  # (N, n)
     state_torque: np.ndarray  # (N, m)
     works: np.ndarray  # (N, 3): external, friction, control
@@ -84,7 +84,9 @@ def simulate(
         v0: initial joint velocities [rad/s or m/s].
         duration: simulated time [s].
         flywheel_velocity: the controller state's initial velocity: PVFC's flywheel [rad/s]
-            (ignored by controllers without a state).
+            (ignored by controllers without a state); a number or one per state coordinate
+            (:class:`~pvfc.SuspendedPVFC`: the curve parameter's, then the flywheel's). A state
+            with positions starts them where :meth:`Controller.initial_state_positions` says.
         plant: the robot driven (default: a :class:`~pvfc.simulation.PinocchioPlant` of the
             controller's own model, frictionless, unlimited).
         forces: external force windows (and pushes).
@@ -108,7 +110,7 @@ def simulate(
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
     m = len(controller.state_names)
-    state0 = _initial_state(flywheel_velocity, m)
+    state0 = np.concatenate([controller.initial_state_positions(q0), _initial_state(flywheel_velocity, m)])
     duration = finite_number("duration", duration, positive=True, unit="s")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     if mode not in MODES:
@@ -217,6 +219,7 @@ class _Loop:
         self.outages = outages
         self.n = controller.robot.nv
         self.m = len(controller.state_names)
+        self.p = len(controller.state_position_names)  # the state's leading coordinates with a position
         self.state_inertia = np.asarray(controller.state_inertia, dtype=float)
         self.plant_gravity = plant.robot.gravity_does_work
         self._zero_torque = np.zeros(self.n)
@@ -257,7 +260,8 @@ class _Loop:
     ) -> _Samples:
         from scipy.integrate import solve_ivp  # not at import time: `import pvfc` stays light
 
-        n, m = self.n, self.m
+        n, m, p = self.n, self.m, self.p
+        r = p + m  # the state vector's size: positions, then velocities
         plant = self.plant
         assert isinstance(plant, ContinuousPlant)  # simulate() checked
         controller, inertia = self.controller, self.state_inertia
@@ -278,7 +282,8 @@ class _Loop:
                 pushing: list[ForceWindow] = pushing,
                 powered: bool = powered,
             ) -> np.ndarray:
-                q, v, state = y[:n], y[n : 2 * n], y[2 * n : 2 * n + m]
+                q, v, state = y[:n], y[n : 2 * n], y[2 * n : 2 * n + r]
+                velocity = state[p:]
                 tau_e = sum((window.torque_at(q, v) for window in pushing), self._zero_torque)
                 if powered:
                     action = controller.action(q, v, state, _clamp(t, start, end))
@@ -289,10 +294,11 @@ class _Loop:
                 dy = np.empty_like(y)
                 dy[:n] = v
                 dy[n : 2 * n] = a
-                dy[2 * n : 2 * n + m] = state_torque / inertia
-                dy[2 * n + m] = tau_e @ v
-                dy[2 * n + m + 1] = tau_friction @ v
-                dy[2 * n + m + 2] = tau @ v + state_torque @ state - gravity_power
+                dy[2 * n : 2 * n + p] = velocity[:p]
+                dy[2 * n + p : 2 * n + r] = state_torque / inertia
+                dy[2 * n + r] = tau_e @ v
+                dy[2 * n + r + 1] = tau_friction @ v
+                dy[2 * n + r + 2] = tau @ v + state_torque @ velocity - gravity_power
                 return dy
 
             inside = t_out[(t_out >= start) & (t_out < end)]
@@ -309,11 +315,11 @@ class _Loop:
             bar.update(end - start)
         t = np.concatenate(ts)
         Y = np.concatenate(ys)
-        q, v, state = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n : 2 * n + m]
+        q, v, state = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n : 2 * n + r]
         applied = [self._applied_action(q[k], v[k], state[k], t[k], times) for k in range(t.size)]
         tau = np.array([torque for torque, _ in applied])
         state_torque = np.array([torque for _, torque in applied]).reshape(t.size, m)
-        return _Samples(t, q, v, state, tau, state_torque, Y[:, 2 * n + m :])
+        return _Samples(t, q, v, state, tau, state_torque, Y[:, 2 * n + r :])
 
     def _applied_action(
         self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float, times: list[float]
@@ -413,7 +419,13 @@ class _Loop:
         t_out, qs, vs, states, taus, state_torques, works = columns
         count = t_out.size
         return _Samples(
-            t_out, qs, vs, states.reshape(count, self.m), taus, state_torques.reshape(count, self.m), works
+            t_out,
+            qs,
+            vs,
+            states.reshape(count, self.p + self.m),
+            taus,
+            state_torques.reshape(count, self.m),
+            works,
         )
 
     # ---- the record
@@ -421,8 +433,9 @@ class _Loop:
         t, q, v = samples.t, samples.q, samples.v
         controller, plant = self.controller, self.plant
         energy = np.array([plant.kinetic_energy(q[k], v[k]) for k in range(t.size)])
+        positions, velocities = samples.state[:, : self.p], samples.state[:, self.p :]
         if self.m:
-            energy = energy + 0.5 * (samples.state**2) @ self.state_inertia
+            energy = energy + 0.5 * (velocities**2) @ self.state_inertia
         E = controller.energy
         beta = np.sqrt(energy / E) if E else np.full(t.size, np.nan)
         contour = controller.contour
@@ -438,7 +451,8 @@ class _Loop:
             friction_work=samples.works[:, 1],
             control_work=samples.works[:, 2],
             beta=beta,
-            state_velocity={name: samples.state[:, i] for i, name in enumerate(names)},
+            state_velocity={name: velocities[:, i] for i, name in enumerate(names)},
+            state_position={name: positions[:, i] for i, name in enumerate(controller.state_position_names)},
             state_torque={name: samples.state_torque[:, i] for i, name in enumerate(names)},
             contour_error=None if contour is None else contour.contour_error(q),
             contouring_speed=None if contour is None else contour.contouring_speed(q, v),

@@ -23,6 +23,9 @@ UNITS = {
     "flywheel_velocity": "rad/s",
     "tau": "N·m (N)",
     "flywheel_torque": "N·m",
+    "curve_parameter_position": "1 (the curve's parameter s)",
+    "curve_parameter_velocity": "1/s",
+    "curve_parameter_torque": "J (N·m per unit of s)",
     "tau_e": "N·m (N)",
     "energy": "J",
     "external_work": "J",
@@ -63,6 +66,8 @@ class SimulationResult:
         beta: |β| = √(k̄/Ē), eq. (34) (NaN for controllers without Ē).
         state_velocity, state_torque: the controller state's velocity and the torque on it, by
             the state's name (PVFC: ``"flywheel"``); empty for controllers without a state.
+        state_position: the position of the state coordinates that have one, by name
+            (:class:`~pvfc.SuspendedPVFC`: ``"curve_parameter"``, the curve's s); else empty.
         contour_error, contouring_speed: for runs judged against a contour (else None).
         meta: how the run was made (mode, rates, controller, scenario parameters).
     """
@@ -79,6 +84,7 @@ class SimulationResult:
     beta: np.ndarray
     state_velocity: dict[str, np.ndarray] = field(default_factory=dict)
     state_torque: dict[str, np.ndarray] = field(default_factory=dict)
+    state_position: dict[str, np.ndarray] = field(default_factory=dict)
     contour_error: np.ndarray | None = None
     contouring_speed: np.ndarray | None = None
     meta: dict[str, Any] = field(default_factory=dict)
@@ -100,11 +106,16 @@ class SimulationResult:
         return residual
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The recorded arrays by name (those that exist); the state's as ``{name}_velocity``, ``{name}_torque``."""
+        """The recorded arrays by name (those that exist).
+
+        The controller state's are ``{name}_velocity``, ``{name}_torque`` and ``{name}_position``.
+        """
         named = {name: getattr(self, name) for name in _ARRAYS if getattr(self, name) is not None}
         for name in self.state_velocity:
             named[f"{name}_velocity"] = self.state_velocity[name]
             named[f"{name}_torque"] = self.state_torque[name]
+        for name in self.state_position:
+            named[f"{name}_position"] = self.state_position[name]
         return named
 
     def save(self, path: str | Path, extras: dict[str, np.ndarray] | None = None) -> Path:
@@ -116,7 +127,11 @@ class SimulationResult:
         path = Path(path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
-        meta = {**self.meta, "state_names": list(self.state_velocity)}
+        meta = {
+            **self.meta,
+            "state_names": list(self.state_velocity),
+            "state_position_names": list(self.state_position),
+        }
         payload: dict[str, Any] = {
             **self.arrays(),
             **(extras or {}),
@@ -156,8 +171,17 @@ def _from_arrays(
         state_names = ["flywheel"] if "flywheel_velocity" in arrays else []
     state_velocity = {name: arrays.pop(f"{name}_velocity") for name in state_names}
     state_torque = {name: arrays.pop(f"{name}_torque") for name in state_names}
+    positioned = [name for name in state_names if f"{name}_position" in arrays]
+    state_position = {name: arrays.pop(f"{name}_position") for name in positioned}
+    meta.pop("state_position_names", None)
     known = {name: arrays.pop(name, None) for name in _ARRAYS}
-    return SimulationResult(**known, state_velocity=state_velocity, state_torque=state_torque, meta=meta)  # type: ignore[arg-type]
+    return SimulationResult(
+        **known,  # type: ignore[arg-type]
+        state_velocity=state_velocity,
+        state_torque=state_torque,
+        state_position=state_position,
+        meta=meta,
+    )
 
 
 def load_runs(path: str | Path) -> dict[str, SimulationResult]:
