@@ -5,8 +5,11 @@ Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + �
 
 from .circle import JointCircleField
 from .contours import CartesianContour, CircleContour, ClosedCurveContour, segment_loop
+from .curves import Curve, LissajousCurve, SplineCurve, figure_eight
 from .field import ContourField, FunctionField, VelocityField
+from .nearest_point import CurveContour, NearestPointField
 from .regulation import RegulationField
+from .suspended import SuspendedCurveField
 from .task_space import TaskSpaceField
 from .trajectory import CircleTrajectory, FunctionTrajectory, Trajectory, TrajectoryField
 from .two_task import TwoTaskField
@@ -16,6 +19,13 @@ __all__ = [
     "CircleContour",
     "ClosedCurveContour",
     "ContourField",
+    "Curve",
+    "CurveContour",
+    "LissajousCurve",
+    "NearestPointField",
+    "SplineCurve",
+    "SuspendedCurveField",
+    "figure_eight",
     "TaskSpaceField",
     "segment_loop",
     "CircleTrajectory",

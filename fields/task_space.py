@@ -124,6 +124,17 @@ class TaskSpaceField(ContourField):
         robot = self.robot
         if not (_is_vector(q, robot.nv) and _is_vector(v, robot.nv)):
             q, v = robot.check_vector(q, "q"), robot.check_vector(v, "v")
+        return self.mapped(q, v, self.contour.stacked)
+
+    def mapped(
+        self, q: np.ndarray, v: np.ndarray, task_velocity: Callable[[np.ndarray], np.ndarray]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """V and V̇ for any task velocity: ``task_velocity(x)`` gives [w(x); ∂w/∂x] (4 × 3) at the frame's x.
+
+        A fifth row, when given, is added to ẇ: the part of the task velocity's rate that does not
+        come from the frame's motion (a suspended field's ∂w/∂s ṡ). q and q̇ are checked already.
+        """
+        robot = self.robot
         model, data, frame = robot.model, self._data, self.frame_id
         pin.computeJointJacobiansTimeVariation(model, data, robot.to_pinocchio(q), v)
         pose = pin.updateFramePlacement(model, data, frame).homogeneous
@@ -141,7 +152,7 @@ class TaskSpaceField(ContourField):
             q,
             v,
             self._rows,
-            self.contour.stacked(pose[:3, 3]),
+            task_velocity(pose[:3, 3]),
             log_error,
             log_jacobian,
             self.orientation_gain,
@@ -209,7 +220,8 @@ def _task_space_kernel(
 
     ``rows`` of the task are used: 3 (position) or 6 (orientation too, from ``log_error`` =
     log₃(R_d Rᵀ) and ``log_jacobian`` = Jlog₃(R_d Rᵀ)); ``contour`` holds the contour's v(x) and
-    ∂v/∂x (:meth:`~pvfc.fields.contours.CartesianContour.stacked`). A kernel
+    ∂v/∂x (:meth:`~pvfc.fields.contours.CartesianContour.stacked`), and optionally a fifth row
+    added to ẇ (:meth:`TaskSpaceField.mapped`). A kernel
     (:func:`~pvfc.fields.field.compiled`): plain loops over the r ≤ 6 task rows and n joints.
     """
     n = q.shape[0]
@@ -238,9 +250,11 @@ def _task_space_kernel(
                 B_ab += J_dot[a, j] * J[b, j]
             A[a, b], B[a, b] = A_ab, B_ab
         A[a, a] += damping * damping
-    # w = [v(x); k_o log₃(R_d Rᵀ)], ẇ = [(∂v/∂x)ẋ; −k_o Jlog₃(R_d Rᵀ) ω]
+    # w = [v(x); k_o log₃(R_d Rᵀ)], ẇ = [(∂v/∂x)ẋ (+ contour's fifth row); −k_o Jlog₃(R_d Rᵀ) ω]
     for a in range(3):
         rhs[0, a] += contour[0, a]
+        if contour.shape[0] > 4:
+            rhs[1, a] += contour[4, a]
         for b in range(3):
             rhs[1, a] += contour[1 + a, b] * twist[b]
     for a in range(3, rows):
