@@ -10,6 +10,7 @@ from .pvfc_controller import PVFC
 from .reference_velocity import ReferenceVelocityControl
 from .schedule import PiecewiseConstant
 from .static import StaticController
+from .suspended import SuspendedPVFC, suspended_robot
 
 __all__ = [
     "DCCL",
@@ -25,8 +26,10 @@ __all__ = [
     "PiecewiseConstant",
     "ReferenceVelocityControl",
     "StaticController",
+    "SuspendedPVFC",
     "TorqueParts",
     "TorqueTerms",
     "field_energy",
     "suggest_energy",
+    "suspended_robot",
 ]

@@ -5,8 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pvfc.fields import ContourField, VelocityField
+from pvfc.fields import ContourField, SuspendedCurveField, VelocityField
 
+from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .batch import torque_batch
 from .controller import ControlAction, Controller
@@ -70,6 +71,11 @@ class PVFC(Controller):
         actuation_delay: int = 0,
         actuation_lag: float = 0.0,
     ):
+        if isinstance(field, SuspendedCurveField) and field.dimension == robot.nv + 1:
+            raise InvalidParameterError(
+                "a SuspendedCurveField lives on (q, s), the robot's joints and the curve parameter: "
+                "drive it with pvfc.SuspendedPVFC(robot, field, ...)"
+            )
         self.law = PVFCLaw(
             robot,
             field,

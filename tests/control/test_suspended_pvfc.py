@@ -1,0 +1,190 @@
+"""PVFC on the suspended system (q, s): Lemma 1, Theorem 1 and its rate, the fixed-rate loop's account."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import load_robot
+
+import pvfc
+from pvfc.control import suspended_robot
+from pvfc.errors import InvalidParameterError
+from pvfc.fields import SuspendedCurveField, figure_eight
+from pvfc.simulation import ForceWindow, SimulationResult, push, simulate
+
+CURVE = figure_eight([0.0, 1.2], 0.8, 0.4)
+
+
+def _scara_controller(**options):
+    robot = load_robot("scara")
+    field = SuspendedCurveField(CURVE, speed=1.0, gain=4.0, robot=robot)
+    return pvfc.SuspendedPVFC(robot, field, **{"energy": 8.0, "gamma": 1.0, **options})
+
+
+def test_the_suspended_system_is_the_robot_plus_a_free_mass(rng):
+    """M̄ = M(q) ⊕ m_s, and s feels no Coriolis or gravity force: by Pinocchio on the built model."""
+    robot = load_robot("panda")
+    suspended = suspended_robot(robot, 0.7)
+    assert suspended.nv == robot.nv + 1
+    for _ in range(3):
+        q, v = rng.uniform(-1, 1, 7), rng.normal(size=7)
+        q_bar, v_bar = np.r_[q, rng.normal()], np.r_[v, rng.normal()]
+        M_bar = pin.crba(suspended.model, suspended.data, suspended.to_pinocchio(q_bar))
+        expected = np.zeros((8, 8))
+        expected[:7, :7] = pin.crba(robot.model, robot.data, robot.to_pinocchio(q))
+        expected[7, 7] = 0.7
+        np.testing.assert_allclose(M_bar, expected, atol=1e-12)
+        nle = pin.nonLinearEffects(suspended.model, suspended.data, suspended.to_pinocchio(q_bar), v_bar)
+        np.testing.assert_allclose(
+            nle,
+            np.r_[pin.nonLinearEffects(robot.model, robot.data, robot.to_pinocchio(q), v), 0.0],
+            atol=1e-9,
+        )
+
+
+def test_lemma_1_the_coupling_does_no_work_on_the_suspended_system(rng):
+    controller = _scara_controller()
+    for _ in range(10):
+        q, v = rng.uniform(-1, 1, 2) + [0, 1.2], rng.normal(size=2)
+        s, s_dot, x_F = rng.uniform(0, 7), rng.normal(), rng.uniform(0.5, 3)
+        tau_bar = controller.torque(q, v, s, s_dot, x_F)
+        assert abs(tau_bar @ np.r_[v, s_dot, x_F]) <= 1e-12 * np.abs(tau_bar).sum() * (1 + np.abs(v).sum())
+
+
+def test_lemma_1_with_gravity_on_the_panda(rng):
+    robot = load_robot("panda")
+    ready = np.array((0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785))
+    hand = robot.frame_pose(ready, "panda_hand")
+    curve = figure_eight(hand.translation, 0.12, 0.06, axes=[[0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    field = SuspendedCurveField(curve, speed=0.1, gain=10.0, robot=robot, frame="panda_hand", posture=ready)
+    controller = pvfc.SuspendedPVFC(robot, field, parameter_inertia=0.1, energy=2.0, gamma=2.5)
+    for _ in range(3):
+        q_bar = np.r_[ready + rng.normal(size=7) * 0.05, rng.uniform(0, 6)]
+        v_bar = np.r_[rng.normal(size=7) * 0.2, rng.normal()]
+        x_F = rng.uniform(0.5, 2.0)
+        coupling = controller.law.split_torque(q_bar, v_bar, x_F).coupling  # τ̄ less g(q)
+        assert abs(coupling @ np.r_[v_bar, x_F]) <= 1e-12 * np.abs(coupling).sum()
+
+
+def test_theorem_1_the_energy_changes_only_by_the_pushes_work():
+    controller = _scara_controller()
+    q0 = CURVE.point(1.0)
+    rng = np.random.default_rng(3)
+    starts = np.sort(rng.uniform(0.0, 5.0, 3))
+    pushes = [
+        ForceWindow(t, t + rng.uniform(0.05, 0.3), tuple(rng.normal(scale=5.0, size=2))) for t in starts
+    ]
+    result = simulate(
+        controller,
+        q0,
+        [0.0, 0.0],
+        6.0,
+        flywheel_velocity=[0.0, controller.flywheel_velocity_on_field(q0, 1.0)],
+        forces=pushes,
+        progress=False,
+    )
+    assert abs(result.external_work[-1]) > 0.1  # the pushes did something
+    balance = result.energy - result.energy[0] - result.external_work
+    assert np.abs(balance).max() <= 1e-8 * result.energy.max()
+    # k̄ counts s: ½m_s ṡ² is in it
+    k = [
+        controller.kinetic_energy(q, v, s_dot, x_F)
+        for q, v, s_dot, x_F in zip(
+            result.q,
+            result.v,
+            result.state_velocity["curve_parameter"],
+            result.state_velocity["flywheel"],
+            strict=True,
+        )
+    ]
+    np.testing.assert_allclose(result.energy, k, rtol=1e-12)
+
+
+def test_sampled_loop_pays_exactly_and_the_report_adds_up():
+    controller = _scara_controller()
+    q0 = CURVE.point(1.0)
+    result = simulate(
+        controller,
+        q0,
+        [0.0, 0.0],
+        6.0,
+        flywheel_velocity=[0.0, controller.flywheel_velocity_on_field(q0, 1.0)],
+        forces=[push(2.0, [0.5, 0.2]), push(4.0, [-0.3, 0.4])],
+        mode="sampled",
+        progress=False,
+    )
+    report = result.meta["energy_report"]
+    scale = result.energy.max()
+    assert abs(report["coupling"]) <= 1e-10 * scale
+    assert abs(report["plant_clipping"]) <= 1e-10 * scale
+    assert report["environment"] == pytest.approx(result.energy[-1] - result.energy[0], rel=1e-8)
+    # s advanced as its own mass under the held τ_s: its recorded position integrates its velocity
+    s, s_dot = result.state_position["curve_parameter"], result.state_velocity["curve_parameter"]
+    assert np.abs(np.diff(s) - 0.5 * (s_dot[1:] + s_dot[:-1]) * np.diff(result.t)).max() < 1e-3
+
+
+def test_theorem_1_rate_carries_over():
+    """√W_β decays at 2γβĒ near the equilibrium, on (q, s, x_F) as on (q, x_F)."""
+    gamma, energy = 0.05, 10.0
+    controller = _scara_controller(gamma=gamma, energy=energy)
+    law = controller.law
+    q0, s0 = CURVE.point(0.5) + [0.01, 0.0], 0.5
+    V_bar = law.augmented(np.r_[q0, s0], np.zeros(3), 0.0).V_bar
+    start = 1.2 * V_bar + np.array([0.02, -0.01, 0.01, 0.0])
+    result = simulate(
+        pvfc.SuspendedPVFC(
+            controller.robot, controller.field, energy=energy, gamma=gamma, curve_parameter=s0
+        ),
+        q0,
+        start[:2],
+        3.0,
+        flywheel_velocity=start[2:],
+        output_rate=200.0,
+        progress=False,
+    )
+    beta = result.beta[0]
+    np.testing.assert_allclose(result.beta, beta, rtol=1e-9)
+    s, s_dot, x_F = (
+        result.state_position["curve_parameter"],
+        result.state_velocity["curve_parameter"],
+        result.state_velocity["flywheel"],
+    )
+    W = []
+    for k in range(result.t.size):
+        aug = law.augmented(np.r_[result.q[k], s[k]], np.r_[result.v[k], s_dot[k]], x_F[k])
+        e = aug.q_bar_dot - beta * aug.V_bar
+        W.append(0.5 * e @ aug.M_bar @ e)
+    W = np.array(W)
+    window = (W < 1e-2 * W[0]) & (W > 1e-14 * W[0])
+    assert window.sum() > 20
+    slope = np.polyfit(result.t[window], 0.5 * np.log(W[window]), 1)[0]
+    assert -slope == pytest.approx(2 * gamma * beta * energy, rel=0.03)
+
+
+def test_results_keep_s_through_a_file(tmp_path):
+    controller = _scara_controller()
+    q0 = CURVE.point(1.0)
+    result = simulate(
+        controller, q0, [0.0, 0.0], 1.0, flywheel_velocity=[0.0, 2.0], mode="sampled", progress=False
+    )
+    loaded = SimulationResult.load(result.save(tmp_path / "run.npz"))
+    np.testing.assert_array_equal(
+        loaded.state_position["curve_parameter"], result.state_position["curve_parameter"]
+    )
+    np.testing.assert_array_equal(loaded.state_velocity["flywheel"], result.state_velocity["flywheel"])
+    assert result.state_position["curve_parameter"][0] == pytest.approx(1.0, abs=1e-9)  # nearest to Q(1)
+
+
+def test_pvfc_refuses_a_suspended_field_and_says_which_controller():
+    robot = load_robot("scara")
+    field = SuspendedCurveField(CURVE, robot=robot)
+    with pytest.raises(InvalidParameterError, match="SuspendedPVFC"):
+        pvfc.PVFC(robot, field, energy=5.0)
+    with pytest.raises(InvalidParameterError, match="parameter_inertia"):
+        pvfc.SuspendedPVFC(robot, field, energy=5.0, parameter_inertia=0.0)
+    with pytest.raises(InvalidParameterError, match="SuspendedCurveField"):
+        pvfc.SuspendedPVFC(robot, pvfc.fields.JointCircleField(), energy=5.0)  # type: ignore[arg-type]
+    assert math.isfinite(pvfc.SuspendedPVFC(robot, field, energy=5.0).energy)
