@@ -97,13 +97,17 @@ def run_scene(
     name: str = "robot",
     frame: str | None = None,
     path: np.ndarray | None = None,
+    marker: tuple[str, np.ndarray] | None = None,
 ) -> Scene:
-    """One run animated (:func:`pvfc.viz.animate_run`), with ``frame``'s traced path and a desired ``path``."""
+    """One run animated (:func:`pvfc.viz.animate_run`), with ``frame``'s traced path and a desired ``path``.
+
+    ``marker`` = (label, positions at the run's samples): a labelled ball moving with the run.
+    """
 
     def scene(viewer: Viewer) -> Viewer:
         from ..viz.viewer import animate_run
 
-        animate_run(robot, result, name=name, frame=frame, viewer=viewer)
+        animate_run(robot, result, name=name, frame=frame, viewer=viewer, marker=marker)
         if path is not None:
             viewer.add_path(path, "paths/desired", colour=0x000000, width=1.0)
         return viewer

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from .custom import custom
+from .figure_eight import figure_eight, panda_figure_eight
 from .output import ScenarioOutput
 from .section_vi import contour_push, contour_speed, outage
 from .task_circle import panda_circle, ur5_circle
@@ -21,5 +22,7 @@ SCENARIOS: dict[str, Callable[..., ScenarioOutput]] = {
     "outage": outage,
     "panda-circle": panda_circle,
     "ur5-circle": ur5_circle,
+    "figure-eight": figure_eight,
+    "panda-figure-eight": panda_figure_eight,
     "custom": custom,
 }

@@ -301,11 +301,34 @@ class Viewer:
         )
         return node
 
+    def add_marker(
+        self,
+        name: str,
+        label: str,
+        *,
+        radius: float = 0.015,
+        color: int | None = None,
+        colour: int | None = None,
+    ) -> str:
+        """A ball with a label riding above it, moved by :meth:`animate`'s ``markers``; returns its node.
+
+        E.g. a suspended curve's point Q(s(t)), the point the robot is pulled toward.
+        """
+        paint = _paint(color, colour, 0xD62728)
+        node = f"markers/{name}"
+        self.visualizer[node]["ball"].set_object(g.Sphere(radius), g.MeshLambertMaterial(color=paint))
+        png, aspect = _label_png(label, paint)
+        height = max(4.0 * radius, 0.04)
+        self.visualizer[node]["label"].set_object(_Sprite(png, height * aspect, height))
+        self.visualizer[node]["label"].set_transform(tf.translation_matrix([0.0, 0.0, radius + 0.6 * height]))
+        return node
+
     def animate(
         self,
         runs: Mapping[RobotView, Any],
         *,
         flywheels: Mapping[str, str] | None = None,
+        markers: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
         speed: float = 1.0,
         play: bool = True,
         repetitions: int = 1,
@@ -313,7 +336,9 @@ class Viewer:
         """Send one animation of every ``{RobotView: result}`` at :attr:`fps`; returns the frame count.
 
         ``flywheels`` maps a node from :meth:`add_flywheel` to the run (by the RobotView's name)
-        whose flywheel it shows: the disc turns by ∫ẋ_F dt. ``speed`` > 1 plays faster than real time.
+        whose flywheel it shows: the disc turns by ∫ẋ_F dt. ``markers`` maps a node from
+        :meth:`add_marker` to its (times [s], positions (T × 3) [m]). ``speed`` > 1 plays faster
+        than real time.
         meshcat's own controls (play, pause, time scrubber) drive the result. The camera then
         frames the scene (:attr:`auto_frame`), the robots over every pose of their runs.
         """
@@ -333,6 +358,14 @@ class Viewer:
             for frame, angle in enumerate(angles):
                 with animation.at_frame(self.visualizer, frame) as at:
                     at[node].set_transform(self._flywheel_pose(node, angle))
+        for node, (times, positions) in (markers or {}).items():
+            times = np.asarray(times)
+            frame_times = np.arange(0.0, times[-1] + 1e-9, speed / self.fps)
+            at_frames = _resample(times, np.asarray(positions), frame_times)
+            for frame, position in enumerate(at_frames):
+                with animation.at_frame(self.visualizer, frame) as at:
+                    at[node].set_transform(tf.translation_matrix(position))
+            self._extents[node] = np.asarray(positions)[:: max(1, len(positions) // 500)]
         self.visualizer.set_animation(animation, play=play, repetitions=repetitions)
         self._auto_frame()
         return frames
@@ -521,10 +554,13 @@ def animate_run(
     viewer: Viewer | None = None,
     color: int | None = None,
     colour: int | None = None,
+    marker: tuple[str, np.ndarray] | None = None,
 ) -> Viewer:
     """A viewer with one recorded run animated, and its flywheel spinning beside the robot when it has one.
 
     ``frame`` draws that frame's traced path, in ``color`` (``0xRRGGBB``, blue by default).
+    ``marker`` = (label, positions at ``result.t`` (T × 3) [m]) adds a labelled ball moving with
+    the run: a suspended run's curve point Q(s(t)).
     """
     viewer = viewer or Viewer()
     view = viewer.add_robot(robot, name, label=False)
@@ -535,7 +571,11 @@ def animate_run(
     if _has_flywheel(result):
         position, radius = _beside(view.extent(_poses(result.q)))
         flywheels[viewer.add_flywheel(name, position, radius=radius)] = name
-    viewer.animate({view: result}, flywheels=flywheels)
+    markers = {}
+    if marker is not None:
+        label, positions = marker
+        markers[viewer.add_marker(name, label)] = (result.t, positions)
+    viewer.animate({view: result}, flywheels=flywheels, markers=markers)
     return viewer
 
 
