@@ -37,6 +37,7 @@ nav:
       - Your own robot: robots.md
       - Velocity fields: fields.md
       - Task space: task-space.md
+      - Curves that cross themselves: suspended.md
       - The fixed-rate loop on hardware: fixed-rate.md
       - Hardware effects, simulated: hardware.md
       - The viewer: viewer.md

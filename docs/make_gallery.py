@@ -21,6 +21,8 @@ SCENARIOS_SHOWN = {
     "contour-speed": "Section VI, Figs. 11–13: PVFC with speed regulation vs DCCL at 1, 2 and 3 rad/s.",
     "outage": "Section VI, Figs. 14–15: the torques cut for 1 s at ω_d = 1 rad/s.",
     "panda-circle": "The Panda's hand on a 10 cm horizontal circle (task space).",
+    "figure-eight": "Remark 4: the SCARA on a joint-space figure eight, suspended PVFC against the plain field.",
+    "panda-figure-eight": "Remark 4: the Panda's hand on a horizontal figure eight (suspended, task space).",
 }
 
 

@@ -62,8 +62,9 @@ class SuspendedCurveField(VelocityField):
         end_ramp: an open curve's taper length, in s.
         robot: the robot (needed with ``frame``; in joint space, checked against the curve's d).
         frame: the frame whose position follows a 3-D curve (a URDF link or joint name).
-        orientation, orientation_gain, damping, posture, posture_gain, posture_speed: the task
-            map's settings, as :class:`~pvfc.fields.TaskSpaceField` takes them.
+        orientation: the frame's rotation to hold (task space), as :class:`~pvfc.fields.TaskSpaceField`
+            takes it; ``orientation_gain``, ``damping``, ``posture``, ``posture_gain`` and
+            ``posture_speed`` too.
 
     Attributes:
         dimension: n + 1, the suspended space's.

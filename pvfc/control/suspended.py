@@ -74,17 +74,17 @@ class SuspendedPVFC(Controller):
     """PVFC on (q, s) for a :class:`~pvfc.fields.SuspendedCurveField` (module docstring).
 
     The controller state is the curve parameter (its position s and velocity ṡ) and the flywheel:
-    ``state_names = ("curve_parameter", "flywheel")``, the state vector [s, ṡ, ẋ_F].
+    ``state_names = ("curve_parameter", "flywheel")``, the state vector [s, ṡ, ẋ_F]. The other
+    keyword arguments (``flywheel_inertia``, ``energy``, ``gamma``, ``speed_gain``,
+    ``desired_speed``, ``friction_compensation``, ``friction_smoothing``,
+    ``gravity_compensation``, ``torque_limit``, ``flywheel_velocity``, ``flywheel_update``) are
+    :class:`~pvfc.PVFC`'s, for the robot's n joints: s has no friction and no torque limit.
 
     Args:
         robot: the controller's model of the robot.
         field: the suspended field V̄(q, s).
         parameter_inertia: m_s > 0, the curve parameter's fictitious inertia [kg·m², i.e. J·s²].
         curve_parameter: s at the start of a run; None: the curve point nearest the start.
-        flywheel_inertia, energy, gamma, speed_gain, desired_speed, friction_compensation,
-        friction_smoothing, gravity_compensation, torque_limit, flywheel_velocity,
-        flywheel_update: :class:`~pvfc.PVFC`'s, for the robot's n joints (s has no friction
-            and no torque limit).
     """
 
     state_names = (PARAMETER_JOINT, "flywheel")
