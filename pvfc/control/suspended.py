@@ -262,9 +262,10 @@ class SuspendedPVFC(Controller):
         return self.pvfc.ledger
 
     def describe(self) -> dict[str, object]:
-        """The controller's name, its flywheel update and m_s."""
+        """The controller's name, its flywheel update, m_s and M_F."""
         return {
             "controller": "SuspendedPVFC",
             "flywheel_update": self.pvfc.flywheel_update,
             "parameter_inertia": self.parameter_inertia,
+            "flywheel_inertia": self.law.flywheel_inertia,
         }

@@ -26,7 +26,7 @@ from pvfc.fields import figure_eight as figure_eight_curve
 from ..control import PVFC, SuspendedPVFC
 from ..model.robot import Robot
 from ..robots import scara
-from ..simulation import SimulationResult, push, simulate
+from ..simulation import SimulationResult, format_energy_report, push, simulate
 from .figure_eight_figures import figure_eight_figures, panda_figure_eight_figures
 from .output import ScenarioOutput, prefixed, run_scene
 
@@ -268,6 +268,18 @@ def _judge(
             f"after settling ≤ {scale * metrics[f'{label}_max_contour_error']:.3g} {shown} from the curve; "
             f"k̄(T) − k̄(0) − ∫τ_eᵀq̇ − control work = {residual:.1e} J"
         )
+    main = runs["suspended"]
+    if "energy_report" in main.meta:  # sampled: where the energy came from, and where it is stored
+        summary += format_energy_report(main.meta["energy_report"], str(main.meta.get("flywheel_update")))
+        inertia = main.meta.get("parameter_inertia", math.nan)
+        s_dot, x_F = main.state_velocity["curve_parameter"][-1], main.state_velocity["flywheel"][-1]
+        stored_s = 0.5 * inertia * s_dot**2
+        stored_robot = main.energy[-1] - stored_s - 0.5 * main.meta.get("flywheel_inertia", 1.0) * x_F**2
+        summary.append(
+            f"    k̄(T) = {main.energy[-1]:.4f} J: robot {stored_robot:.4f} J, curve parameter ½m_sṡ² "
+            f"{stored_s:.4f} J, flywheel {main.energy[-1] - stored_robot - stored_s:.4f} J"
+        )
+        metrics["suspended_parameter_energy"] = float(stored_s)
     return metrics, summary
 
 

@@ -188,3 +188,29 @@ def test_pvfc_refuses_a_suspended_field_and_says_which_controller():
     with pytest.raises(InvalidParameterError, match="SuspendedCurveField"):
         pvfc.SuspendedPVFC(robot, pvfc.fields.JointCircleField(), energy=5.0)  # type: ignore[arg-type]
     assert math.isfinite(pvfc.SuspendedPVFC(robot, field, energy=5.0).energy)
+
+
+def test_a_self_crossing_spline_through_the_users_points_is_traced():
+    """A bow tie through four points (it crosses itself at the middle) in joint space."""
+    from pvfc.fields import SplineCurve
+
+    robot = load_robot("scara")
+    points = np.array([[0.5, 1.7], [0.5, 0.7], [-0.5, 1.7], [-0.5, 0.7]])  # the path crosses at (0, 1.2)
+    curve = SplineCurve(points)
+    field = SuspendedCurveField(curve, speed=1.0, gain=4.0, robot=robot)
+    controller = pvfc.SuspendedPVFC(robot, field, energy=10.0, gamma=1.0, speed_gain=0.5, curve_parameter=0.0)
+    q0 = curve.point(0.0)
+    result = simulate(
+        controller,
+        q0,
+        [0.0, 0.0],
+        12.0,
+        flywheel_velocity=[0.0, controller.flywheel_velocity_on_field(q0, 0.0)],
+        mode="sampled",
+        progress=False,
+    )
+    late = result.t > 4.0
+    assert np.abs(result.contour_error[late]).max() < 2e-3
+    s = result.state_position["curve_parameter"]
+    assert s[-1] > 2 * (2 * math.pi)  # at least two laps, each through the crossing twice
+    assert np.all(np.diff(s[late]) > 0.0)  # always forward along the curve
