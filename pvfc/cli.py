@@ -129,7 +129,11 @@ def main(argv: list[str] | None = None) -> int:
         - set(accepted)
         - ({"duration", "mode", "control_rate"} if "overrides" in accepted else set())
     )
-    if args.setting is not None and args.scenario not in ("contour-push", "contour-speed", "outage"):
+    if (
+        args.setting is not None
+        and args.scenario not in ("contour-push", "contour-speed", "outage")
+        and "setting" not in unknown
+    ):
         unknown.append("setting")  # two-task's setting is its own (pvfc.experiments.two_task.TWO_TASK)
     if unknown:
         parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")

@@ -90,17 +90,21 @@ def figure_eight(
     duration: float = 25.0,
     mode: str = "sampled",
     control_rate: float = 1000.0,
+    energy: float | None = None,
     progress: bool | None = None,
 ) -> ScenarioOutput:
-    """The SCARA on a joint-space figure eight: suspended PVFC against the plain nearest-point field."""
+    """The SCARA on a joint-space figure eight: suspended PVFC against the plain nearest-point field.
+
+    Ē defaults to :meth:`~pvfc.SuspendedPVFC.suggest_energy` over the eight's box ± 0.3 rad.
+    """
     setting = EIGHT
     robot = scara()
     center = np.array(setting.center)
     curve = figure_eight_curve(center, setting.width, setting.height)
     field = SuspendedCurveField(curve, speed=setting.speed, gain=setting.gain, robot=robot)
     reach = np.array([setting.width, setting.height]) + 0.3
-    probe = SuspendedPVFC(robot, field, energy=1.0)
-    energy = probe.suggest_energy(center - reach, center + reach).energy
+    if energy is None:
+        energy = SuspendedPVFC(robot, field, energy=1.0).suggest_energy(center - reach, center + reach).energy
     gains = {"gamma": 1.0, "speed_gain": 0.5, "desired_speed": 1.0}
     s0 = setting.start_parameter
     suspended = SuspendedPVFC(robot, field, energy=energy, curve_parameter=s0, **gains)  # type: ignore[arg-type]
@@ -163,9 +167,13 @@ def panda_figure_eight(
     duration: float = 20.0,
     mode: str = "sampled",
     control_rate: float = 1000.0,
+    energy: float | None = None,
     progress: bool | None = None,
 ) -> ScenarioOutput:
-    """The Panda's hand on a horizontal figure eight (12 × 6 cm half-extents), suspended PVFC."""
+    """The Panda's hand on a horizontal figure eight (12 × 6 cm half-extents), suspended PVFC.
+
+    Ē defaults to twice the peak of ½V̄ᵀM̄V̄ within ±0.3 rad of the start, over every s.
+    """
     robot = Robot.from_example_robot_data(
         "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
     )
@@ -179,9 +187,9 @@ def panda_figure_eight(
     field = SuspendedCurveField(
         curve, speed=0.1, gain=10.0, robot=robot, frame="panda_hand", orientation=hand.rotation, posture=ready
     )
-    probe = SuspendedPVFC(robot, field, parameter_inertia=0.1, energy=1.0)
-    suggestion = probe.suggest_energy(ready - 0.3, ready + 0.3, margin=2.0, samples=300)
-    energy = suggestion.energy
+    if energy is None:
+        probe = SuspendedPVFC(robot, field, parameter_inertia=0.1, energy=1.0)
+        energy = probe.suggest_energy(ready - 0.3, ready + 0.3, margin=2.0, samples=300).energy
     controller = SuspendedPVFC(
         robot,
         field,

@@ -61,6 +61,12 @@ def simulate_batch(
         progress: a progress bar; None shows it only on a terminal.
     """
     runs = [controllers] if isinstance(controllers, PVFC) else list(controllers)
+    for controller in runs:
+        if not isinstance(controller, PVFC):
+            raise InvalidParameterError(
+                f"simulate_batch runs pvfc.PVFC controllers; got {type(controller).__name__} "
+                "(run it with pvfc.simulation.simulate)"
+            )
     if not runs:
         raise InvalidParameterError("simulate_batch: no controllers; expected one PVFC, or one per run")
     robot = runs[0].robot

@@ -214,3 +214,11 @@ def test_a_self_crossing_spline_through_the_users_points_is_traced():
     s = result.state_position["curve_parameter"]
     assert s[-1] > 2 * (2 * math.pi)  # at least two laps, each through the crossing twice
     assert np.all(np.diff(s[late]) > 0.0)  # always forward along the curve
+
+
+def test_simulate_batch_refuses_a_suspended_controller_by_name():
+    from pvfc.simulation import simulate_batch
+
+    controller = _scara_controller()
+    with pytest.raises(InvalidParameterError, match="SuspendedPVFC"):
+        simulate_batch(controller, np.zeros((2, 2)), np.zeros((2, 2)), 1.0)  # type: ignore[arg-type]
