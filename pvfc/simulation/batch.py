@@ -60,7 +60,7 @@ def simulate_batch(
         plant_substeps: RK4 steps per control period.
         progress: a progress bar; None shows it only on a terminal.
     """
-    runs = [controllers] if isinstance(controllers, PVFC) else list(controllers)
+    runs = list(controllers) if isinstance(controllers, Sequence) else [controllers]
     for controller in runs:
         if not isinstance(controller, PVFC):
             raise InvalidParameterError(
