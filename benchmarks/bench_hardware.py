@@ -2,15 +2,22 @@
 
 1. The sampled two-task run (10 s at 1 kHz) on the bare Pinocchio plant and wrapped with every
    effect on (the Section VI hardware setting's sensing and actuation): target ≤ 1.3× the time.
+   After a warm-up run of each (the kernels compile or load), three repeats, each the best CPU
+   time of five rounds that run the two back to back (a shared machine's load changes while it
+   runs, as benchmarks/common.py says): the median ratio of the three and its range.
 2. PVFC on Section VI's arm at ω_d = 3 rad/s for 12 s, each effect alone: the energy the plant's
    actuators delivered beyond what the controller's ledger (on measured positions) accounted for —
-   energy created that only the true states show — against the same run without the effect.
+   energy created that only the true states show — against the same run without the effect; and,
+   with every effect on, that energy split by effect (the report's ``effect_*`` entries).
 
-    python benchmarks/bench_hardware.py
+    python benchmarks/bench_hardware.py           # both
+    python benchmarks/bench_hardware.py --timing  # the first only
 """
 
 from __future__ import annotations
 
+import math
+import sys
 import time
 from dataclasses import replace
 
@@ -19,37 +26,67 @@ import numpy as np
 import pvfc
 from pvfc.experiments.section_vi import HARDWARE, SECTION_VI, ContourRig
 from pvfc.fields import TwoTaskField
-from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Sensing, simulate
+from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Plant, Sensing, simulate
+from pvfc.simulation.energy_report import EFFECT_LINES
 
 
-def wall(plant: object, repeats: int = 3) -> list[float]:
+def wall(plants: dict[str, Plant], repeats: int = 3, rounds: int = 5) -> dict[str, list[float]]:
+    """CPU seconds of the 10 s two-task run on each plant, per repeat the best of ``rounds`` interleaved runs.
+
+    One warm-up run of each first (the kernels compile or load).
+    """
     robot = pvfc.robots.scara()
     controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
-    times = []
+
+    def run(plant: Plant, duration: float = 10.0) -> float:
+        started = time.process_time()
+        simulate(controller, [np.pi, 0.0], [10.0, 0.0], duration, mode="sampled", plant=plant, progress=False)
+        return time.process_time() - started
+
+    for plant in plants.values():
+        run(plant, 1.0)
+    times: dict[str, list[float]] = {name: [] for name in plants}
     for _ in range(repeats):
-        started = time.perf_counter()
-        simulate(controller, [np.pi, 0.0], [10.0, 0.0], 10.0, mode="sampled", plant=plant, progress=False)
-        times.append(time.perf_counter() - started)
+        best = dict.fromkeys(plants, math.inf)
+        for _ in range(rounds):
+            for name, plant in plants.items():
+                best[name] = min(best[name], run(plant))
+        for name in plants:
+            times[name].append(best[name])
     return times
 
 
-def created(sensing: Sensing, actuation: Actuation, delay_aware: bool = False) -> float:
+def report(sensing: Sensing, actuation: Actuation, delay_aware: bool = False) -> dict[str, float]:
     setting = replace(SECTION_VI, sensing=sensing, actuation=actuation, delay_aware=delay_aware)
     run = ContourRig(pvfc.robots.scara(), "arm", "sampled", setting.duration, setting).regulated_run(
         "pvfc", 3.0
     )
-    return float(run.meta["energy_report"]["plant_clipping"])
+    energy: dict[str, float] = run.meta["energy_report"]
+    return energy
+
+
+def timing() -> None:
+    robot = pvfc.robots.scara()
+    times = wall(
+        {
+            "bare": PinocchioPlant(robot),
+            "wrapped": HardwarePlant.around(PinocchioPlant(robot), HARDWARE.sensing, HARDWARE.actuation),
+        }
+    )
+    bare, wrapped = times["bare"], times["wrapped"]
+    ratios = [w / b for w, b in zip(wrapped, bare, strict=True)]
+    print("sampled two-task, 10 s at 1 kHz (CPU time)")
+    print(f"  bare plant        {min(bare):.2f} s ({10 / min(bare):.1f}× real time)")
+    print(f"  every effect on   {min(wrapped):.2f} s ({10 / min(wrapped):.1f}× real time)")
+    print(
+        f"  ratio {np.median(ratios):.2f}× (three runs: {min(ratios):.2f}–{max(ratios):.2f}×; target ≤ 1.3×)"
+    )
 
 
 def main() -> None:
-    robot = pvfc.robots.scara()
-    bare = wall(PinocchioPlant(robot))
-    wrapped = wall(HardwarePlant.around(PinocchioPlant(robot), HARDWARE.sensing, HARDWARE.actuation))
-    ratios = [w / b for w, b in zip(wrapped, bare, strict=True)]
-    print("sampled two-task, 10 s at 1 kHz")
-    print(f"  bare plant        {min(bare):.2f} s ({10 / min(bare):.1f}× real time)")
-    print(f"  every effect on   {min(wrapped):.2f} s ({10 / min(wrapped):.1f}× real time)")
-    print(f"  ratio {np.median(ratios):.2f}× (three runs: {min(ratios):.2f}–{max(ratios):.2f}×)")
+    timing()
+    if "--timing" in sys.argv[1:]:
+        return
     effects = {
         "none": (Sensing(), Actuation()),
         "encoder 2^17 counts/rev": (Sensing(counts_per_revolution=2**17), Actuation()),
@@ -63,13 +100,26 @@ def main() -> None:
     print(
         "PVFC at ω_d = 3 rad/s, 12 s on Section VI's arm: energy the actuators put in beyond the ledger [J]"
     )
-    for label, (sensing, actuation) in effects.items():
-        print(f"  {label:40s} {created(sensing, actuation):+.4e}")
+    reports = {label: report(sensing, actuation) for label, (sensing, actuation) in effects.items()}
+    for label, energy in reports.items():
+        print(f"  {label:40s} {energy['plant_clipping']:+.4e}")
+    split = {}
     for label, (sensing, actuation) in (
         ("delay 1 sample, aware payment", effects["delay 1 sample"]),
         ("all, delay- and lag-aware payment", effects["all (the hardware setting)"]),
     ):
-        print(f"  {label:40s} {created(sensing, actuation, delay_aware=True):+.4e}")
+        split[label] = report(sensing, actuation, delay_aware=True)
+        print(f"  {label:40s} {split[label]['plant_clipping']:+.4e}")
+    split["all (the hardware setting)"] = reports["all (the hardware setting)"]
+    print("the same, split by effect (the report's effect_* entries; the payment is the rest) [J]:")
+    for label, energy in split.items():
+        if "effect_payment" not in energy:
+            print(f"  {label}: no split (the plant's effect_work did not reach the report)")
+            continue
+        print(f"  {label}")
+        for key, name in EFFECT_LINES.items():
+            if energy[key] != 0.0 or key == "effect_payment":
+                print(f"    {name:38s} {energy[key]:+.4e}")
 
 
 if __name__ == "__main__":

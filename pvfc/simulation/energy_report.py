@@ -12,16 +12,31 @@ change of the augmented kinetic energy k̄ splits exactly into
   sensors did — the energy the controller's ledger, on measured positions, cannot see;
 - the environment (external forces) and the plant's friction;
 - discretization: what the plant integrator (RK4 at the given substeps) adds, the remainder.
+
+The plant's line is ``Σ τ_appliedᵀΔq − Σ τ_paidᵀΔq_m``: the work the actuators did on the true
+motion less what the controller paid for, on the positions it measured. With τ_cmd the torque the
+plant was given, it splits, exactly, into
+
+    Σ (τ_applied − τ_cmd)ᵀΔq      each actuation stage against the true motion: delay, lag, ripple,
+                                  torque quantization
+  + Σ τ_cmdᵀ(Δq − Δq_m)           the sensors: with q_m = q + e + n, the encoder −Σ τ_kᵀ(e_{k+1} − e_k)
+                                  and the position noise −Σ τ_kᵀ(n_{k+1} − n_k)
+  + Σ (τ_cmd − τ_paid)ᵀΔq_m       the controller's payment against the command: the plant's clipping,
+                                  and the correction of a delay- and lag-aware payment
+
+Given the plant's :meth:`~pvfc.simulation.Plant.effect_work`, the report has one ``effect_*`` entry
+per effect of the first two sums and the third, ``effect_payment``, as what remains of the line.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from ..control.fixed_rate import EnergyLedger
 
-__all__ = ["REPORT_LINES", "energy_report", "format_energy_report"]
+__all__ = ["EFFECT_LINES", "REPORT_LINES", "energy_report", "format_energy_report"]
 
 #: report key → how the summary names it
 REPORT_LINES = {
@@ -35,6 +50,16 @@ REPORT_LINES = {
     "discretization": "discretization (plant integration)",
     "kinetic_energy_change": "= change of k̄",
 }
+#: the plant line's split (``effect_`` + a :data:`~pvfc.simulation.hardware.EFFECTS` name) → its name
+EFFECT_LINES = {
+    "effect_encoder": "encoder quantization",
+    "effect_position_noise": "position noise",
+    "effect_delay": "computation delay",
+    "effect_lag": "actuator lag",
+    "effect_ripple": "torque ripple",
+    "effect_torque_quantization": "torque quantization",
+    "effect_payment": "controller's payment vs command",
+}
 
 
 def energy_report(
@@ -45,11 +70,14 @@ def energy_report(
     friction_work: float,
     control_work: float,
     potential_change: float,
+    effects: Mapping[str, float] | None = None,
 ) -> dict[str, float]:
     """The split of ``energy_change`` = k̄(T) − k̄(0); see the module docstring.
 
     ``control_work`` is the simulator's own ``Σ τ_appliedᵀΔq + ΔE_F − ΔU_plant`` and ``ledger``
-    the controller's :class:`~pvfc.fixed_rate.EnergyLedger`.
+    the controller's :class:`~pvfc.fixed_rate.EnergyLedger`. ``effects``, the plant's
+    :meth:`~pvfc.simulation.Plant.effect_work` by effect, adds ``effect_<name>`` for each and
+    ``effect_payment`` = ``plant_clipping`` − their sum; none or empty adds nothing.
     """
     gravity = ledger.gravity_compensation - potential_change
     intended = ledger.coupling + ledger.regulation + ledger.friction_compensation + gravity
@@ -67,14 +95,29 @@ def energy_report(
     report["flywheel_debt"] = ledger.debt
     report["flywheel_max_debt"] = ledger.max_debt
     report["scaled_samples"] = ledger.scaled_samples
+    if effects:  # a split of plant_clipping, after the sources: the sources' sum stays k̄'s change
+        for name, work in effects.items():
+            report[f"effect_{name}"] = work
+        report["effect_payment"] = report["plant_clipping"] - sum(effects.values())
     return {key: float(value) for key, value in report.items()}
 
 
-def format_energy_report(report: dict[str, float], update: str) -> list[str]:
-    """Summary lines for a report."""
+def format_energy_report(report: Mapping[str, float], update: str) -> list[str]:
+    """Summary lines for a report; the plant line's split, where the report has one, indented under it.
+
+    Effects that did nothing (exactly 0: off) are left out; the payment remainder is always shown.
+    """
     lines = [f"  energy report ({update} flywheel update) [J]:"]
     for key, label in REPORT_LINES.items():
         lines.append(f"    {label:48s} {report[key]:+.3e}")
+        if key == "plant_clipping":
+            split = [
+                (name, report[effect])
+                for effect, name in EFFECT_LINES.items()
+                if effect in report and (report[effect] != 0.0 or effect == "effect_payment")
+            ]
+            for i, (name, value) in enumerate(split):
+                lines.append(f"      {'of which:' if i == 0 else '':9s} {name:36s} {value:+.3e}")
     lines.append(
         f"    flywheel on credit: at most {report['flywheel_max_debt']:.3e} J, owed at the end "
         f"{report['flywheel_debt']:.3e} J; torque scaled in {int(report['scaled_samples'])} samples"

@@ -12,22 +12,29 @@ trajectories exactly. The controller sees only :meth:`HardwarePlant.measure`; th
 actuators really deliver, ``∫τ_appliedᵀq̇ dt``, is reported by :meth:`HardwarePlant.step`, so the
 simulator's energy balance uses the true torque and the true motion, not the controller's view.
 An unmodelled payload is a change of the plant's model: :meth:`pvfc.Robot.with_payload`.
+
+What the controller's ledger cannot see, ``Σ τ_appliedᵀΔq − Σ τ_paidᵀΔq_m``, is split by effect
+in :meth:`HardwarePlant.effect_work` (the energy report's ``effect_*`` entries). Per sample the
+wrapper runs a few compiled kernels with the arithmetic of the numpy expressions they replaced,
+and draws its noise a block of samples at a time (the same stream), so a run's trajectory is the
+same to the bit.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from pvfc.fields.field import compiled
+
 from ..arguments import finite_number
 from ..errors import InvalidParameterError
 from .plant import Plant, PlantStep
 
-__all__ = ["Actuation", "HardwarePlant", "Sensing"]
+__all__ = ["EFFECTS", "Actuation", "HardwarePlant", "Sensing"]
 
 
 @dataclass(frozen=True)
@@ -96,6 +103,145 @@ class Actuation:
         finite_number("ripple", self.ripple, nonnegative=True, unit="N·m")
 
 
+#: the effects whose energy :meth:`HardwarePlant.effect_work` reports, in the order they act on the loop
+EFFECTS = ("encoder", "position_noise", "delay", "lag", "ripple", "torque_quantization")
+# samples of noise drawn per generator call: one call per sample cost more than the whole filter
+_NOISE_BLOCK = 1024
+_NONE = np.zeros(0)  # an effect's array where it is off: the kernels test the length (writable: one compile)
+# estimate kinds for _sense_kernel, and the entries of its parameter array
+_EXACT, _DIFFERENCE, _FILTERED = 0, 1, 2
+_DT, _ALPHA, _ESTIMATE, _FIRST = range(4)
+
+
+def _sense_kernel(
+    q: np.ndarray,
+    v: np.ndarray,
+    resolution: np.ndarray,
+    position_noise: np.ndarray,
+    velocity_noise: np.ndarray,
+    parameters: np.ndarray,
+    memory: np.ndarray,
+    tau: np.ndarray,
+    commanded_work: float,
+    settle: bool,
+    q_encoded: np.ndarray,
+    q_measured: np.ndarray,
+    v_measured: np.ndarray,
+    work: np.ndarray,
+) -> None:
+    """One sample of :class:`Sensing`, and the sensing terms of the torque held since the last one.
+
+    Writes q_encoded = round(q/resolution)·resolution (when ``resolution`` has n entries),
+    q_measured = q_encoded + position_noise (when it has n entries) and v_measured: the backward
+    difference of the measured positions (estimate 1), low-passed, v_f += α(raw − v_f) (2), or q̇
+    (0), plus velocity_noise; ``parameters`` = [dt, α, estimate, first], first ≠ 0 until this has
+    run once (there the difference is q̇). ``memory`` = [q_m; q_encoded; v_f] of the last sample
+    is the estimator's state; both are updated in place. With
+    ``settle``, τ = ``tau`` held over the last sample (true work ``commanded_work`` = τᵀΔq):
+    work[0] += τᵀΔq − τᵀΔq_encoded (the encoder), work[1] += τᵀΔq_encoded − τᵀΔq_m (the noise).
+    A kernel (:func:`pvfc.fields.field.compiled`): the same arithmetic, operation for operation, as
+    the numpy expressions it replaced, so the measurements are the same to the bit.
+    """
+    encoder, noisy = resolution.shape[0] != 0, position_noise.shape[0] != 0
+    shaken = velocity_noise.shape[0] != 0
+    dt, alpha, estimate = parameters[_DT], parameters[_ALPHA], int(parameters[_ESTIMATE])
+    first = parameters[_FIRST] != 0.0
+    parameters[_FIRST] = 0.0
+    settle = settle and not first
+    previous, previous_encoded, filtered = memory[0], memory[1], memory[2]
+    encoded_work = measured_work = 0.0
+    for i in range(q.shape[0]):
+        if encoder:
+            q_encoded[i] = np.rint(q[i] / resolution[i]) * resolution[i]
+        if noisy:
+            q_measured[i] = q_encoded[i] + position_noise[i]
+        if settle:
+            encoded_work += tau[i] * (q_encoded[i] - previous_encoded[i])
+            measured_work += tau[i] * (q_measured[i] - previous[i])
+        if estimate != _EXACT:
+            raw = v[i] if first else (q_measured[i] - previous[i]) / dt
+            if estimate == _FILTERED:
+                before = raw if first else filtered[i]
+                raw = before + alpha * (raw - before)
+            filtered[i] = raw  # before the noise: the estimator's own state
+            v_measured[i] = raw + velocity_noise[i] if shaken else raw
+        elif shaken:
+            v_measured[i] = v[i] + velocity_noise[i]
+        previous[i] = q_measured[i]
+        previous_encoded[i] = q_encoded[i]
+    if settle:
+        if encoder:
+            work[0] += commanded_work - encoded_work
+        else:
+            encoded_work = commanded_work
+        if noisy:
+            work[1] += encoded_work - measured_work
+
+
+# the actuation stages of a substep, rows of HardwarePlant's stages buffer (n wide)
+_COMMANDED, _DELAYED, _LAGGED, _RIPPLE, _APPLIED = range(5)
+# the actuation constants, entries of a plan's parameter array
+_DECAY, _AMPLITUDE, _TORQUE_STEP, _LAG_ON, _QUANTIZATION_ON = range(5)
+
+
+def _actuate_kernel(
+    tau: np.ndarray, command: np.ndarray, wave: np.ndarray, parameters: np.ndarray, stages: np.ndarray
+) -> None:
+    """One substep of :class:`Actuation` after the delay: each stage's torque into ``stages``.
+
+    Rows: τ_cmd = ``tau``; τ_delayed = ``command``; τ_lagged = command + (τ_lagged − command)·decay,
+    the lag's state, updated in place (command where the lag is off); the ripple's torque,
+    amplitude · ``wave`` (wave = sin(periods·q), empty without ripple); and the applied torque,
+    quantize(τ_lagged + ripple). ``parameters``: [decay, amplitude, torque step, lag on,
+    quantization on]. A kernel (:func:`pvfc.fields.field.compiled`): the arithmetic of the numpy
+    expressions it replaced, operation for operation, so the torque is the same to the bit.
+    """
+    decay, amplitude, torque_step = parameters[_DECAY], parameters[_AMPLITUDE], parameters[_TORQUE_STEP]
+    lagged, quantized = parameters[_LAG_ON] != 0.0, parameters[_QUANTIZATION_ON] != 0.0
+    rippled = wave.shape[0] != 0
+    for i in range(tau.shape[0]):
+        value = command[i]
+        if lagged:
+            value = command[i] + (stages[_LAGGED, i] - command[i]) * decay  # exact first-order lag, held
+        stages[_COMMANDED, i] = tau[i]
+        stages[_DELAYED, i] = command[i]
+        stages[_LAGGED, i] = value
+        ripple = amplitude * wave[i] if rippled else 0.0
+        stages[_RIPPLE, i] = ripple
+        if rippled:
+            value = value + ripple
+        if quantized:
+            value = np.rint(value / torque_step) * torque_step
+        stages[_APPLIED, i] = value
+
+
+def _account_kernel(
+    q: np.ndarray, q_next: np.ndarray, stages: np.ndarray, parameters: np.ndarray, work: np.ndarray
+) -> tuple[float, float]:
+    """Each actuation stage's torque change against the true motion Δq = q_next − q, added to ``work``.
+
+    From the rows of ``stages`` (:func:`_actuate_kernel`): work[2] += (τ_delayed − τ_cmd)ᵀΔq,
+    work[3] += (τ_lagged − τ_delayed)ᵀΔq, work[4] += τ_rippleᵀΔq, work[5] += (τ_applied − τ_lagged
+    − τ_ripple)ᵀΔq where quantization is on; returns (τ_cmdᵀΔq, τ_appliedᵀΔq). A kernel: its sums
+    may round apart from numpy's dot, which fuses multiply-adds (by ~1e-17 J a sample; the
+    trajectory does not see it).
+    """
+    commanded = delayed = lagged = ripple = applied = 0.0
+    for i in range(q.shape[0]):
+        moved = q_next[i] - q[i]
+        commanded += stages[_COMMANDED, i] * moved
+        delayed += stages[_DELAYED, i] * moved
+        lagged += stages[_LAGGED, i] * moved
+        ripple += stages[_RIPPLE, i] * moved
+        applied += stages[_APPLIED, i] * moved
+    work[2] += delayed - commanded
+    work[3] += lagged - delayed
+    work[4] += ripple
+    if parameters[_QUANTIZATION_ON] != 0.0:
+        work[5] += applied - (lagged + ripple)
+    return commanded, applied
+
+
 @dataclass(frozen=True)
 class HardwarePlant(Plant):
     """A plant with sensing and actuation effects (module docstring); ``robot`` is the wrapped plant's.
@@ -128,78 +274,211 @@ class HardwarePlant(Plant):
         """``plant`` with these effects."""
         return cls(plant.robot, plant=plant, sensing=sensing, actuation=actuation)
 
-    # ---------------------------------------------------------------- sensing
     def reset(self) -> None:
-        """Forget the estimator's and the actuators' history (the simulator calls it before a run)."""
-        self._state.clear()
-        self._state["rng"] = np.random.default_rng(self.sensing.seed)
-        self._state["queue"] = deque()
-        if self.sensing.counts_per_revolution is not None:
-            counts = self.sensing.counts_per_revolution
-            model = self.robot.model
-            prismatic = np.zeros(self.robot.nv, dtype=bool)
-            for joint in model.joints[1:]:
+        """Forget the estimator's and the actuators' history and the effects' work (the simulator calls it first)."""
+        sensing, actuation, state = self.sensing, self.actuation, self._state
+        n = self.robot.nv
+        resolution = _NONE
+        if sensing.counts_per_revolution is not None:
+            counts = sensing.counts_per_revolution
+            prismatic = np.zeros(n, dtype=bool)
+            for joint in self.robot.model.joints[1:]:
                 prismatic[joint.idx_v] = "Prismatic" in joint.shortname()
-            self._state["resolution"] = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
+            resolution = np.where(prismatic, 1.0 / counts, 2.0 * math.pi / counts)
+        estimate = _EXACT
+        if sensing.velocity_cutoff is not None:
+            estimate = _DIFFERENCE if math.isinf(sensing.velocity_cutoff) else _FILTERED
+        noisy = bool(sensing.position_noise or sensing.velocity_noise)
+        measures = bool(resolution.size) or noisy or estimate != _EXACT
+        work = np.zeros(len(EFFECTS))
+        stages = np.zeros((5, n))
+        state.clear()
+        state.update(
+            # what measure() needs, in one lookup: the kernel (None: nothing sensed), the encoder's
+            # resolution, the estimate, whether noise is drawn, the kernel's parameters (dt not
+            # known yet) and the estimator's [q_m; q_encoded; v_f]
+            sensing=(
+                compiled(_sense_kernel) if measures else None,
+                resolution,
+                estimate,
+                noisy,
+                np.array([math.nan, 0.0, estimate, 1.0]),
+                np.zeros((3, n)),
+                work,
+            ),
+            rng=np.random.default_rng(sensing.seed),
+            noise=(None, None),  # the noise drawn ahead: (position, velocity) rows
+            noise_row=_NOISE_BLOCK,
+            pending=None,  # (τ_cmd, τ_cmdᵀΔq) of the last step: its sensing terms need the next q
+            # the sensing terms need the command's true work only where the measured positions are not q
+            senses=bool(resolution.size or sensing.position_noise),
+            ring=[np.zeros(n) for _ in range(actuation.delay_samples)],  # in flight; the drives hold 0 first
+            slot=0,
+            stages=stages,  # a substep's torque, stage by stage (_actuate_kernel)
+            applied=stages[_LAGGED],  # the lag's state
+            actuators=None,  # what step() needs at a (dt, substeps), in one lookup: _plan
+            work=work,
+        )
+
+    def effect_work(self) -> dict[str, float]:
+        """The energy each effect put into the robot beyond what its controller paid for, since :meth:`reset` [J].
+
+        One entry per name in :data:`EFFECTS`, each present (0 where the effect is off). With
+        τ_cmd the torque this plant was given at a sample, Δq the true motion and Δq_m the measured
+        one, ``Σ τ_appliedᵀΔq − Σ τ_cmdᵀΔq_m`` is exactly their sum:
+
+        - ``delay``, ``lag``, ``ripple``, ``torque_quantization``: Σ (τ_out − τ_in)ᵀΔq of each
+          actuation stage in turn, against the true motion of each substep;
+        - ``encoder``: −Σ τ_cmd,kᵀ(e_{k+1} − e_k), with e = q_encoded − q the encoder's error;
+        - ``position_noise``: −Σ τ_cmd,kᵀ(n_{k+1} − n_k), with n = q_m − q_encoded.
+
+        The sensing terms of a sample are settled by the next :meth:`measure` (the simulator
+        measures once more after its last step). The velocity estimate and its noise change only
+        the torque the controller computes, which it pays for: they have no entry.
+        """
+        return dict(zip(EFFECTS, self._state["work"].tolist(), strict=True))
+
+    # ---------------------------------------------------------------- sensing
+    def _noise(self) -> tuple[np.ndarray, np.ndarray]:
+        """The (position, velocity) noise of the coming sample, empty where off, drawn a block at a time."""
+        state = self._state
+        row = state["noise_row"]
+        if row == _NOISE_BLOCK:
+            # the generator's normals come one after another, so a (k, n) block read row by row is
+            # the stream of k calls of size n, and σ·z is normal(0, σ)'s 0 + σ·z: the same numbers;
+            # with both on each row is [position; velocity], the order the per-sample calls had
+            sensing, n = self.sensing, self.robot.nv
+            position, velocity = sensing.position_noise, sensing.velocity_noise
+            block = state["rng"].standard_normal((_NOISE_BLOCK, n * (bool(position) + bool(velocity))))
+            state["noise"] = (
+                position * block[:, :n] if position else None,
+                velocity * block[:, -n:] if velocity else None,
+            )
+            row = 0
+        state["noise_row"] = row + 1
+        position_rows, velocity_rows = state["noise"]
+        return (
+            _NONE if position_rows is None else position_rows[row],
+            _NONE if velocity_rows is None else velocity_rows[row],
+        )
 
     def measure(self, q: np.ndarray, v: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
-        """The positions and velocities the controller sees at this sample (one call per sample)."""
-        sensing, state = self.sensing, self._state
-        q_m = q
-        if sensing.counts_per_revolution is not None:
-            resolution = state["resolution"]
-            q_m = np.round(q / resolution) * resolution
-        if sensing.position_noise:
-            q_m = q_m + state["rng"].normal(0.0, sensing.position_noise, size=q.shape)
-        if sensing.velocity_cutoff is None:
-            v_m = v
-        else:
-            previous = state.get("q_previous")
-            raw = v if previous is None else (q_m - previous) / dt  # the first sample has no difference yet
-            if math.isinf(sensing.velocity_cutoff):
-                v_m = raw
-            else:
-                alpha = 1.0 - math.exp(-2.0 * math.pi * sensing.velocity_cutoff * dt)
-                filtered = state.get("v_filtered", raw)
-                v_m = filtered + alpha * (raw - filtered)
-            state["v_filtered"] = v_m
-            state["q_previous"] = q_m
-        if sensing.velocity_noise:
-            v_m = v_m + state["rng"].normal(0.0, sensing.velocity_noise, size=v.shape)
-        return q_m, v_m
+        """The positions and velocities the controller sees at this sample (one call per sample).
+
+        It also settles the sensing terms of the last :meth:`step`'s torque (:meth:`effect_work`).
+        """
+        state = self._state
+        sense, resolution, estimate, noisy, parameters, memory, work = state["sensing"]
+        if sense is None:  # nothing sensed: the true state
+            return q, v
+        if dt != parameters[_DT]:
+            cutoff = self.sensing.velocity_cutoff
+            parameters[_DT] = dt
+            if estimate == _FILTERED and cutoff is not None:
+                parameters[_ALPHA] = 1.0 - math.exp(-2.0 * math.pi * cutoff * dt)
+        position_noise, velocity_noise = self._noise() if noisy else (_NONE, _NONE)
+        q = np.asarray(q, dtype=float)
+        q_encoded = np.empty_like(q) if resolution.size else q
+        q_measured = np.empty_like(q) if position_noise.size else q_encoded
+        v_measured = v if estimate == _EXACT and not velocity_noise.size else np.empty_like(q)
+        pending, state["pending"] = state["pending"], None
+        tau, commanded_work = (_NONE, 0.0) if pending is None else pending
+        sense(
+            q,
+            np.asarray(v, dtype=float),
+            resolution,
+            position_noise,
+            velocity_noise,
+            parameters,
+            memory,
+            tau,
+            commanded_work,
+            pending is not None,
+            q_encoded,
+            q_measured,
+            v_measured,
+            work,
+        )
+        return q_measured, v_measured
 
     # ---------------------------------------------------------------- actuation
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
         """Apply the commanded ``tau`` through the actuators for ``dt``; the work they did is reported.
 
         Each substep holds the actuators' torque (lagged, quantized, with ripple at the substep's
-        start) and steps the wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq.
+        start) and steps the wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq. Without
+        lag and ripple the torque is the same over the sample, and the wrapped plant takes all
+        the substeps in one call. Each stage's work is added to :meth:`effect_work`.
         """
-        actuation, state, plant = self.actuation, self._state, self.plant
+        state, plant = self._state, self.plant
         assert plant is not None  # __post_init__ refuses a HardwarePlant without one
-        queue: deque[np.ndarray] = state["queue"]
-        queue.append(np.array(tau, dtype=float))
-        command = (
-            queue.popleft() if len(queue) > actuation.delay_samples else state.get("held", np.zeros_like(tau))
-        )
-        state["held"] = command
-        applied = state.get("applied", command if actuation.lag == 0.0 else np.zeros_like(tau))
-        h = dt / substeps
-        decay = math.exp(-h / actuation.lag) if actuation.lag > 0.0 else 0.0
-        friction_work = actuator_work = 0.0
+        plan = state["actuators"]
+        if plan is None or plan[0] != dt or plan[1] != substeps:
+            plan = self._plan(dt, substeps)
+        _, _, rippled, quantized, delay, h, periods, torque_step, parameters, kernels = plan
+        tau = np.asarray(tau, dtype=float)
+        work = state["work"]
+        if delay:
+            ring, slot = state["ring"], state["slot"]
+            command = ring[slot]  # the command of d samples ago
+            ring[slot] = tau.copy()
+            state["slot"] = slot + 1 if slot + 1 < delay else 0
+        else:
+            command = tau
+        if kernels is None:  # one torque over the sample: a few numpy calls
+            torque = (command / torque_step).round() * torque_step if quantized else command
+            q_next, v, friction_work, _ = plant.step(q, v, torque, dt, substeps)
+            moved = q_next - q
+            actuator_work = commanded_work = float(torque.dot(moved))  # = @, to the bit
+            if quantized:
+                commanded_work = float(command.dot(moved))
+                work[5] += actuator_work - commanded_work
+            if delay:
+                delayed_work, commanded_work = commanded_work, float(tau.dot(moved))
+                work[2] += delayed_work - commanded_work
+            if state["senses"]:
+                state["pending"] = (tau, commanded_work)
+            return PlantStep(q_next, v, friction_work, actuator_work)
+        actuate, account = kernels
+        stages = state["stages"]
+        friction_work = actuator_work = commanded_work = 0.0
         for _ in range(substeps):
-            applied = command + (applied - command) * decay  # exact first-order lag over the substep, held
-            torque = applied
-            if actuation.ripple:
-                torque = torque + actuation.ripple * np.sin(actuation.ripple_periods * q)
-            if actuation.torque_step:
-                torque = np.round(torque / actuation.torque_step) * actuation.torque_step
-            q_next, v, work, _ = plant.step(q, v, torque, h, 1)
-            friction_work += work
-            actuator_work += float(torque @ (q_next - q))
+            wave = np.sin(periods * q) if rippled else _NONE  # numpy's sin, as before: the same bits
+            actuate(tau, command, wave, parameters, stages)
+            torque = stages[_APPLIED].copy()  # the wrapped plant's own
+            q_next, v, piece, _ = plant.step(q, v, torque, h, 1)
+            friction_work += piece
+            commanded, applied_work = account(q, q_next, stages, parameters, work)
+            commanded_work += commanded
+            actuator_work += applied_work
             q = q_next
-        state["applied"] = applied
+        if state["senses"]:
+            state["pending"] = (tau, commanded_work)
         return PlantStep(q, v, friction_work, actuator_work)
+
+    def _plan(self, dt: float, substeps: int) -> tuple[Any, ...]:
+        """What :meth:`step` needs at this period and substeps, found once: the effects on, the lag's decay."""
+        actuation, state = self.actuation, self._state
+        n = self.robot.nv
+        h = dt / substeps
+        lagged, rippled, quantized = bool(actuation.lag), bool(actuation.ripple), bool(actuation.torque_step)
+        decay = math.exp(-h / actuation.lag) if lagged else 0.0
+        # without lag and ripple the torque is held over the sample, and numpy does it in a few calls
+        kernels = (compiled(_actuate_kernel), compiled(_account_kernel)) if lagged or rippled else None
+        plan = (
+            dt,
+            substeps,
+            rippled,
+            quantized,
+            actuation.delay_samples,
+            h,
+            np.full(n, float(actuation.ripple_periods)),
+            np.full(n, actuation.torque_step),  # array ∘ array costs less than array ∘ float, same bits
+            np.array([decay, actuation.ripple, actuation.torque_step, lagged, quantized], dtype=float),
+            kernels,
+        )
+        state["actuators"] = plan
+        return plan
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """The wrapped plant's kinetic energy [J]."""

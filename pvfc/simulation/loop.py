@@ -178,6 +178,7 @@ def simulate(
             friction_work=float(result.friction_work[-1]),
             control_work=float(result.control_work[-1]),
             potential_change=plant.potential_energy(result.q[-1]) - plant.potential_energy(result.q[0]),
+            effects=plant.effect_work(),
         )
     return result
 

@@ -123,6 +123,14 @@ class Plant(abc.ABC):
         """What the controller measures of the true (q, q̇) at a sample; exact by default."""
         return q, v
 
+    def effect_work(self) -> dict[str, float]:
+        """The energy each hardware effect put in beyond what the controller paid for, since :meth:`reset` [J].
+
+        By name; none for a plant whose sensors and actuators are exact (a
+        :class:`~pvfc.simulation.HardwarePlant` has one per effect).
+        """
+        return {}
+
     def saturate(self, tau: np.ndarray) -> np.ndarray:
         """What the actuators apply of ``tau``: each joint clipped to its limit."""
         if self.torque_limit is None:

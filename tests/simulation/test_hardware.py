@@ -12,6 +12,7 @@ from conftest import load_robot
 import pvfc
 from pvfc.fields import JointCircleField, TwoTaskField
 from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Sensing, simulate
+from pvfc.simulation.energy_report import REPORT_LINES
 
 
 def two_task_run(plant=None, duration=2.0, **options):
@@ -22,10 +23,11 @@ def two_task_run(plant=None, duration=2.0, **options):
     )
 
 
-def test_with_every_effect_off_the_trajectory_is_the_plants():
+@pytest.mark.parametrize("substeps", [1, 3])
+def test_with_every_effect_off_the_trajectory_is_the_plants(substeps):
     robot = load_robot("scara")
-    plain = two_task_run(PinocchioPlant(robot))
-    wrapped = two_task_run(HardwarePlant.around(PinocchioPlant(robot)))
+    plain = two_task_run(PinocchioPlant(robot), plant_substeps=substeps)
+    wrapped = two_task_run(HardwarePlant.around(PinocchioPlant(robot)), plant_substeps=substeps)
     np.testing.assert_array_equal(wrapped.q, plain.q)
     np.testing.assert_array_equal(wrapped.energy, plain.energy)
     np.testing.assert_array_equal(wrapped.control_work, plain.control_work)
@@ -117,11 +119,7 @@ def test_the_energy_report_adds_up_with_every_effect_on():
         progress=False,
     )
     report = result.meta["energy_report"]
-    parts = [
-        key
-        for key in report
-        if key not in ("kinetic_energy_change", "flywheel_debt", "flywheel_max_debt", "scaled_samples")
-    ]
+    parts = [key for key in REPORT_LINES if key != "kinetic_energy_change"]  # the effect_ keys split one
     assert sum(report[key] for key in parts) == pytest.approx(report["kinetic_energy_change"], abs=1e-12)
     assert abs(report["coupling"]) < 1e-9  # the ledger, on measured positions, sees a lossless coupling
     assert (
