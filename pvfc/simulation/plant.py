@@ -196,14 +196,19 @@ class PinocchioPlant(ContinuousPlant):
             # stage configurations by pin.integrate from q's Pinocchio form: exact on the circle of
             # a continuous joint, and one call instead of a conversion per stage
             q_pin = robot.to_pinocchio(q)
-            if friction is None:
+            if friction is None:  # the hot path: plain array arithmetic, no stacking
+                half = 0.5 * h
                 a1 = aba(model, data, q_pin, v, u)
-                v2 = v + 0.5 * h * a1
-                a2 = aba(model, data, integrate(model, q_pin, 0.5 * h * v), v2, u)
-                v3 = v + 0.5 * h * a2
-                a3 = aba(model, data, integrate(model, q_pin, 0.5 * h * v2), v3, u)
+                v2 = v + half * a1
+                a2 = aba(model, data, integrate(model, q_pin, half * v), v2, u)
+                v3 = v + half * a2
+                a3 = aba(model, data, integrate(model, q_pin, half * v2), v3, u)
                 v4 = v + h * a3
                 a4 = aba(model, data, integrate(model, q_pin, h * v3), v4, u)
+                sixth = h / 6.0
+                q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
+                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
+                continue
             else:
                 f1 = friction.torque(v)
                 a1 = aba(model, data, q_pin, v, u + f1)
