@@ -200,3 +200,42 @@ def test_the_compiled_kernels_equal_the_interpreted_ones(monkeypatch):
     interpreted = run()
     np.testing.assert_array_equal(interpreted[0], compiled[0])  # the same arithmetic: the same bits
     np.testing.assert_allclose(interpreted[1], compiled[1], rtol=1e-12, atol=0.0)
+
+
+@pytest.mark.parametrize("duration", [3.0, 12.0])
+def test_what_the_controller_cannot_pay_for_is_bounded(duration):
+    """Ripple, torque quantization and the encoder: the bounds docs/hardware.md derives, at any run length.
+
+    - ripple A sin(p q) is the gradient of a bounded potential: |W| ≤ Σ_j 2A/p, however long the run
+      (up to the hold's second-order terms, which average out);
+    - torque quantization errs by at most half a step: |W| ≤ (step/2) Σ_k ‖Δq_k‖₁;
+    - the encoder errs by at most half a count, and summing by parts,
+      |W| ≤ (res/2)(‖τ_0‖₁ + ‖τ_{N−1}‖₁ + Σ_k ‖τ_k − τ_{k−1}‖₁).
+    """
+    robot = load_robot("scara")
+
+    def run(sensing, actuation):
+        plant = HardwarePlant.around(PinocchioPlant(robot), sensing, actuation)
+        controller = pvfc.PVFC(robot, JointCircleField(normal_gain=3.0), energy=5.0, gamma=1.0)
+        result = simulate(
+            controller,
+            [1.0, 0.0],
+            [0.0, 0.0],
+            duration,
+            flywheel_velocity=2.5,
+            mode="sampled",
+            plant=plant,
+            progress=False,
+            output_rate=1000.0,
+        )
+        return result, result.meta["energy_report"]
+
+    _, report = run(Sensing(), Actuation(ripple=RIPPLE, ripple_periods=PERIODS))
+    assert 0.0 < abs(report["effect_ripple"]) <= robot.nv * 2.0 * RIPPLE / PERIODS
+    result, report = run(Sensing(), Actuation(torque_step=TORQUE_STEP))
+    path = np.abs(np.diff(result.q, axis=0)).sum()
+    assert 0.0 < abs(report["effect_torque_quantization"]) <= 0.5 * TORQUE_STEP * path
+    result, report = run(Sensing(counts_per_revolution=COUNTS), Actuation())
+    applied = result.tau[:-1]  # the last row is the final sample's torque, never held
+    variation = np.abs(applied[0]).sum() + np.abs(applied[-1]).sum() + np.abs(np.diff(applied, axis=0)).sum()
+    assert 0.0 < abs(report["effect_encoder"]) <= 0.5 * (2.0 * math.pi / COUNTS) * variation
