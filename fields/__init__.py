@@ -4,10 +4,10 @@ Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + �
 """
 
 from .circle import JointCircleField
-from .contours import CartesianContour, CircleContour, ClosedCurveContour, segment_loop
+from .contours import CartesianContour, CircleContour
 from .curves import Curve, LissajousCurve, SplineCurve, figure_eight
 from .field import ContourField, FunctionField, VelocityField
-from .nearest_point import CurveContour, NearestPointField
+from .nearest_point import ClosedCurveContour, CurveContour, NearestPointField, segment_loop
 from .regulation import RegulationField
 from .suspended import SuspendedCurveField
 from .task_space import TaskSpaceField

@@ -2,7 +2,8 @@
 
 Each contour gives ``velocity(x)``, its Jacobian ``jacobian(x) = ∂v/∂x`` (analytic, so the
 joint-space field of :class:`~pvfc.fields.TaskSpaceField` has an exact rate), the distance to
-the curve ``error(x)`` [m] and the contouring speed ``speed_along(x, ẋ)``.
+the curve ``error(x)`` [m] and the contouring speed ``speed_along(x, ẋ)``. A closed curve
+through your points and a segment loop are in :mod:`pvfc.fields.nearest_point`.
 
 All three are bounded like the joint-space circle (:class:`~pvfc.fields.JointCircleField`): with a dimensionless direction u
 (|u| = 1 on the curve), ``v = s √2 u / √(1 + |u|²)``, so |v| ≤ √2 s everywhere and a finite Ē
@@ -20,7 +21,7 @@ from pvfc.errors import InvalidParameterError
 
 from .field import compiled
 
-__all__ = ["CartesianContour", "CircleContour", "ClosedCurveContour", "segment_loop"]
+__all__ = ["CartesianContour", "CircleContour"]
 
 _SQRT2 = math.sqrt(2.0)
 
@@ -196,108 +197,3 @@ def _circle_kernel(
             out[0, c] += basis[a, c] * u[a] * factor
             for d in range(3):
                 out[1 + c, d] += basis[a, c] * GB[a, d] * (factor / radius)
-
-
-class ClosedCurveContour(CartesianContour):
-    """Any closed curve through user points (a periodic cubic spline), followed at ``speed`` [m/s].
-
-    With p(s*) the curve's nearest point to x and t its unit tangent, ``u = t + k (p(s*) − x)``;
-    ∂s*/∂x comes from the nearest-point condition (p − x)·p' = 0. Smooth within the curve's
-    reach (closer than its smallest radius of curvature), which is where the field is used.
-
-    Args:
-        points: k × 3 points in order, the last joined back to the first [m].
-        speed: path speed on the curve [m/s] (> 0: in the points' order).
-        normal_gain: k [1/m].
-    """
-
-    def __init__(
-        self, points: ArrayLike, *, speed: float = 0.1, normal_gain: float = 20.0, samples: int = 400
-    ) -> None:
-        points = np.asarray(points, dtype=float)
-        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
-            raise InvalidParameterError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
-        if speed == 0.0:
-            raise InvalidParameterError("speed = 0: expected a non-zero path speed [m/s]")
-        closed = np.vstack([points, points[:1]])
-        chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(closed, axis=0), axis=1))]
-        self.length_parameter = chord[-1]
-        from scipy.interpolate import CubicSpline  # here: scipy.interpolate costs `import pvfc` 0.3 s
-
-        self.spline = CubicSpline(chord / chord[-1], closed, bc_type="periodic")
-        self._d1, self._d2 = self.spline.derivative(1), self.spline.derivative(2)
-        self._grid = np.linspace(0.0, 1.0, samples, endpoint=False)
-        self._grid_points = self.spline(self._grid)
-        self.speed = float(speed)
-        self.normal_gain = float(normal_gain)
-        self._sense = math.copysign(1.0, speed)
-
-    def nearest(self, x: np.ndarray) -> float:
-        """s* of the nearest point on the curve (grid search, then Newton on (p − x)·p' = 0)."""
-        x = np.asarray(x, dtype=float)
-        d = self._grid_points - x
-        s = float(self._grid[int(np.argmin(np.einsum("ij,ij->i", d, d)))])
-        for _ in range(6):
-            p, p1, p2 = self.spline(s), self._d1(s), self._d2(s)
-            f, f_s = float((p - x) @ p1), float(p1 @ p1 + (p - x) @ p2)
-            if f_s <= 0.0:
-                break
-            step = f / f_s
-            s = (s - step) % 1.0
-            if abs(step) < 1e-14:
-                break
-        return s
-
-    def velocity_and_jacobian(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:  # noqa: D102
-        x = np.asarray(x, dtype=float)
-        s = self.nearest(x)
-        p, p1, p2 = self.spline(s), self._d1(s), self._d2(s)
-        length = float(np.linalg.norm(p1))
-        t = self._sense * p1 / length
-        ds_dx = p1 / float(p1 @ p1 + (p - x) @ p2)  # from (p − x)·p' = 0
-        dt_ds = self._sense * (p2 - (p1 / length) * float((p1 / length) @ p2)) / length
-        k = self.normal_gain
-        u = t + k * (p - x)
-        du_dx = np.outer(dt_ds, ds_dx) + k * (np.outer(p1, ds_dx) - np.eye(3))
-        return _bounded(u, du_dx, abs(self.speed))
-
-    def error(self, x: np.ndarray) -> float:  # noqa: D102
-        return float(np.linalg.norm(self.spline(self.nearest(x)) - np.asarray(x, dtype=float)))
-
-    def speed_along(self, x: np.ndarray, x_dot: np.ndarray) -> float:
-        """Path speed along the curve's tangent at the nearest point [m/s]."""
-        p1 = self._d1(self.nearest(x))
-        return self._sense * float(p1 @ np.asarray(x_dot, dtype=float)) / float(np.linalg.norm(p1))
-
-    def points(self, count: int = 200) -> np.ndarray:  # noqa: D102
-        points: np.ndarray = self.spline(np.linspace(0.0, 1.0, count))
-        return points
-
-
-def segment_loop(
-    start: ArrayLike,
-    end: ArrayLike,
-    *,
-    width: float = 0.02,
-    normal: ArrayLike = (0.0, 0.0, 1.0),
-    speed: float = 0.1,
-    normal_gain: float = 20.0,
-) -> ClosedCurveContour:
-    """A line segment back and forth, as a closed curve: a flat ellipse of half-width ``width`` [m].
-
-    A velocity field gives one velocity per point, so "out along the segment and back along the
-    same line" is not a field; this loop goes out on one side of the segment and back on the other,
-    ``2·width`` apart, with smooth turns at the ends.
-    """
-    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
-    axis = b - a
-    if not np.linalg.norm(axis) > 0.0:
-        raise InvalidParameterError("segment start and end coincide")
-    side = np.cross(np.asarray(normal, dtype=float), axis)
-    if not np.linalg.norm(side) > 0.0:
-        raise InvalidParameterError("the segment is parallel to the plane normal; pick another normal")
-    side = width * side / np.linalg.norm(side)
-    angle = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
-    middle = 0.5 * (a + b)
-    points = middle + np.outer(-np.cos(angle), 0.5 * axis) + np.outer(np.sin(angle), side)
-    return ClosedCurveContour(points, speed=speed, normal_gain=normal_gain)

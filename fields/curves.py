@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import abc
 import math
+import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -28,6 +29,19 @@ TWO_PI = 2.0 * math.pi
 _GRID = 720  # samples for the nearest-point search and the regularity check
 _NEWTON_STEPS = 8
 _STARTS = 4  # grid points Newton starts from
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+
+def _pair(values: object, kind: type) -> bool:
+    """Whether ``values`` is two numbers of ``kind`` (numpy's too; not booleans)."""
+    try:
+        pair = tuple(values)  # type: ignore[call-overload]
+    except TypeError:
+        return False
+    return len(pair) == 2 and all(isinstance(x, kind) and not isinstance(x, bool) for x in pair)
 
 
 class Curve(abc.ABC):
@@ -104,14 +118,31 @@ class Curve(abc.ABC):
         return float(np.linalg.norm(self.point(self.nearest(x)) - x))
 
     def check_regular(self) -> None:
-        """Refuse a curve whose speed |Q'(s)| vanishes somewhere: the pacing σ = speed/|Q'| needs it > 0."""
-        s_grid, _ = self._grid()
+        """Refuse a curve whose speed |Q'(s)| vanishes somewhere: the pacing σ = speed/|Q'| needs it > 0.
+
+        The grid's slowest samples are refined by a bounded search between their neighbours, so
+        a cusp between two samples is found too.
+        """
+        from scipy.optimize import minimize_scalar  # here: scipy.optimize costs `import pvfc` time
+
+        s_grid, points = self._grid()
         speeds = np.array([np.linalg.norm(self.derivatives(s)[1]) for s in s_grid])
-        scale = max(float(np.max(np.abs(self._grid()[1]))), 1.0)
-        worst = int(np.argmin(speeds))
-        if not speeds[worst] > 1e-9 * scale:
+        scale = max(float(np.max(np.abs(points))), 1.0)
+        spacing = float(s_grid[1] - s_grid[0])
+        worst_s, worst = float(s_grid[int(np.argmin(speeds))]), float(np.min(speeds))
+        for index in np.argpartition(speeds, _STARTS)[:_STARTS]:
+            centre = float(s_grid[index])
+            found = minimize_scalar(
+                lambda s: float(np.linalg.norm(self.derivatives(s)[1])),
+                bounds=(centre - spacing, centre + spacing),
+                method="bounded",
+                options={"xatol": 1e-12 * max(1.0, spacing)},
+            )
+            if found.fun < worst:
+                worst_s, worst = float(found.x), float(found.fun)
+        if not worst > 1e-6 * scale:
             raise InvalidParameterError(
-                f"{type(self).__name__}: |Q'(s)| = {speeds[worst]:.3g} at s = {s_grid[worst]:.4g}; "
+                f"{type(self).__name__}: |Q'(s)| = {worst:.3g} at s = {worst_s:.4g}; "
                 "expected a regular curve (|Q'| > 0 everywhere): its pacing σ = speed/|Q'| needs it"
             )
 
@@ -161,16 +192,16 @@ class LissajousCurve(Curve):
         if not np.all(np.isfinite(self.center)):
             raise InvalidParameterError(f"center = {self.center.tolist()}; expected finite numbers")
         self.dimension = self.center.size
-        amplitude_a, amplitude_b = (float(x) for x in amplitudes)
-        if not (amplitude_a > 0.0 and amplitude_b > 0.0 and math.isfinite(amplitude_a + amplitude_b)):
-            raise InvalidParameterError(f"amplitudes = {tuple(amplitudes)}; expected two finite numbers > 0")
-        a, b = frequencies
-        if not all(isinstance(f, int) and f >= 1 for f in (a, b)):
+        if not (_pair(amplitudes, numbers.Real) and all(math.isfinite(x) and x > 0.0 for x in amplitudes)):
+            raise InvalidParameterError(f"amplitudes = {amplitudes!r}; expected two finite numbers > 0")
+        if not (_pair(frequencies, numbers.Integral) and all(f >= 1 for f in frequencies)):
             raise InvalidParameterError(
-                f"frequencies = {tuple(frequencies)}; expected whole numbers >= 1 (the curve closes after 2π)"
+                f"frequencies = {frequencies!r}; expected two whole numbers >= 1 (the curve closes after 2π)"
             )
-        self.amplitudes = (amplitude_a, amplitude_b)
-        self.frequencies = (a, b)
+        if not (_real(phase) and math.isfinite(phase)):
+            raise InvalidParameterError(f"phase = {phase!r}; expected a finite number [rad]")
+        self.amplitudes = (float(amplitudes[0]), float(amplitudes[1]))
+        self.frequencies = (int(frequencies[0]), int(frequencies[1]))
         self.phase = float(phase)
         self.axes = _plane_axes(axes, self.dimension)
         self.check_regular()
@@ -205,6 +236,11 @@ def figure_eight(
     It crosses itself at c, at s = 0 heading along (w, 2h) and at s = π along (−w, 2h); ``width``
     w and ``height`` h are its half-extents along e₁ and e₂ [rad or m].
     """
+    for name, value in (("width", width), ("height", height)):
+        if not (_real(value) and math.isfinite(value) and value > 0.0):
+            raise InvalidParameterError(
+                f"figure_eight {name} = {value!r}; expected a finite number > 0 [rad or m]"
+            )
     return LissajousCurve(center, (width, height), (1, 2), 0.0, axes)
 
 
@@ -244,9 +280,14 @@ class SplineCurve(Curve):
         self._first, self._second = self.spline.derivative(1), self.spline.derivative(2)
         self.check_regular()
 
-    def derivatives(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # noqa: D102
+    def derivatives(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Q, Q', Q''); an open curve goes on straight along its end tangent beyond its ends (C¹)."""
         if self.closed:
             s = s % TWO_PI
+        elif not 0.0 <= s <= 1.0:  # not the cubic's own extrapolation, which grows as s³
+            end = 0.0 if s < 0.0 else 1.0
+            tangent = self._first(end)
+            return self.spline(end) + (s - end) * tangent, tangent, np.zeros(self.dimension)
         return self.spline(s), self._first(s), self._second(s)
 
     def __repr__(self) -> str:

@@ -13,22 +13,31 @@ its :meth:`NearestPointField.contour_error` is the distance to the curve as a se
 
 - :class:`NearestPointField`: a joint-space curve (d = n) as a field on the joints;
 - :class:`CurveContour`: a curve in R³ as a :class:`~pvfc.fields.contours.CartesianContour`, for
-  :class:`~pvfc.fields.TaskSpaceField`.
+  :class:`~pvfc.fields.TaskSpaceField`; :class:`ClosedCurveContour` through your points and
+  :func:`segment_loop` around a segment are two of them.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
 
 from .contours import CartesianContour, _bounded
-from .curves import Curve
+from .curves import Curve, SplineCurve
 from .field import ContourField
 
-__all__ = ["CurveContour", "NearestPointField", "nearest_point_velocity"]
+__all__ = [
+    "ClosedCurveContour",
+    "CurveContour",
+    "NearestPointField",
+    "nearest_point_velocity",
+    "segment_loop",
+]
 
 
 def nearest_point_velocity(
@@ -40,7 +49,11 @@ def nearest_point_velocity(
     length = float(np.linalg.norm(p1))
     sense = math.copysign(1.0, speed)
     tangent = sense * p1 / length
-    ds_dx = p1 / float(p1 @ p1 + (p - x) @ p2)
+    start, end = curve.domain
+    if not curve.closed and s in (start, end):  # held at an end of an open curve: s* does not move
+        ds_dx = np.zeros_like(p1)
+    else:
+        ds_dx = p1 / float(p1 @ p1 + (p - x) @ p2)
     dt_ds = sense * (p2 - (p1 / length) * float((p1 / length) @ p2)) / length
     u = tangent + normal_gain * (p - x)
     du_dx = np.outer(dt_ds, ds_dx) + normal_gain * (np.outer(p1, ds_dx) - np.eye(x.size))
@@ -50,10 +63,14 @@ def nearest_point_velocity(
 def _check(curve: Curve, speed: float, normal_gain: float) -> None:
     if not isinstance(curve, Curve):
         raise InvalidParameterError(f"curve = {curve!r}; expected a pvfc.fields.Curve")
-    if not (math.isfinite(speed) and speed != 0.0):
+    if not (_real(speed) and math.isfinite(speed) and speed != 0.0):
         raise InvalidParameterError(f"speed = {speed!r}; expected a finite, non-zero path speed")
-    if not (math.isfinite(normal_gain) and normal_gain > 0.0):
-        raise InvalidParameterError(f"normal_gain = {normal_gain!r}; expected > 0")
+    if not (_real(normal_gain) and math.isfinite(normal_gain) and normal_gain > 0.0):
+        raise InvalidParameterError(f"normal_gain = {normal_gain!r}; expected a finite number > 0")
+
+
+def _real(value: object) -> bool:
+    return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
 
 class NearestPointField(ContourField):
@@ -134,3 +151,50 @@ class CurveContour(CartesianContour):
 
     def points(self, count: int = 200) -> np.ndarray:  # noqa: D102
         return self.curve.points(count)
+
+
+class ClosedCurveContour(CurveContour):
+    """Any closed curve through user points (a periodic cubic spline), followed at ``speed`` [m/s].
+
+    :class:`CurveContour` on a closed :class:`~pvfc.fields.SplineCurve` through the points.
+
+    Args:
+        points: k × 3 points in order, the last joined back to the first [m].
+        speed: path speed on the curve [m/s] (> 0: in the points' order).
+        normal_gain: k [1/m].
+    """
+
+    def __init__(self, points: ArrayLike, *, speed: float = 0.1, normal_gain: float = 20.0) -> None:
+        points = np.asarray(points, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
+            raise InvalidParameterError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
+        super().__init__(SplineCurve(points), speed=speed, normal_gain=normal_gain)
+
+
+def segment_loop(
+    start: ArrayLike,
+    end: ArrayLike,
+    *,
+    width: float = 0.02,
+    normal: ArrayLike = (0.0, 0.0, 1.0),
+    speed: float = 0.1,
+    normal_gain: float = 20.0,
+) -> ClosedCurveContour:
+    """A line segment back and forth, as a closed curve: a flat ellipse of half-width ``width`` [m].
+
+    A velocity field gives one velocity per point, so "out along the segment and back along the
+    same line" is not a field; this loop goes out on one side of the segment and back on the other,
+    ``2·width`` apart, with smooth turns at the ends.
+    """
+    a, b = np.asarray(start, dtype=float), np.asarray(end, dtype=float)
+    axis = b - a
+    if not np.linalg.norm(axis) > 0.0:
+        raise InvalidParameterError("segment start and end coincide")
+    side = np.cross(np.asarray(normal, dtype=float), axis)
+    if not np.linalg.norm(side) > 0.0:
+        raise InvalidParameterError("the segment is parallel to the plane normal; pick another normal")
+    side = width * side / np.linalg.norm(side)
+    angle = np.linspace(0.0, 2.0 * math.pi, 24, endpoint=False)
+    middle = 0.5 * (a + b)
+    points = middle + np.outer(-np.cos(angle), 0.5 * axis) + np.outer(np.sin(angle), side)
+    return ClosedCurveContour(points, speed=speed, normal_gain=normal_gain)

@@ -8,7 +8,7 @@ the field on (q, s), where the curve's lift {(Q(s), s)} no longer crosses itself
     V̄(q, s) = ( Q'(s) σ(s) + p(Q(s) − q),  σ(s) )                                   (S1)
 
 - σ(s) = speed / |Q'(s)| paces s so that the curve point moves at ``speed``; on an open curve it
-  is tapered, σ = speed · tanh((s_end − s)/ramp) / |Q'(s)|, so the point comes to rest at the end;
+  is tapered, σ = speed · tanh((s_end − s)/ramp) / |Q'(s)| (ramp: ``end_ramp`` of the domain), so the point comes to rest at the end;
 - p(e) = K e / √(1 + (K|e|/v_p)²) pulls q toward the curve *point* Q(s) (not only along the
   normal: a normal pull would leave a tangential offset, q on the curve at another parameter —
   at a crossing, on the other branch), bounded by v_p so that a finite Ē suffices after any push.
@@ -33,12 +33,13 @@ mechanical system (q, s) with inertia M(q) ⊕ m_s and its flywheel.
 from __future__ import annotations
 
 import math
+import numbers
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pvfc.errors import InvalidParameterError
+from pvfc.errors import InvalidParameterError, NonFiniteError
 
 from .curves import Curve
 from .field import ContourField, VelocityField
@@ -51,6 +52,16 @@ if TYPE_CHECKING:
 __all__ = ["SuspendedCurveField"]
 
 
+def _positive(value: object) -> bool:
+    """A finite real number > 0 (numpy's too; not a boolean)."""
+    return (
+        isinstance(value, numbers.Real)
+        and not isinstance(value, bool)
+        and math.isfinite(float(value))
+        and float(value) > 0.0
+    )
+
+
 class SuspendedCurveField(VelocityField):
     """V̄(q, s) of (S1) on the suspended space: q ∈ Rⁿ (the robot), then s (the curve parameter).
 
@@ -59,7 +70,7 @@ class SuspendedCurveField(VelocityField):
         speed: the curve point's speed |Q'|σ [rad/s in joint space, m/s in task space] (> 0: along s).
         gain: K of the pull toward Q(s) [1/s].
         pull_speed: v_p, the pull's largest speed (default: ``speed``) [rad/s or m/s].
-        end_ramp: an open curve's taper length, in s.
+        end_ramp: an open curve's taper length, as a fraction of its domain.
         robot: the robot (needed with ``frame``; in joint space, checked against the curve's d).
         frame: the frame whose position follows a 3-D curve (a URDF link or joint name).
         orientation: the frame's rotation to hold (task space), as :class:`~pvfc.fields.TaskSpaceField`
@@ -93,13 +104,13 @@ class SuspendedCurveField(VelocityField):
         if not isinstance(curve, Curve):
             raise InvalidParameterError(f"curve = {curve!r}; expected a pvfc.fields.Curve")
         for name, value in (("speed", speed), ("gain", gain), ("end_ramp", end_ramp)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+            if not (_positive(value)):
                 raise InvalidParameterError(
                     f"{name} = {value!r}; expected a finite number > 0"
                     + (" (reverse the curve to run the other way)" if name == "speed" else "")
                 )
         pull_speed = speed if pull_speed is None else pull_speed
-        if not (isinstance(pull_speed, int | float) and math.isfinite(pull_speed) and pull_speed > 0.0):
+        if not _positive(pull_speed):
             raise InvalidParameterError(f"pull_speed = {pull_speed!r}; expected a finite number > 0")
         self.curve = curve
         self.speed, self.gain, self.pull_speed = float(speed), float(gain), float(pull_speed)
@@ -142,8 +153,10 @@ class SuspendedCurveField(VelocityField):
         length = math.sqrt(float(first @ first))
         taper, taper_rate = 1.0, 0.0
         if not self.curve.closed:
-            taper = math.tanh((self.curve.domain[1] - s) / self.end_ramp)
-            taper_rate = -(1.0 - taper * taper) / self.end_ramp
+            start, end = self.curve.domain
+            ramp = self.end_ramp * (end - start)
+            taper = math.tanh((end - s) / ramp)
+            taper_rate = -(1.0 - taper * taper) / ramp
         sigma = self.speed * taper / length
         sigma_rate = self.speed * (taper_rate / length - taper * float(first @ second) / length**3)
         return sigma, sigma_rate
@@ -175,6 +188,8 @@ class SuspendedCurveField(VelocityField):
             )
         joints, velocities = q_bar[:-1], v_bar[:-1]
         s, s_dot = float(q_bar[-1]), float(v_bar[-1])
+        if not (math.isfinite(s) and math.isfinite(s_dot)):
+            raise NonFiniteError(f"curve parameter s = {s}, ṡ = {s_dot}; expected finite numbers")
         point, first, second = self.curve.derivatives(s)
         sigma, sigma_rate = self.pacing(s)
         along = second * sigma + first * sigma_rate  # d(Q'σ)/ds

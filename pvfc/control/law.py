@@ -519,7 +519,7 @@ def saturation_scale(active: np.ndarray, compensation: np.ndarray | None, limit:
     if np.all(np.abs(total) <= limit):
         return Saturation(1.0, compensation)
     c = np.clip(c, -limit, limit)
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # an unlimited joint: room inf
         room = np.where(
             active > 0.0, (limit - c) / active, np.where(active < 0.0, (-limit - c) / active, np.inf)
         )

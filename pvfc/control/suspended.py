@@ -10,10 +10,11 @@ own algorithms (M = M(q) ⊕ m_s exactly: the extra body shares no chain with th
 
 What carries over, and why (docs/suspended.md derives it):
 
-- Lemma 1: the coupling torque does no work on (q, s, x_F), τ_cᵀ[q̇; ṡ] + τ_F ẋ_F = 0 (S5);
-- Theorem 1: k̄ = ½q̇ᵀMq̇ + ½m_s ṡ² + ½M_F ẋ_F² changes only by the environment's work on q,
+- the coupling torque, skew (Section IV-A), does no work on (q, s, x_F): τ_cᵀ[q̇; ṡ] + τ_F ẋ_F = 0
+  (S5); Lemma 1, w̄ᵀV̄ = 0, holds as V_F is built to satisfy eq. (9);
+- Proposition 1 and Theorem 1: k̄ = ½q̇ᵀMq̇ + ½m_s ṡ² + ½M_F ẋ_F² changes only by the environment's work on q,
   Δk̄ = ∫τ_eᵀq̇ dt (no force acts on s but the controller's) (S6): passive, as PVFC is;
-- the convergence of [q̇; ṡ; ẋ_F] to β V̄ at the rate 2γβĒ of Theorem 2 (S7), in M̄'s metric; then
+- the convergence of [q̇; ṡ; ẋ_F] to β V̄, near it at the rate 2γβĒ of Theorem 1, part 4 (S7), in M̄'s metric; then
   the tracking error e = Q(s) − q decays as ė = −β p(e) (S2), so q → Q(s(t)) with ṡ → βσ(s) (S8).
 
 In a fixed-rate loop the flywheel pays the held torque's work on [q; s] from the measured q and

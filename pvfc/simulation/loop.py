@@ -84,9 +84,10 @@ def simulate(
         v0: initial joint velocities [rad/s or m/s].
         duration: simulated time [s].
         flywheel_velocity: the controller state's initial velocity: PVFC's flywheel [rad/s]
-            (ignored by controllers without a state); a number or one per state coordinate
-            (:class:`~pvfc.SuspendedPVFC`: the curve parameter's, then the flywheel's). A state
-            with positions starts them where :meth:`Controller.initial_state_positions` says.
+            (ignored by controllers without a state); one per state coordinate
+            (:class:`~pvfc.SuspendedPVFC`: the curve parameter's, then the flywheel's), or a
+            number: the flywheel's, the other coordinates at rest. A state with positions starts
+            them where :meth:`Controller.initial_state_positions` says.
         plant: the robot driven (default: a :class:`~pvfc.simulation.PinocchioPlant` of the
             controller's own model, frictionless, unlimited).
         forces: external force windows (and pushes).
@@ -110,7 +111,9 @@ def simulate(
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
     m = len(controller.state_names)
-    state0 = np.concatenate([controller.initial_state_positions(q0), _initial_state(flywheel_velocity, m)])
+    state0 = np.concatenate(
+        [controller.initial_state_positions(q0), _initial_state(flywheel_velocity, controller.state_names)]
+    )
     duration = finite_number("duration", duration, positive=True, unit="s")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     if mode not in MODES:
@@ -183,13 +186,23 @@ def simulate(
     return result
 
 
-def _initial_state(velocity: float | ArrayLike, size: int) -> np.ndarray:
-    """The controller state's initial velocity, one per state coordinate (a number is broadcast)."""
+def _initial_state(velocity: float | ArrayLike, names: tuple[str, ...]) -> np.ndarray:
+    """The controller state's initial velocity, one per state coordinate.
+
+    A number is the flywheel's where the state has one (its other coordinates start at rest), else
+    every coordinate's.
+    """
+    size = len(names)
     try:
-        state = np.broadcast_to(np.asarray(velocity, dtype=float), (size,)).copy()
+        given = np.asarray(velocity, dtype=float)
+        if given.ndim == 0 and size > 1 and "flywheel" in names:
+            state = np.zeros(size)
+            state[names.index("flywheel")] = float(given)
+        else:
+            state = np.broadcast_to(given, (size,)).copy()
     except (TypeError, ValueError):
         raise InvalidParameterError(
-            f"flywheel_velocity = {velocity!r}; expected a number or {size} (one per controller state)"
+            f"flywheel_velocity = {velocity!r}; expected a number or {size} (one per controller state {names})"
         ) from None
     if not np.all(np.isfinite(state)):
         raise NonFiniteError(f"flywheel_velocity = {velocity!r}; expected finite values [rad/s]")
@@ -295,7 +308,8 @@ class _Loop:
                 dy = np.empty_like(y)
                 dy[:n] = v
                 dy[n : 2 * n] = a
-                dy[2 * n : 2 * n + p] = velocity[:p]
+                # the state's positions move with the controller: an outage stops them, as in sampled mode
+                dy[2 * n : 2 * n + p] = velocity[:p] if powered else 0.0
                 dy[2 * n + p : 2 * n + r] = state_torque / inertia
                 dy[2 * n + r] = tau_e @ v
                 dy[2 * n + r + 1] = tau_friction @ v

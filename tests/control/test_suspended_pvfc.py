@@ -45,7 +45,8 @@ def test_the_suspended_system_is_the_robot_plus_a_free_mass(rng):
         )
 
 
-def test_lemma_1_the_coupling_does_no_work_on_the_suspended_system(rng):
+def test_the_coupling_does_no_work_on_the_suspended_system(rng):
+    """The skew structure of (16) (Section IV-A): τ̄ᵀ[q̇; ṡ; ẋ_F] = 0, the torque being all coupling here."""
     controller = _scara_controller()
     for _ in range(10):
         q, v = rng.uniform(-1, 1, 2) + [0, 1.2], rng.normal(size=2)
@@ -54,7 +55,7 @@ def test_lemma_1_the_coupling_does_no_work_on_the_suspended_system(rng):
         assert abs(tau_bar @ np.r_[v, s_dot, x_F]) <= 1e-12 * np.abs(tau_bar).sum() * (1 + np.abs(v).sum())
 
 
-def test_lemma_1_with_gravity_on_the_panda(rng):
+def test_the_coupling_does_no_work_with_gravity_on_the_panda(rng):
     robot = load_robot("panda")
     ready = np.array((0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785))
     hand = robot.frame_pose(ready, "panda_hand")
@@ -67,6 +68,17 @@ def test_lemma_1_with_gravity_on_the_panda(rng):
         x_F = rng.uniform(0.5, 2.0)
         coupling = controller.law.split_torque(q_bar, v_bar, x_F).coupling  # τ̄ less g(q)
         assert abs(coupling @ np.r_[v_bar, x_F]) <= 1e-12 * np.abs(coupling).sum()
+
+
+def test_lemma_1_the_inverse_dynamics_term_is_normal_to_the_field(rng):
+    """w̄ᵀV̄ = 0 (eq. 26) on the suspended system, where V_F is built to meet eq. (9)."""
+    controller = _scara_controller()
+    for _ in range(10):
+        q_bar = np.r_[rng.uniform(-1, 1, 2) + [0, 1.2], rng.uniform(0, 7)]
+        v_bar = rng.normal(size=3)
+        aug = controller.law.augmented(q_bar, v_bar, rng.uniform(0.5, 3.0))
+        assert abs(aug.w_bar @ aug.V_bar) <= 1e-12 * np.abs(aug.w_bar).sum() * np.abs(aug.V_bar).sum()
+        assert 0.5 * aug.V_bar @ aug.M_bar @ aug.V_bar == pytest.approx(controller.energy, rel=1e-12)
 
 
 def test_theorem_1_the_energy_changes_only_by_the_pushes_work():
@@ -222,3 +234,48 @@ def test_simulate_batch_refuses_a_suspended_controller_by_name():
     controller = _scara_controller()
     with pytest.raises(InvalidParameterError, match="SuspendedPVFC"):
         simulate_batch(controller, np.zeros((2, 2)), np.zeros((2, 2)), 1.0)  # type: ignore[arg-type]
+
+
+def test_an_outage_stops_s_in_both_modes_and_a_number_is_the_flywheels_velocity():
+    from pvfc.simulation import Outage
+
+    controller = _scara_controller()
+    q0 = CURVE.point(1.0)
+    runs = {
+        mode: simulate(
+            controller,
+            q0,
+            [0.0, 0.0],
+            2.0,
+            flywheel_velocity=controller.flywheel_velocity_on_field(q0, 1.0),  # a number: ẋ_F's
+            outages=[Outage(1.0, 1.5)],
+            mode=mode,
+            progress=False,
+        )
+        for mode in ("adaptive", "sampled")
+    }
+    for run in runs.values():
+        assert run.state_velocity["curve_parameter"][0] == 0.0  # ṡ starts at rest
+        s = run.state_position["curve_parameter"]
+        off = (run.t > 1.02) & (run.t < 1.48)
+        assert np.ptp(s[off]) == pytest.approx(0.0, abs=1e-12)  # the controller is off: s holds
+        assert np.ptp(s) > 0.1  # and moves otherwise
+    adaptive, sampled = runs["adaptive"], runs["sampled"]
+    np.testing.assert_allclose(
+        adaptive.state_position["curve_parameter"], sampled.state_position["curve_parameter"], atol=5e-3
+    )
+
+
+def test_torque_limits_saturate_the_joints_without_overflow_warnings():
+    import warnings
+
+    controller = _scara_controller(torque_limit=[3.0, 3.0])
+    q0 = CURVE.point(1.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = simulate(
+            controller, q0, [0.0, 0.0], 1.0, flywheel_velocity=4.0, mode="sampled", progress=False
+        )
+    assert np.abs(result.tau).max() <= 3.0 + 1e-12
+    assert np.isclose(np.abs(result.tau).max(), 3.0)  # it did saturate
+    assert abs(result.meta["energy_report"]["coupling"]) < 1e-10 * result.energy.max()

@@ -87,3 +87,30 @@ def test_nearest_point_beats_the_grid_near_a_crossing():
 def test_bad_curves_are_refused_with_the_reason(make, words):
     with pytest.raises(InvalidParameterError, match=words):
         make()
+
+
+def test_an_open_spline_goes_on_straight_beyond_its_ends():
+    curve = SplineCurve([[0.0, 0.0], [0.5, 0.4], [1.0, 0.0], [1.5, 0.3]], closed=False)
+    for end, beyond in ((1.0, 1.3), (0.0, -0.2)):
+        point, tangent, curvature = curve.derivatives(beyond)
+        end_point, end_tangent, _ = curve.derivatives(end)
+        np.testing.assert_allclose(point, end_point + (beyond - end) * end_tangent, atol=1e-14)
+        np.testing.assert_allclose(tangent, end_tangent)
+        assert not curvature.any()
+
+
+def test_a_cusp_between_grid_samples_is_found():
+    # |Q'| vanishes at s = π/14 only, between the regularity grid's samples
+    with pytest.raises(InvalidParameterError, match="regular"):
+        LissajousCurve([0.0, 0.0], (1.0, 1.0), (1, 7), 3 * math.pi / 7)
+
+
+def test_numpy_numbers_are_numbers_and_booleans_are_not():
+    curve = LissajousCurve(np.zeros(2), (np.float32(1.0), 2), (np.int64(1), np.int64(2)))
+    assert curve.frequencies == (1, 2)
+    with pytest.raises(InvalidParameterError, match="frequencies"):
+        LissajousCurve([0, 0], (1.0, 1.0), (True, 2))
+    with pytest.raises(InvalidParameterError, match="amplitudes = 1.0"):
+        LissajousCurve([0, 0], 1.0)  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match="width = -1"):
+        figure_eight([0, 0], -1, 1)

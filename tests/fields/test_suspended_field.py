@@ -105,3 +105,17 @@ def test_bad_settings_are_refused():
     field = SuspendedCurveField(curve)
     with pytest.raises(InvalidParameterError, match="curve parameter s"):
         field.value(np.zeros(2))
+
+
+def test_speed_must_be_a_real_number_and_s_finite():
+    from pvfc.errors import NonFiniteError
+    from pvfc.fields import NearestPointField
+
+    curve = figure_eight([0.0, 1.2], 0.8, 0.4)
+    with pytest.raises(InvalidParameterError, match="speed = True"):
+        SuspendedCurveField(curve, speed=True)
+    with pytest.raises(InvalidParameterError, match="speed = '1'"):
+        NearestPointField(curve, speed="1")  # type: ignore[arg-type]
+    assert SuspendedCurveField(curve, speed=np.float32(0.5)).speed == 0.5
+    with pytest.raises(NonFiniteError, match="curve parameter"):
+        SuspendedCurveField(curve).value(np.array([0.0, 1.2, math.nan]))
