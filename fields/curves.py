@@ -17,6 +17,7 @@ from __future__ import annotations
 import abc
 import math
 import numbers
+from collections.abc import Iterable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -37,10 +38,9 @@ def _real(value: object) -> bool:
 
 def _pair(values: object, kind: type) -> bool:
     """Whether ``values`` is two numbers of ``kind`` (numpy's too; not booleans)."""
-    try:
-        pair = tuple(values)  # type: ignore[call-overload]
-    except TypeError:
+    if not isinstance(values, Iterable):
         return False
+    pair = tuple(values)
     return len(pair) == 2 and all(isinstance(x, kind) and not isinstance(x, bool) for x in pair)
 
 

@@ -110,7 +110,6 @@ def simulate(
         )
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
-    m = len(controller.state_names)
     state0 = np.concatenate(
         [controller.initial_state_positions(q0), _initial_state(flywheel_velocity, controller.state_names)]
     )
