@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.fields import SuspendedCurveField
+
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
 
@@ -46,6 +48,22 @@ class EnergySuggestion:
     margin: float
 
 
+def _region(robot: Robot, lower: ArrayLike | None, upper: ArrayLike | None) -> tuple[np.ndarray, np.ndarray]:
+    """The box of configurations: the given corners, or the joint limits (±π where there are none)."""
+    n = robot.nv
+    low = (
+        np.where(np.isfinite(robot.lower), robot.lower, -np.pi) if lower is None else np.asarray(lower, float)
+    )
+    high = (
+        np.where(np.isfinite(robot.upper), robot.upper, np.pi) if upper is None else np.asarray(upper, float)
+    )
+    if low.shape != (n,) or high.shape != (n,) or np.any(low > high):
+        raise DimensionError(
+            f"region lower = {low.tolist()}, upper = {high.tolist()}: expected two ({n},) vectors, lower <= upper"
+        )
+    return low, high
+
+
 def suggest_energy(
     robot: Robot,
     field: VelocityField,
@@ -56,8 +74,12 @@ def suggest_energy(
     samples: int = 2000,
     times: Iterable[float] = (0.0,),
     rng: np.random.Generator | None = None,
+    parameter_inertia: float = 1.0,
 ) -> EnergySuggestion:
     """Propose Ē for the box ``lower ≤ q ≤ upper``: margin × the peak of ½VᵀMV there.
+
+    For a :class:`~pvfc.fields.SuspendedCurveField` the peak is of ½V̄ᵀ(M ⊕ m_s)V̄ over the box
+    and every s of the curve (``peak_configuration`` is then [q; s]).
 
     The peak is searched by uniform sampling, then refined by bounded local maximisation
     (L-BFGS-B) from the five best samples, at each of ``times`` for a time-varying field.
@@ -72,22 +94,35 @@ def suggest_energy(
         samples: number of random configurations.
         times: instants at which a time-varying field is evaluated [s].
         rng: random generator (default seeded, so the answer is reproducible).
+        parameter_inertia: m_s, for a suspended field (:class:`~pvfc.SuspendedPVFC`'s).
     """
     if not margin > 1.0:
         raise InvalidParameterError(
             f"margin = {margin}; expected > 1 so that Ē exceeds the peak strictly (eq. 11)"
         )
-    n = robot.nv
-    lower = (
-        np.where(np.isfinite(robot.lower), robot.lower, -np.pi) if lower is None else np.asarray(lower, float)
-    )
-    upper = (
-        np.where(np.isfinite(robot.upper), robot.upper, np.pi) if upper is None else np.asarray(upper, float)
-    )
-    if lower.shape != (n,) or upper.shape != (n,) or np.any(lower > upper):
-        raise DimensionError(
-            f"region lower = {lower.tolist()}, upper = {upper.tolist()}: expected two ({n},) vectors, lower <= upper"
+    if isinstance(field, SuspendedCurveField) and field.dimension == robot.nv + 1:
+        # a field on (q, s): the same search on the suspended system, over every s of the curve
+        from .suspended import suspended_robot  # here: suspended imports this module
+
+        start, end = field.curve.domain
+        joints = _region(robot, lower, upper)
+        return suggest_energy(
+            suspended_robot(robot, parameter_inertia),
+            field,
+            np.r_[joints[0], start],
+            np.r_[joints[1], end],
+            margin=margin,
+            samples=samples,
+            times=times,
+            rng=rng,
         )
+    if field.dimension is not None and field.dimension != robot.nv:
+        raise DimensionError(
+            f"field {type(field).__name__} is written for {field.dimension} coordinates; robot "
+            f"'{robot.name}' has {robot.nv}"
+        )
+    n = robot.nv
+    lower, upper = _region(robot, lower, upper)
     from scipy.optimize import minimize  # here: scipy.optimize costs `import pvfc` a quarter second
 
     rng = np.random.default_rng(0) if rng is None else rng

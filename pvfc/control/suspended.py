@@ -206,14 +206,19 @@ class SuspendedPVFC(Controller):
     def suggest_energy(
         self, lower: ArrayLike, upper: ArrayLike, *, margin: float = 1.5, samples: int = 2000
     ) -> EnergySuggestion:
-        """Ē for the joints' box ``lower ≤ q ≤ upper`` and every s of the curve.
+        """Ē for the joints' box ``lower ≤ q ≤ upper`` and every s of the curve, with this m_s.
 
-        :func:`~pvfc.suggest_energy` on the suspended system, with this controller's m_s.
+        The same as ``pvfc.suggest_energy(robot, field, lower, upper, parameter_inertia=m_s)``.
         """
-        start, end = self.field.curve.domain
-        lower = np.r_[self.robot.check_vector(lower, "lower"), start]
-        upper = np.r_[self.robot.check_vector(upper, "upper"), end]
-        return suggest_energy(self.suspended, self.field, lower, upper, margin=margin, samples=samples)
+        return suggest_energy(
+            self.robot,
+            self.field,
+            lower,
+            upper,
+            margin=margin,
+            samples=samples,
+            parameter_inertia=self.parameter_inertia,
+        )
 
     # ---- fixed-rate loop
     def reset(self, state: np.ndarray | None = None) -> None:

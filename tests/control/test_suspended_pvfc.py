@@ -279,3 +279,22 @@ def test_torque_limits_saturate_the_joints_without_overflow_warnings():
     assert np.abs(result.tau).max() <= 3.0 + 1e-12
     assert np.isclose(np.abs(result.tau).max(), 3.0)  # it did saturate
     assert abs(result.meta["energy_report"]["coupling"]) < 1e-10 * result.energy.max()
+
+
+def test_suggest_energy_takes_a_suspended_field_and_covers_every_s():
+    robot = load_robot("scara")
+    field = SuspendedCurveField(CURVE, speed=1.0, gain=4.0, robot=robot)
+    lower, upper = [-1.1, 0.5], [1.1, 1.9]
+    suggestion = pvfc.suggest_energy(robot, field, lower, upper, parameter_inertia=2.0, samples=300)
+    controller = pvfc.SuspendedPVFC(robot, field, energy=suggestion.energy, parameter_inertia=2.0)
+    assert controller.suggest_energy(lower, upper, samples=300).energy == suggestion.energy
+    # the peak is ½V̄ᵀ(M ⊕ m_s)V̄ somewhere in the box, and no sample of the box or curve exceeds it
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        q_bar = np.r_[rng.uniform(lower, upper), rng.uniform(0.0, 2 * math.pi)]
+        V = field.value(q_bar)
+        kinetic = 0.5 * V[:2] @ robot.mass_matrix(q_bar[:2]) @ V[:2] + 0.5 * 2.0 * V[2] ** 2
+        assert kinetic <= suggestion.peak * (1 + 1e-9)
+    assert suggestion.peak_configuration.shape == (3,)
+    with pytest.raises(pvfc.DimensionError, match="written for 2 coordinates"):
+        pvfc.suggest_energy(load_robot("panda"), pvfc.fields.JointCircleField())
