@@ -102,7 +102,7 @@ def main(argv: list[str] | None = None) -> int:
 
     if args.command == "list":
         for name, fn in sorted(SCENARIOS.items()):
-            print(f"{name:14s} {(inspect.getdoc(fn) or '').splitlines()[0]}")
+            print(f"{name:20s} {(inspect.getdoc(fn) or '').splitlines()[0]}")
         return 0
 
     scenario = SCENARIOS[args.scenario]

@@ -39,6 +39,10 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     temporary_path = Path(temporary)
     try:
         yield temporary_path
+        # mkstemp made it private (0600); the file written is an ordinary output: the umask's mode
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary_path, 0o666 & ~umask)
         os.replace(temporary_path, target)
     except OSError as err:
         raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None

@@ -101,6 +101,7 @@ class SectionVISetting:
 
 SECTION_VI = SectionVISetting()
 
+
 #: Section VI with the hardware effects of a direct-drive research arm of the paper's era. The paper
 #: gives none of these numbers; each is of the order such an arm had, and stated here:
 #: - a resolver or encoder of 2¹⁷ counts per revolution (direct-drive motors of the NSK
@@ -119,6 +120,24 @@ HARDWARE = replace(
 #: the settings ``pvfc run contour-speed --setting NAME`` (and outage, contour-push) take
 SETTINGS = {"paper": SECTION_VI, "hardware": HARDWARE}
 START = (1.0, 0.0)  # on the contour, at rest
+
+
+def _effects_label(setting: SectionVISetting) -> str:
+    """How a summary's header says the plant has hardware effects ("" when it has none)."""
+    if setting.sensing == Sensing() and setting.actuation == Actuation():
+        return ""
+    sensing, actuation = setting.sensing, setting.actuation
+    parts = [
+        f"{sensing.counts_per_revolution} counts/rev" if sensing.counts_per_revolution else "",
+        f"{sensing.velocity_cutoff:g} Hz velocity filter" if sensing.velocity_cutoff is not None else "",
+        f"delay {actuation.delay_samples} sample(s)" if actuation.delay_samples else "",
+        f"lag {actuation.lag * 1e3:g} ms" if actuation.lag else "",
+        f"torque step {actuation.torque_step:.3g} N·m" if actuation.torque_step else "",
+        f"ripple {actuation.ripple:g} N·m" if actuation.ripple else "",
+        "noise" if sensing.position_noise or sensing.velocity_noise else "",
+    ]
+    payment = ", delay-aware payment" if setting.delay_aware else ""
+    return f"; hardware effects: {', '.join(part for part in parts if part)}{payment}"
 
 
 def _contour(setting: SectionVISetting = SECTION_VI) -> JointCircleField:
@@ -298,7 +317,8 @@ def contour_push(
     )
     metrics: dict[str, float] = {}
     lines = [
-        f"contour-push (Section VI, Figs. 9–10): PVFC, no speed regulation, {plant} plant, {mode} mode",
+        f"contour-push (Section VI, Figs. 9–10): PVFC, no speed regulation, {plant} plant, {mode} mode"
+        f"{_effects_label(setting)}",
         f"  flywheel starts at {PUSH_FLYWHEEL_VELOCITY:g} rad/s (k̄ = {result.energy[0]:.2f} J, Ē = "
         f"{setting.energy:g} J); pushes of {PUSH_LENGTH:g} s along the motion",
     ]
@@ -373,7 +393,7 @@ def contour_speed(
     main.meta.update({"speeds": list(speeds), "plant": plant, "setting": _as_dict(setting), "table": table})
     lines = [
         f"contour-speed (Section VI, Figs. 11–13): PVFC (δ = {setting.speed_gain:g}) vs DCCL, {plant} plant, "
-        f"{mode} mode at {setting.control_rate:g} Hz",
+        f"{mode} mode at {setting.control_rate:g} Hz{_effects_label(setting)}",
         *table.splitlines(),
     ]
     extras = {key: value for label, r in runs.items() for key, value in prefixed(label, r).items()}
@@ -437,7 +457,7 @@ def outage(
     metrics: dict[str, float] = {}
     lines = [
         f"outage (Section VI, Figs. 14–15): torques cut on [{cut.start:g}, {cut.end:g}) s, ω_d = {speed:g} rad/s, "
-        f"{plant} plant",
+        f"{plant} plant{_effects_label(setting)}",
         "  contour deviation ||q| − 1| [rad]:   at the cut   at restore   max in 1 s after   max after   "
         "steady band (before the cut)",
     ]

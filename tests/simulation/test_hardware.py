@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -152,8 +153,13 @@ def test_the_hardware_setting_reaches_the_plant_and_the_cli(tmp_path):
         "run", "outage", "--setting", "hardware", "--no-plot", "--no-progress", cwd=tmp_path
     )
     assert result.returncode == 0, result.stderr
+    assert "hardware effects: 131072 counts/rev, 50 Hz velocity filter, delay 1 sample" in result.stdout
     with np.load(tmp_path / "pvfc-out" / "outage.npz") as data:
         meta = json.loads(str(data["meta"]))
+    # outputs are ordinary files, readable as the umask allows (not mkstemp's private 0600)
+    umask = os.umask(0)
+    os.umask(umask)
+    assert (tmp_path / "pvfc-out" / "outage.npz").stat().st_mode & 0o777 == 0o666 & ~umask
     assert meta["setting"]["actuation"]["delay_samples"] == HARDWARE.actuation.delay_samples
     refused = pvfc_command("run", "two-task", "--setting", "hardware", "--no-progress", cwd=tmp_path)
     assert refused.returncode == 2 and "does not take --setting" in refused.stderr
