@@ -135,6 +135,7 @@ class FixedRateFlywheel:
         self._compensated = law.friction is not None or law.gravity_compensation
         self._dq = np.zeros(law.robot.nv + 1)  # settle's workspace, [Δq; 0]: see _pay
         self._dq_robot = self._dq[:-1]
+        self._period = math.nan  # the last period step() checked (nan equals nothing)
         self.reset(flywheel_velocity)
 
     def reset(self, flywheel_velocity: float = 0.0) -> None:
@@ -218,7 +219,9 @@ class FixedRateFlywheel:
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
-        _check_period(dt)
+        if dt != self._period:  # a loop's period is checked once, not every sample
+            _check_period(dt)
+            self._period = dt
         law = self.law
         q = law.robot.check_vector(q, "q")  # the measurement, checked once for the settling and the law
         if self._held is not None:
