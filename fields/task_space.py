@@ -16,8 +16,9 @@ d(J⁺)/dt = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ
 :meth:`TaskSpaceField.value_and_rate`), ẇ = (∂v/∂x) ẋ and d/dt log₃(R_d Rᵀ) = −Jlog₃(R_d Rᵀ) ω
 (ẋ, ω from J q̇).
 
-One pass of Pinocchio's kinematics gives the frame's pose, J and J̇; the contour and log₃ give w
-and the pieces of ẇ; the rest (the pull, A's Cholesky factor, two solves, V and V̇) is one kernel
+One pass of Pinocchio's kinematics gives the frame's pose, J and J̇; the contour gives w and
+the pieces of ẇ, a small kernel log₃ and Jlog₃ of the orientation error (Pinocchio's own
+formulas); the rest (the pull, A's Cholesky factor, two solves, V and V̇) is one kernel
 (:func:`~pvfc.fields.field.compiled`).
 """
 
@@ -97,10 +98,15 @@ class TaskSpaceField(ContourField):
         self._rows = 3 if self.orientation is None else 6
         self._data = robot.model.createData()  # the field's own workspace: the controller's stays intact
         self._no_rotation = (np.zeros(3), np.zeros((3, 3)))  # log₃, Jlog₃ where the orientation is free
+        self._rotation = (np.empty(3), np.empty((3, 3)))  # log₃, Jlog₃ of the held orientation's error
 
     @functools.cached_property
     def _kernel(self) -> Callable[..., None]:
         return compiled(_task_space_kernel)
+
+    @functools.cached_property
+    def _log_kernel(self) -> Callable[..., bool]:
+        return compiled(_rotation_error_kernel)
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = J⁺w + (I − J⁺J)v_null = v_null + Jᵀc with c = A⁻¹(w − J v_null) [rad/s]."""
@@ -143,8 +149,10 @@ class TaskSpaceField(ContourField):
         if self.orientation is None:
             log_error, log_jacobian = self._no_rotation
         else:
-            error_rotation = self.orientation.dot(pose[:3, :3].T)  # R_d Rᵀ
-            log_error, log_jacobian = pin.log3(error_rotation), pin.Jlog3(error_rotation)
+            log_error, log_jacobian = self._rotation
+            if not self._log_kernel(self.orientation, pose, log_error, log_jacobian):
+                error_rotation = self.orientation.dot(pose[:3, :3].T)  # R_d Rᵀ, turned by about π
+                log_error, log_jacobian = pin.log3(error_rotation), pin.Jlog3(error_rotation)
         rows = np.empty((2, robot.nv))  # V, V̇: filled by the kernel
         self._kernel(
             J,
@@ -198,6 +206,61 @@ class TaskSpaceField(ContourField):
 def _is_vector(x: object, n: int) -> bool:
     """Whether x is a float array of n entries (what a controller passes, checked)."""
     return type(x) is np.ndarray and x.dtype == np.float64 and x.shape == (n,)
+
+
+_EPS = float(np.finfo(float).eps)
+_PRECISION_2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
+_PRECISION_3 = _EPS ** (1.0 / 4.0)  # and precision<3>()
+
+
+def _rotation_error_kernel(
+    held: np.ndarray, pose: np.ndarray, log_error: np.ndarray, log_jacobian: np.ndarray
+) -> bool:
+    """log₃(R_d Rᵀ) and Jlog₃(R_d Rᵀ) as Pinocchio computes them (spatial/log.hxx), R = pose[:3, :3].
+
+    The nominal branch of Pinocchio's ``log3`` and its ``Jlog3``, on the product itself (Pinocchio
+    first renormalizes it: the results differ by rounding). Returns False, writing nothing useful,
+    where the rotation is within Pinocchio's precision of a half turn: the caller then asks
+    Pinocchio (its singular branch). A kernel (:func:`~pvfc.fields.field.compiled`): it replaces
+    two Pinocchio calls and a numpy product.
+    """
+    E = np.empty((3, 3))
+    for a in range(3):
+        for b in range(3):
+            E[a, b] = held[a, 0] * pose[b, 0] + held[a, 1] * pose[b, 1] + held[a, 2] * pose[b, 2]
+    trace = E[0, 0] + E[1, 1] + E[2, 2]
+    cos_value = min(1.0, 0.5 * (trace - 1.0))  # rounding can put the trace above 3 (Pinocchio renormalizes)
+    if cos_value < -1.0 + _PRECISION_2:
+        return False
+    expansion = math.sqrt(2.0 * (1.0 - cos_value) + _EPS * _EPS)
+    theta = math.acos(cos_value) if trace <= 3.0 - _PRECISION_2 else expansion
+    a0, a1, a2 = 0.5 * (E[2, 1] - E[1, 2]), 0.5 * (E[0, 2] - E[2, 0]), 0.5 * (E[1, 0] - E[0, 1])
+    if theta >= _PRECISION_2:
+        t = theta / math.sin(theta)
+    else:
+        squared = a0 * a0 + a1 * a1 + a2 * a2
+        t = 1.0 + squared / 6.0 + squared * squared * 3.0 / 40.0
+    w0, w1, w2 = t * a0, t * a1, t * a2
+    log_error[0], log_error[1], log_error[2] = w0, w1, w2
+    # Jlog₃ = α ωωᵀ + d I + [ω/2]×
+    st, ct = math.sin(theta), math.cos(theta)
+    if theta < _PRECISION_3:
+        alpha, diagonal = 1.0 / 12.0 + theta * theta / 720.0, 0.5 * (2.0 - theta * theta / 6.0)
+    else:
+        st_1mct = st / (1.0 - ct)
+        alpha, diagonal = 1.0 / (theta * theta) - st_1mct / (2.0 * theta), 0.5 * (theta * st_1mct)
+    w = (w0, w1, w2)
+    for a in range(3):
+        for b in range(3):
+            log_jacobian[a, b] = alpha * w[a] * w[b]
+        log_jacobian[a, a] += diagonal
+    log_jacobian[0, 1] -= 0.5 * w2
+    log_jacobian[0, 2] += 0.5 * w1
+    log_jacobian[1, 0] += 0.5 * w2
+    log_jacobian[1, 2] -= 0.5 * w0
+    log_jacobian[2, 0] -= 0.5 * w1
+    log_jacobian[2, 1] += 0.5 * w0
+    return True
 
 
 def _task_space_kernel(

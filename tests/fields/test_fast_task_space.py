@@ -199,3 +199,27 @@ def test_value_and_rate_checks_what_is_not_a_checked_state():
     controller = pvfc.PVFC(panda, field, energy=5.0)
     with pytest.raises(pvfc.NonFiniteError, match="q has non-finite entries"):
         controller.torque(np.full(7, np.nan), np.zeros(7), 1.0)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 1e-3, 0.3, 1.0, 2.5, 3.0, 3.14, math.pi])
+def test_the_orientation_errors_log_is_pinocchios(angle):
+    """The kernel's log₃ and Jlog₃ of R_d Rᵀ equal Pinocchio's to rounding; near a half turn it defers to Pinocchio."""
+    from pvfc.fields.field import compiled
+    from pvfc.fields.task_space import _rotation_error_kernel
+
+    kernel = compiled(_rotation_error_kernel)
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        held = pin.exp3(rng.normal(size=3))
+        axis = rng.normal(size=3)
+        error = pin.exp3(angle * axis / np.linalg.norm(axis))
+        pose = np.eye(4)
+        pose[:3, :3] = error.T @ held  # so that R_d Rᵀ is the error rotation
+        log_error, log_jacobian = np.empty(3), np.empty((3, 3))
+        if kernel(held, pose, log_error, log_jacobian):
+            E = held @ pose[:3, :3].T
+            np.testing.assert_allclose(log_error, pin.log3(E), rtol=1e-13, atol=1e-14)
+            np.testing.assert_allclose(log_jacobian, pin.Jlog3(E), rtol=1e-12, atol=1e-14)
+            assert np.all(np.isfinite(log_jacobian))
+        else:
+            assert angle > math.pi - 1e-2  # only about a half turn is left to Pinocchio
