@@ -137,6 +137,12 @@ def main(argv: list[str] | None = None) -> int:
         unknown.append("setting")  # two-task's setting is its own (pvfc.experiments.two_task.TWO_TASK)
     if unknown:
         parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")
+    default_mode = accepted["mode"].default if "mode" in accepted else None
+    if args.control_rate is not None and (args.mode or default_mode) == "adaptive":
+        parser.error(
+            f"--rate sets the sampled mode's controller rate; {args.scenario!r} runs in adaptive mode "
+            "(add --mode sampled)"
+        )
     if args.scenario == "custom" and "config" not in options and "urdf" not in options:
         parser.error("custom needs --urdf PATH or --config FILE.toml")
     return _guarded(lambda: _run(args, scenario, options))

@@ -36,7 +36,9 @@ def assert_png(path: Path):
 
 def test_run_two_task_writes_the_documented_arrays_and_figures(tmp_path):
     result, data, figures = run_scenario(tmp_path, "two-task", "--duration", "4")
-    assert "link 1 before the force" in result.stdout and "energy balance residual" in result.stdout
+    # a 4 s run reaches neither the paper's force (t = 8 s) nor γ's switch, and says so
+    assert "the run ends at 4 s" in result.stdout and "link 1 before the force" not in result.stdout
+    assert "link 1 at the end" in result.stdout and "energy balance residual" in result.stdout
     n = len(data["t"])
     assert data["q"].shape == (n, 2) and data["tau"].shape == (n, 2) and data["energy"].shape == (n,)
     assert data["t"][-1] == pytest.approx(4.0)

@@ -183,3 +183,17 @@ def test_a_killed_save_leaves_the_old_file(tmp_path, monkeypatch):
     np.testing.assert_array_equal(np.load(path)["q"], before)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run.npz"]  # no temporary left behind
     assert os.path.getsize(path) > 100
+
+
+def test_rate_without_the_sampled_mode_is_refused_by_name(tmp_path):
+    refused = pvfc_command("run", "two-task", "--rate", "500", "--duration", "1", "--no-plot", cwd=tmp_path)
+    assert refused.returncode == 2
+    assert "--rate sets the sampled mode's controller rate" in refused.stderr
+    assert "--mode sampled" in refused.stderr and "Traceback" not in refused.stderr
+
+
+def test_a_short_two_task_run_says_what_it_did_not_reach():
+    output = two_task(duration=1.0, progress=False)
+    text = "\n".join(output.summary)
+    assert "nan" not in text
+    assert "the run ends at 1 s" in text and "before the force" not in text
