@@ -15,6 +15,7 @@ a velocity field on G must choose one direction, the suspended field does not.
 from __future__ import annotations
 
 import abc
+import functools
 import math
 import numbers
 from collections.abc import Iterable
@@ -22,6 +23,7 @@ from collections.abc import Iterable
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.arguments import finite_number
 from pvfc.errors import InvalidParameterError
 
 __all__ = ["Curve", "LissajousCurve", "SplineCurve", "figure_eight"]
@@ -32,16 +34,20 @@ _NEWTON_STEPS = 8
 _STARTS = 4  # grid points Newton starts from
 
 
-def _real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
-
-
 def _pair(values: object, kind: type) -> bool:
     """Whether ``values`` is two numbers of ``kind`` (numpy's too; not booleans)."""
     if not isinstance(values, Iterable):
         return False
     pair = tuple(values)
     return len(pair) == 2 and all(isinstance(x, kind) and not isinstance(x, bool) for x in pair)
+
+
+def _float_array(name: str, value: ArrayLike) -> np.ndarray:
+    """``value`` as a float array, or an error naming it (not numpy's own)."""
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidParameterError(f"{name} = {value!r}; expected numbers in a regular array") from None
 
 
 class Curve(abc.ABC):
@@ -70,14 +76,12 @@ class Curve(abc.ABC):
         start, end = self.domain
         return np.array([self.point(s) for s in np.linspace(start, end, count)])
 
-    def _grid(self) -> tuple[np.ndarray, np.ndarray]:
-        grid = getattr(self, "_grid_cache", None)
-        if grid is None:
-            start, end = self.domain
-            s = np.linspace(start, end, _GRID, endpoint=not self.closed)
-            grid = (s, np.array([self.point(si) for si in s]))
-            self._grid_cache = grid
-        return grid
+    @functools.cached_property
+    def _samples(self) -> tuple[np.ndarray, np.ndarray]:
+        """The search and regularity grid: parameters and their points, computed once."""
+        start, end = self.domain
+        s = np.linspace(start, end, _GRID, endpoint=not self.closed)
+        return s, np.array([self.point(si) for si in s])
 
     def nearest(self, x: ArrayLike) -> float:
         """The parameter s* of the curve's nearest point to x: a grid search, then Newton on (Q − x)·Q' = 0.
@@ -88,7 +92,7 @@ class Curve(abc.ABC):
         make, and a suspended field does not.
         """
         x = np.asarray(x, dtype=float)
-        s_grid, points = self._grid()
+        s_grid, points = self._samples
         d = points - x
         squared = np.einsum("ij,ij->i", d, d)
         best_s, best = 0.0, math.inf
@@ -125,7 +129,7 @@ class Curve(abc.ABC):
         """
         from scipy.optimize import minimize_scalar  # here: scipy.optimize costs `import pvfc` time
 
-        s_grid, points = self._grid()
+        s_grid, points = self._samples
         speeds = np.array([np.linalg.norm(self.derivatives(s)[1]) for s in s_grid])
         scale = max(float(np.max(np.abs(points))), 1.0)
         spacing = float(s_grid[1] - s_grid[0])
@@ -154,7 +158,7 @@ def _plane_axes(axes: ArrayLike | None, dimension: int) -> tuple[np.ndarray, np.
             raise InvalidParameterError(f"dimension = {dimension}; a planar curve needs at least 2")
         eye = np.eye(dimension)
         return eye[0], eye[1]
-    pair = np.asarray(axes, dtype=float)
+    pair = _float_array("axes", axes)
     if pair.shape != (2, dimension) or not np.all(np.isfinite(pair)):
         raise InvalidParameterError(
             f"axes has shape {pair.shape}; expected 2 finite directions of the curve's {dimension} coordinates"
@@ -188,7 +192,7 @@ class LissajousCurve(Curve):
         phase: float = 0.0,
         axes: ArrayLike | None = None,
     ) -> None:
-        self.center = np.asarray(center, dtype=float).reshape(-1)
+        self.center = _float_array("center", center).reshape(-1)
         if not np.all(np.isfinite(self.center)):
             raise InvalidParameterError(f"center = {self.center.tolist()}; expected finite numbers")
         self.dimension = self.center.size
@@ -198,8 +202,7 @@ class LissajousCurve(Curve):
             raise InvalidParameterError(
                 f"frequencies = {frequencies!r}; expected two whole numbers >= 1 (the curve closes after 2π)"
             )
-        if not (_real(phase) and math.isfinite(phase)):
-            raise InvalidParameterError(f"phase = {phase!r}; expected a finite number [rad]")
+        finite_number("phase", phase, unit="rad")
         self.amplitudes = (float(amplitudes[0]), float(amplitudes[1]))
         self.frequencies = (int(frequencies[0]), int(frequencies[1]))
         self.phase = float(phase)
@@ -237,10 +240,7 @@ def figure_eight(
     w and ``height`` h are its half-extents along e₁ and e₂ [rad or m].
     """
     for name, value in (("width", width), ("height", height)):
-        if not (_real(value) and math.isfinite(value) and value > 0.0):
-            raise InvalidParameterError(
-                f"figure_eight {name} = {value!r}; expected a finite number > 0 [rad or m]"
-            )
+        finite_number(f"figure_eight {name}", value, positive=True, unit="rad or m")
     return LissajousCurve(center, (width, height), (1, 2), 0.0, axes)
 
 
@@ -256,7 +256,7 @@ class SplineCurve(Curve):
     """
 
     def __init__(self, points: ArrayLike, closed: bool = True) -> None:
-        points = np.asarray(points, dtype=float)
+        points = _float_array("points", points)
         least = 4 if closed else 2
         if points.ndim != 2 or len(points) < least or not np.all(np.isfinite(points)):
             raise InvalidParameterError(

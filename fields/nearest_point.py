@@ -20,15 +20,15 @@ its :meth:`NearestPointField.contour_error` is the distance to the curve as a se
 from __future__ import annotations
 
 import math
-import numbers
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.arguments import finite_number
 from pvfc.errors import InvalidParameterError
 
 from .contours import CartesianContour, _bounded
-from .curves import Curve, SplineCurve
+from .curves import Curve, SplineCurve, _float_array
 from .field import ContourField
 
 __all__ = [
@@ -63,14 +63,9 @@ def nearest_point_velocity(
 def _check(curve: Curve, speed: float, normal_gain: float) -> None:
     if not isinstance(curve, Curve):
         raise InvalidParameterError(f"curve = {curve!r}; expected a pvfc.fields.Curve")
-    if not (_real(speed) and math.isfinite(speed) and speed != 0.0):
-        raise InvalidParameterError(f"speed = {speed!r}; expected a finite, non-zero path speed")
-    if not (_real(normal_gain) and math.isfinite(normal_gain) and normal_gain > 0.0):
-        raise InvalidParameterError(f"normal_gain = {normal_gain!r}; expected a finite number > 0")
-
-
-def _real(value: object) -> bool:
-    return isinstance(value, numbers.Real) and not isinstance(value, bool)
+    if finite_number("speed", speed) == 0.0:
+        raise InvalidParameterError("speed = 0; expected a non-zero path speed")
+    finite_number("normal_gain", normal_gain, positive=True)
 
 
 class NearestPointField(ContourField):
@@ -165,7 +160,7 @@ class ClosedCurveContour(CurveContour):
     """
 
     def __init__(self, points: ArrayLike, *, speed: float = 0.1, normal_gain: float = 20.0) -> None:
-        points = np.asarray(points, dtype=float)
+        points = _float_array("points", points)
         if points.ndim != 2 or points.shape[1] != 3 or len(points) < 4:
             raise InvalidParameterError(f"points has shape {points.shape}; expected (k ≥ 4, 3)")
         super().__init__(SplineCurve(points), speed=speed, normal_gain=normal_gain)

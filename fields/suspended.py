@@ -33,15 +33,15 @@ mechanical system (q, s) with inertia M(q) ⊕ m_s and its flywheel.
 from __future__ import annotations
 
 import math
-import numbers
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.arguments import finite_number
 from pvfc.errors import InvalidParameterError, NonFiniteError
 
-from .curves import Curve
+from .curves import Curve, _float_array
 from .field import ContourField, VelocityField
 from .nearest_point import CurveContour, NearestPointField
 from .task_space import TaskSpaceField
@@ -50,16 +50,6 @@ if TYPE_CHECKING:
     from pvfc.model.robot import Robot
 
 __all__ = ["SuspendedCurveField"]
-
-
-def _positive(value: object) -> bool:
-    """A finite real number > 0 (numpy's too; not a boolean)."""
-    return (
-        isinstance(value, numbers.Real)
-        and not isinstance(value, bool)
-        and math.isfinite(float(value))
-        and float(value) > 0.0
-    )
 
 
 class SuspendedCurveField(VelocityField):
@@ -103,18 +93,12 @@ class SuspendedCurveField(VelocityField):
     ) -> None:
         if not isinstance(curve, Curve):
             raise InvalidParameterError(f"curve = {curve!r}; expected a pvfc.fields.Curve")
-        for name, value in (("speed", speed), ("gain", gain), ("end_ramp", end_ramp)):
-            if not (_positive(value)):
-                raise InvalidParameterError(
-                    f"{name} = {value!r}; expected a finite number > 0"
-                    + (" (reverse the curve to run the other way)" if name == "speed" else "")
-                )
-        pull_speed = speed if pull_speed is None else pull_speed
-        if not _positive(pull_speed):
-            raise InvalidParameterError(f"pull_speed = {pull_speed!r}; expected a finite number > 0")
+        speed = finite_number("speed", speed, positive=True)  # along s: reverse the curve for the other way
+        gain = finite_number("gain", gain, positive=True, unit="1/s")
+        end_ramp = finite_number("end_ramp", end_ramp, positive=True)
+        pull_speed = speed if pull_speed is None else finite_number("pull_speed", pull_speed, positive=True)
         self.curve = curve
-        self.speed, self.gain, self.pull_speed = float(speed), float(gain), float(pull_speed)
-        self.end_ramp = float(end_ramp)
+        self.speed, self.gain, self.pull_speed, self.end_ramp = speed, gain, pull_speed, end_ramp
         self.frame = frame
         self.task: TaskSpaceField | None = None
         self.judge: ContourField
@@ -180,7 +164,7 @@ class SuspendedCurveField(VelocityField):
 
     def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """(V̄, V̄̇) at the suspended state ([q; s], [q̇; ṡ]), eqs. (S1), (S3), (S4)."""
-        q_bar, v_bar = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        q_bar, v_bar = _float_array("q", q), _float_array("v", v)
         if q_bar.shape != (self.dimension,) or v_bar.shape != (self.dimension,):
             raise InvalidParameterError(
                 f"the suspended state has shapes {q_bar.shape}, {v_bar.shape}; expected ({self.dimension},) "

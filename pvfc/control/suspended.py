@@ -25,14 +25,13 @@ energy changes by exactly τ_s(s_{k+1} − s_k): the suspension adds no energy i
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields import SuspendedCurveField
 
+from ..arguments import finite_number
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .controller import ControlAction, Controller
@@ -53,10 +52,7 @@ def suspended_robot(robot: Robot, parameter_inertia: float) -> Robot:
     The joint hangs on the world, so M̄ = M(q) ⊕ m_s, C̄ = C ⊕ 0, ḡ = (g(q), 0); its coordinate is
     the last, s.
     """
-    if not (math.isfinite(parameter_inertia) and parameter_inertia > 0.0):
-        raise InvalidParameterError(
-            f"parameter_inertia = {parameter_inertia!r}; expected m_s > 0, the curve parameter's fictitious inertia"
-        )
+    parameter_inertia = finite_number("parameter_inertia", parameter_inertia, positive=True, unit="kg·m²")
     model = robot.model.copy()
     gravity = np.asarray(model.gravity.linear, dtype=float)
     axis = np.array([1.0, 0.0, 0.0])
@@ -120,11 +116,13 @@ class SuspendedPVFC(Controller):
             )
         self.robot = robot
         self.field = field
-        self.parameter_inertia = float(parameter_inertia)
+        self.parameter_inertia = finite_number(
+            "parameter_inertia", parameter_inertia, positive=True, unit="kg·m²"
+        )
         self.suspended = suspended_robot(robot, self.parameter_inertia)
-        if curve_parameter is not None and not math.isfinite(curve_parameter):
-            raise InvalidParameterError(f"curve_parameter = {curve_parameter!r}; expected a finite s")
-        self.curve_parameter = curve_parameter
+        self.curve_parameter = (
+            None if curve_parameter is None else finite_number("curve_parameter", curve_parameter)
+        )
         if isinstance(torque_limit, str) and torque_limit == "urdf":
             torque_limit = robot.effort_limit
         if torque_limit is not None and not isinstance(torque_limit, str):
@@ -250,7 +248,7 @@ class SuspendedPVFC(Controller):
 
     def settle(self, q: ArrayLike) -> None:
         """The flywheel pays the held torque's work on [q; s] up to the measured q."""
-        self.pvfc.settle(np.r_[np.asarray(q, dtype=float).reshape(-1), self._s])
+        self.pvfc.settle(np.r_[self.robot.check_vector(q, "q"), self._s])
 
     @property
     def state(self) -> np.ndarray:

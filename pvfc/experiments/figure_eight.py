@@ -51,16 +51,29 @@ class EightSetting:
 EIGHT = EightSetting()
 
 
+ENTERED, LEFT = 0.3, 0.1  # of the half-width along the axis: inside a lobe; back at the crossing
+
+
+def _sides(points: np.ndarray, center: np.ndarray, axis: np.ndarray, width: float) -> np.ndarray:
+    """Each point's offset from the crossing along ``axis``, in half-widths."""
+    sides: np.ndarray = (np.asarray(points) - center) @ axis / width
+    return sides
+
+
+def _lobe(side: float) -> int:
+    """+1 or −1 inside a lobe (beyond ENTERED half-widths from the crossing), 0 between them."""
+    return 1 if side > ENTERED else -1 if side < -ENTERED else 0
+
+
 def lobe_visits(points: np.ndarray, center: np.ndarray, axis: np.ndarray, width: float) -> list[int]:
     """The lobes visited in turn (+1 along ``axis`` from the crossing, −1 against it).
 
     A visit counts once the path goes beyond 30 % of the half-width into a lobe, so that passing
     near the crossing, or a push there, is not a visit.
     """
-    side = (np.asarray(points) - center) @ axis / width
     visits: list[int] = []
-    for value in side:
-        lobe = 1 if value > 0.3 else -1 if value < -0.3 else 0
+    for side in _sides(points, center, axis, width):
+        lobe = _lobe(side)
         if lobe and (not visits or visits[-1] != lobe):
             visits.append(lobe)
     return visits
@@ -72,11 +85,10 @@ def wrong_turns(points: np.ndarray, center: np.ndarray, axis: np.ndarray, width:
     Leaving a lobe (back through the crossing, |side| < 10 % of the half-width) and entering the
     same one again counts as one wrong turn.
     """
-    side = (np.asarray(points) - center) @ axis / width
     wrong, current, left = 0, 0, False
-    for value in side:
-        lobe = 1 if value > 0.3 else -1 if value < -0.3 else 0
-        if abs(value) < 0.1 and current:
+    for side in _sides(points, center, axis, width):
+        lobe = _lobe(side)
+        if abs(side) < LEFT and current:
             left = True
         if lobe and lobe != current:
             current, left = lobe, False
