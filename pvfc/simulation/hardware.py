@@ -427,9 +427,10 @@ class HardwarePlant(Plant):
             command = tau
         if kernels is None:  # one torque over the sample: a few numpy calls
             torque = (command / torque_step).round() * torque_step if quantized else command
-            q_next, v, friction_work, _ = plant.step(q, v, torque, dt, substeps)
+            q_next, v, friction_work, plant_work = plant.step(q, v, torque, dt, substeps)
             moved = q_next - q
-            actuator_work = commanded_work = float(torque.dot(moved))  # = @, to the bit
+            # the wrapped plant's own τᵀΔq where it reports one: with every effect off, the same bits
+            actuator_work = commanded_work = float(torque.dot(moved)) if plant_work is None else plant_work
             if quantized:
                 commanded_work = float(command.dot(moved))
                 work[5] += actuator_work - commanded_work

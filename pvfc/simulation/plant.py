@@ -11,11 +11,14 @@ from __future__ import annotations
 
 import abc
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+
+from pvfc.fields.field import compiled
 
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
@@ -59,8 +62,10 @@ class JointFriction:
 class PlantStep(NamedTuple):
     """The plant after one interval: positions, velocities and the friction work ∫τ_frictionᵀq̇ dt [J].
 
-    ``actuator_work`` is ∫τ_appliedᵀq̇ dt when the actuators did not apply the commanded torque
-    (a :class:`~pvfc.simulation.hardware.HardwarePlant`), else None: the command's work, τᵀΔq.
+    ``actuator_work`` is ∫τ_appliedᵀq̇ dt, the work of the torque the actuators applied (a
+    :class:`~pvfc.simulation.hardware.HardwarePlant`'s may differ from the command; a
+    :class:`PinocchioPlant` reports the held command's τᵀΔq, computed with its step), or None: the
+    loop then takes the command's τᵀΔq.
     """
 
     q: np.ndarray
@@ -161,18 +166,45 @@ class ContinuousPlant(Plant):
 
 @dataclass(frozen=True)
 class PinocchioPlant(ContinuousPlant):
-    """The plant on Pinocchio's forward dynamics (ABA), stepped by classic RK4."""
+    """The plant on Pinocchio's forward dynamics (ABA), stepped by classic RK4.
 
-    _zero: np.ndarray = field(init=False, repr=False, compare=False)
+    Between the four ABA calls of a step, the stage arithmetic (each stage's configuration in
+    Pinocchio's form, its velocity and friction) runs in two small kernels
+    (:func:`pvfc.fields.field.compiled`): at n ≤ 7 each numpy call costs more than that arithmetic.
+    """
+
+    # the stage arithmetic's constants, (5, n): Pinocchio index, continuous?, Coulomb, viscous, ε
+    _constants: np.ndarray = field(init=False, repr=False, compare=False)
+    # its work rows: the four stage velocities, a stage's torque (friction in), a stage's configuration
+    _work: np.ndarray = field(init=False, repr=False, compare=False)
+    _views: tuple[np.ndarray, ...] = field(
+        init=False, repr=False, compare=False
+    )  # those rows, as ABA takes them
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        object.__setattr__(self, "_zero", np.zeros(self.robot.nv))
+        robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
+        constants = np.zeros((5, n))
+        constants[0, robot._direct_v] = robot._direct_q
+        constants[0, robot._wrapped_v] = robot._wrapped_q
+        constants[1, robot._wrapped_v] = 1.0
+        constants[4] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
+        if self.friction is not None:
+            constants[2], constants[3], constants[4] = (
+                self.friction.coulomb,
+                self.friction.viscous,
+                self.friction.smoothing,
+            )
+        work = np.zeros((6, max(n, nq)))
+        views = (*(work[k, :n] for k in range(5)), work[5, :nq])
+        object.__setattr__(self, "_constants", constants)
+        object.__setattr__(self, "_work", work)
+        object.__setattr__(self, "_views", views)
 
     def dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> PlantDynamics:
         """q̈ = ABA(q, q̇, τ + τ_friction), τ_friction and g_plantᵀq̇."""
         robot = self.robot
-        tau_friction = self.friction.torque(v) if self.friction is not None else self._zero
+        tau_friction = self.friction.torque(v) if self.friction is not None else np.zeros(robot.nv)
         q_pin = robot.to_pinocchio(q)
         a = pin.aba(robot.model, robot.data, q_pin, v, tau + tau_friction)
         gravity_power = (
@@ -183,45 +215,99 @@ class PinocchioPlant(ContinuousPlant):
         return PlantDynamics(a, tau_friction, gravity_power)
 
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
-        """Classic RK4 under the constant torque ``tau`` (controller + external) plus friction."""
-        robot = self.robot
-        model, data = robot.model, robot.data
-        integrate, aba = pin.integrate, pin.aba
-        friction = self.friction
+        """Classic RK4 under the constant torque ``tau`` (controller + external) plus friction.
+
+        ``actuator_work`` is the held torque's exact work τᵀ(q_end − q_start).
+        """
+        model, data = self.robot.model, self.robot.data
+        aba, (stage, combine) = pin.aba, _KERNELS or _compile_kernels()
+        constants, rows = self._constants, self._work
+        v1, v2, v3, v4, u, q_pin = self._views
+        tau = np.asarray(tau, dtype=float)
         h = dt / substeps
-        weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
-        friction_work = 0.0
-        u = tau
+        half, sixth = 0.5 * h, h / 6.0
+        friction_work = work = 0.0
         for _ in range(substeps):
-            # stage configurations by pin.integrate from q's Pinocchio form: exact on the circle of
-            # a continuous joint, and one call instead of a conversion per stage
-            q_pin = robot.to_pinocchio(q)
-            if friction is None:  # the hot path: plain array arithmetic, no stacking
-                half = 0.5 * h
-                a1 = aba(model, data, q_pin, v, u)
-                v2 = v + half * a1
-                a2 = aba(model, data, integrate(model, q_pin, half * v), v2, u)
-                v3 = v + half * a2
-                a3 = aba(model, data, integrate(model, q_pin, half * v2), v3, u)
-                v4 = v + h * a3
-                a4 = aba(model, data, integrate(model, q_pin, h * v3), v4, u)
-                sixth = h / 6.0
-                q = q + sixth * (v + 2.0 * (v2 + v3) + v4)
-                v = v + sixth * (a1 + 2.0 * (a2 + a3) + a4)
-                continue
-            else:
-                f1 = friction.torque(v)
-                a1 = aba(model, data, q_pin, v, u + f1)
-                v2 = v + 0.5 * h * a1
-                f2 = friction.torque(v2)
-                a2 = aba(model, data, integrate(model, q_pin, 0.5 * h * v), v2, u + f2)
-                v3 = v + 0.5 * h * a2
-                f3 = friction.torque(v3)
-                a3 = aba(model, data, integrate(model, q_pin, 0.5 * h * v2), v3, u + f3)
-                v4 = v + h * a3
-                f4 = friction.torque(v4)
-                a4 = aba(model, data, integrate(model, q_pin, h * v3), v4, u + f4)
-                friction_work += float(weights @ np.array((f1 @ v, f2 @ v2, f3 @ v3, f4 @ v4)))
-            q = q + weights @ np.array((v, v2, v3, v4))
-            v = v + weights @ np.array((a1, a2, a3, a4))
-        return PlantStep(q, v, friction_work)
+            # stage k: its configuration q ⊕ c·(stage k−1's velocity) in Pinocchio's form, its
+            # velocity q̇ + c·(stage k−1's acceleration), and τ + τ_friction there
+            p1 = stage(q, v, 0.0, 0, v, tau, constants, rows)
+            a1 = aba(model, data, q_pin, v1, u)
+            p2 = stage(q, v, half, 1, a1, tau, constants, rows)
+            a2 = aba(model, data, q_pin, v2, u)
+            p3 = stage(q, v, half, 2, a2, tau, constants, rows)
+            a3 = aba(model, data, q_pin, v3, u)
+            p4 = stage(q, v, h, 3, a3, tau, constants, rows)
+            a4 = aba(model, data, q_pin, v4, u)
+            friction_work += sixth * (p1 + 2.0 * (p2 + p3) + p4)
+            q_next, v_next = np.empty_like(q), np.empty_like(q)
+            work += combine(q, sixth, rows, a1, a2, a3, a4, tau, q_next, v_next)
+            q, v = q_next, v_next
+        return PlantStep(q, v, friction_work, work)
+
+
+_KERNELS: tuple[Callable[..., float], Callable[..., float]] | None = None  # compiled at the first step
+
+
+def _compile_kernels() -> tuple[Callable[..., float], Callable[..., float]]:
+    global _KERNELS
+    _KERNELS = (compiled(_rk4_stage), compiled(_rk4_combine))
+    return _KERNELS
+
+
+def _rk4_stage(
+    q: np.ndarray,
+    v: np.ndarray,
+    c: float,
+    k: int,
+    acceleration: np.ndarray,
+    tau: np.ndarray,
+    constants: np.ndarray,
+    rows: np.ndarray,
+) -> float:
+    """RK4's stage k (0–3) from stage k − 1: its velocity, configuration and torque, into ``rows``.
+
+    ``rows[k]`` ← q̇ + c·acceleration; ``rows[5]`` ← q ⊕ c·rows[k − 1], Pinocchio's configuration
+    at the local coordinates q + c·rows[k − 1] (``pin.integrate`` for every 1-DoF joint:
+    (cos, sin) of a continuous joint, the coordinate itself otherwise); ``rows[4]`` ← τ +
+    τ_friction(rows[k]). Stage 0 is (q, q̇) itself. Returns the friction power τ_frictionᵀrows[k] [W].
+    A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    power = 0.0
+    for i in range(q.shape[0]):
+        vi = v[i] + c * acceleration[i] if k else v[i]
+        rows[k, i] = vi
+        x = q[i] + c * rows[k - 1, i] if k else q[i]
+        j = int(constants[0, i])
+        if constants[1, i]:
+            rows[5, j] = math.cos(x)
+            rows[5, j + 1] = math.sin(x)
+        else:
+            rows[5, j] = x
+        f = -(constants[2, i] * math.tanh(vi / constants[4, i]) + constants[3, i] * vi)
+        rows[4, i] = tau[i] + f
+        power += f * vi
+    return power
+
+
+def _rk4_combine(
+    q: np.ndarray,
+    sixth: float,
+    rows: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    a3: np.ndarray,
+    a4: np.ndarray,
+    tau: np.ndarray,
+    q_next: np.ndarray,
+    v_next: np.ndarray,
+) -> float:
+    """RK4's weighted sum of the four stages (velocities ``rows[:4]``) into (q_next, v_next); returns τᵀ(q_next − q).
+
+    A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    work = 0.0
+    for i in range(q.shape[0]):
+        q_next[i] = q[i] + sixth * (rows[0, i] + 2.0 * (rows[1, i] + rows[2, i]) + rows[3, i])
+        v_next[i] = rows[0, i] + sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
+        work += tau[i] * (q_next[i] - q[i])
+    return work
