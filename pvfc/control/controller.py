@@ -88,8 +88,10 @@ class Controller(abc.ABC):
         """½Σ Iᵢ ẋᵢ², the kinetic energy stored in the controller state [J] (its velocities' part)."""
         if not self.state_names:
             return 0.0
-        velocity = state[len(self.state_position_names) :]
-        return 0.5 * float(self.state_inertia @ (velocity * velocity))
+        # floats: at a state of one or two coordinates numpy's calls cost more than the sum
+        velocity: list[float] = np.asarray(state, dtype=float).tolist()[len(self.state_position_names) :]
+        inertia: list[float] = self.state_inertia.tolist()
+        return 0.5 * sum(i * x * x for i, x in zip(inertia, velocity, strict=True))
 
     def initial_state_positions(self, q: np.ndarray) -> np.ndarray:
         """Where the state's positions start when a run starts at q (∈ Rᵖ; empty when p = 0)."""

@@ -39,6 +39,8 @@ from .loaders import (
 from .mesh_paths import MeshFolders, confine_meshes, default_mesh_dirs, mesh_owner, resolve_mesh_path
 from .urdf_validation import URDFSource, check_urdf, read_urdf, urdf_tree
 
+_FLOAT = np.dtype(np.float64)
+
 #: |g(q)| below this at every sampled configuration [N·m or N]: gravity does no work on the robot.
 GRAVITY_WORKLESS_TOL = 1e-9
 #: M(q) counts as singular when its smallest eigenvalue is below this times its largest diagonal entry.
@@ -126,6 +128,7 @@ class Robot:
         check_model_values(model, where)
         report(where, body_findings(model, reported_links), self.validation)
         self.nv = int(model.nv)
+        self._vector_shape = (self.nv,)
         self.lower, self.upper = self._position_limits()
         self.effort_limit = np.array(model.effortLimit, dtype=float)
         self.velocity_limit = np.array(model.velocityLimit, dtype=float)
@@ -631,6 +634,14 @@ class Robot:
 
     def check_vector(self, x: ArrayLike, name: str) -> np.ndarray:
         """``x`` as a float array of shape (n,); DimensionError if the shape is wrong, NonFiniteError for NaN or inf."""
+        # the control loop's case first, in the fewest calls: a finite float vector of the right size
+        if (
+            type(x) is np.ndarray
+            and x.dtype is _FLOAT
+            and x.shape == self._vector_shape
+            and math.isfinite(sum(x.tolist()))
+        ):
+            return x
         if isinstance(x, np.ndarray) and x.dtype.kind == "c":  # numpy would drop the imaginary part
             raise InvalidParameterError(f"{name} = {x.tolist()!r}; expected {self.nv} real numbers")
         try:

@@ -399,10 +399,11 @@ class _Loop:
                     tau = zero
             elif powered:
                 tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
-                state_torque = controller.last_state_torque
             else:
                 tau = zero
             if k % every == 0:
+                if powered and k < steps:  # asked only for the record: it is the hot path
+                    state_torque = controller.last_state_torque
                 record.append(
                     (t, q, v, state, tau, state_torque, (external_work, friction_work, control_work))
                 )
