@@ -101,8 +101,18 @@ class FunctionField(VelocityField):
             if self.time_varying:
                 return np.imag(np.asarray(fn(q + 1j * h * v, t + 1j * h))) / h
             return np.imag(np.asarray(fn(q + 1j * h * v))) / h
+        return self._central_difference(q, v, t)
+
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """V and V̇: the function's three calls (one for the complex step's two) and little else."""
+        if self.method == "complex":
+            return self.value(q, t), self.rate(q, v, t)
+        return self.value(q, t), self._central_difference(q, v, t)
+
+    def _central_difference(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        fn = self.fn
         points = np.empty((2, len(q)))
-        h = compiled(_central_points)(
+        h = (_CENTRAL_POINTS or _compile_central_points())(
             np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(t), self.time_varying, points
         )
         if h == 0.0:
@@ -142,6 +152,15 @@ def _compile(kernel: Callable[..., Any]) -> Callable[..., Any]:
     except ImportError:  # numba is a dependency; without it the kernels run, several times slower
         return kernel
     return cast(Callable[..., Any], numba.njit(cache=True)(kernel))
+
+
+_CENTRAL_POINTS: Callable[..., float] | None = None  # _central_points compiled, at the first rate
+
+
+def _compile_central_points() -> Callable[..., float]:
+    global _CENTRAL_POINTS
+    _CENTRAL_POINTS = compiled(_central_points)
+    return _CENTRAL_POINTS
 
 
 def _central_points(q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, points: np.ndarray) -> float:
