@@ -117,12 +117,24 @@ class FunctionField(VelocityField):
         )
         if h == 0.0:
             return np.zeros(np.shape(q))
-        rate: np.ndarray
+        ahead, behind = points
         if self.time_varying:
-            rate = (np.asarray(fn(points[0], t + h)) - np.asarray(fn(points[1], t - h))) / (2.0 * h)
+            forward, backward = fn(ahead, t + h), fn(behind, t - h)
         else:
-            rate = (np.asarray(fn(points[0])) - np.asarray(fn(points[1]))) / (2.0 * h)
-        return rate
+            forward, backward = fn(ahead), fn(behind)
+        forward, backward = np.asarray(forward, dtype=float), np.asarray(backward, dtype=float)
+        # the quotient goes into ``ahead`` unless an output is a view of the points (fn = q[::-1])
+        # or of odd shape (numpy's rules, then the law's checks, say what is wrong)
+        if (
+            forward.shape != ahead.shape
+            or backward.shape != ahead.shape
+            or forward.base is points
+            or backward.base is points
+        ):
+            rate: np.ndarray = (forward - backward) / (2.0 * h)
+            return rate
+        (_QUOTIENT or _compile_quotient())(forward, backward, 2.0 * h, ahead)
+        return ahead
 
     def __repr__(self) -> str:
         return f"FunctionField({getattr(self.fn, '__name__', self.fn)!r}, method={self.method!r})"
@@ -161,6 +173,21 @@ def _compile_central_points() -> Callable[..., float]:
     global _CENTRAL_POINTS
     _CENTRAL_POINTS = compiled(_central_points)
     return _CENTRAL_POINTS
+
+
+_QUOTIENT: Callable[..., None] | None = None  # _difference_quotient compiled, at the first rate
+
+
+def _compile_quotient() -> Callable[..., None]:
+    global _QUOTIENT
+    _QUOTIENT = compiled(_difference_quotient)
+    return _QUOTIENT
+
+
+def _difference_quotient(forward: np.ndarray, backward: np.ndarray, width: float, out: np.ndarray) -> None:
+    """``out`` ← (forward − backward)/width, the central difference's quotient: one call, not numpy's two. A kernel."""
+    for i in range(out.shape[0]):
+        out[i] = (forward[i] - backward[i]) / width
 
 
 def _central_points(q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, points: np.ndarray) -> float:

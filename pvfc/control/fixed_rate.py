@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameterError, NonFiniteError
-from .law import PVFCLaw, TorqueParts, _Sample
+from .law import PVFCLaw, TorqueParts, _Sample, _new_tuple
 
 __all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
 
@@ -280,7 +280,8 @@ class FixedRateFlywheel:
                 friction = friction + (previous - friction) * decay
             self._lagged = (paid, friction)
             tau_F = float(paid[3, -1])
-        self._held = HeldSample(q.copy(), paid, friction, vF + dt * tau_F / law.flywheel_inertia, dt)
+        held = (q.copy(), paid, friction, vF + dt * tau_F / law.flywheel_inertia, dt)
+        self._held = _new_tuple(HeldSample, held)
         self.last_flywheel_torque = tau_F
         return command
 

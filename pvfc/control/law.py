@@ -147,6 +147,11 @@ class Saturation(NamedTuple):
     compensation: np.ndarray | None
 
 
+#: builds a NamedTuple from a tuple in one C call (its own ``__new__`` is a Python function, ~0.2 µs
+#: more): for the one or two built every control sample
+_new_tuple = tuple.__new__
+
+
 class _Sample(NamedTuple):
     """The law at one state: the kernel's rows [τ̄_coupling; τ̄_regulation; compensation; τ̄] and their parts."""
 
@@ -304,13 +309,13 @@ class PVFCLaw:
             self.desired_speed,
             rows,
         )
-        if not math.isfinite(sum(rows[3].tolist())):  # summing a list beats a numpy reduction here
-            self._flywheel_on_field(q, V, float(field_energy), t)  # raises where eq. (11) has no V_F
+        if not field_energy < self.energy:  # the kernel's nan, or Ē ≤ ½VᵀMV: say which
+            self._flywheel_on_field(q, V, 0.5 * float(V @ M @ V), t)  # raises where eq. (11) has no V_F
             raise NonFiniteError(
                 f"the coupling torque is not finite at q = {q.tolist()}, v = {v.tolist()}, "
                 f"flywheel_velocity = {vF}: the state overflows the law's products (|q̇| or ẋ_F too large)"
             )
-        return _Sample(rows, friction, gravity)
+        return _new_tuple(_Sample, (rows, friction, gravity))
 
     def _parts(self, sample: _Sample) -> TorqueParts:
         """The sample as :class:`TorqueParts` (views of its rows)."""
@@ -458,8 +463,8 @@ def _law_kernel(
     """Eqs. (11)–(18) and the speed regulation at one state, from M, C(q, q̇), V, V̇ and q̇.
 
     Fills ``rows`` (4 × (n + 1)) with [τ̄_coupling; τ̄_regulation; [compensation; 0]; τ̄], τ̄ their
-    sum before saturation, and returns ½VᵀMV. Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are
-    nan and the caller raises. A kernel (:func:`pvfc.fields.field.compiled`): plain loops, which
+    sum before saturation, and returns ½VᵀMV, or nan where τ̄ is not finite (a state that overflows
+    the products). Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are nan and the caller raises. A kernel (:func:`pvfc.fields.field.compiled`): plain loops, which
     numba compiles to less than one numpy call costs; :meth:`PVFCLaw.terms` is the same law
     written out term by term, the reference the tests hold it to.
     """
@@ -505,7 +510,10 @@ def _law_kernel(
     rows[1, n] = k_reg * PF
     rows[2, n] = 0.0
     rows[3, n] = rows[0, n] + rows[1, n]
-    return field_energy
+    total = 0.0
+    for i in range(n + 1):
+        total += rows[3, i]
+    return field_energy if math.isfinite(total) else math.nan
 
 
 def saturation_scale(active: np.ndarray, compensation: np.ndarray | None, limit: np.ndarray) -> Saturation:

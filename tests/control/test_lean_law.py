@@ -360,6 +360,25 @@ def test_function_field_rate_is_the_former_central_difference(time_varying, rng)
         np.testing.assert_array_equal(V_dot, expected)
 
 
+def test_function_field_outputs_of_any_kind_are_differenced_as_numpy_would(rng):
+    """Lists, integers, float32, a cached array, views of q: the same quotient, the cache untouched."""
+    A = rng.normal(size=(3, 3))
+    cached = np.ones(3)
+    functions = {
+        "list": lambda q: list(np.tanh(A @ q)),
+        "float32": lambda q: np.tanh(A @ q).astype(np.float32),
+        "integers": lambda q: np.round(10 * q).astype(int),
+        "cached array": lambda q: cached,
+        "a view of its argument": lambda q: q[::-1],
+        "its argument": lambda q: q,
+    }
+    q, v = rng.normal(size=3), rng.normal(size=3)
+    for name, fn in functions.items():
+        expected = central_rate(fn, q, v, 0.0, False)
+        np.testing.assert_array_equal(FunctionField(fn).rate(q, v), expected, err_msg=name)
+    np.testing.assert_array_equal(cached, np.ones(3))
+
+
 def circle_value_and_rate(field, q, v):
     """JointCircleField's value and rate as they were written before (numpy indexing)."""
     i, j = field.joints
