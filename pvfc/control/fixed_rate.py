@@ -39,7 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidParameterError, NonFiniteError
-from .law import PVFCLaw, TorqueParts, _Sample, _new_tuple
+from .law import PVFCLaw, TorqueParts, _new_tuple, _Sample
 
 __all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
 
