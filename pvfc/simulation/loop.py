@@ -364,8 +364,12 @@ class _Loop:
         controller.reset(state0)
         plant.reset()
         q, v = q0.copy(), v0.copy()
-        external_work = friction_work = control_work = 0.0  # plain floats: this loop is the hot path
-        potential = plant.potential_energy(q)
+        # plain floats: this loop is the hot path. ``mechanical_work`` is the control work's Σ τᵀΔq;
+        # its other two terms, the state's energy change and minus the plant's potential energy
+        # change, are sums of differences that telescope: they are taken at the recorded samples only
+        external_work = friction_work = mechanical_work = 0.0
+        gravity = self.plant_gravity
+        potential0 = plant.potential_energy(q) if gravity else 0.0
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
         # the periods a force window touches, found once: the others skip the window logic
         touched = {
@@ -378,17 +382,17 @@ class _Loop:
         }
         record = []
         state_energy = controller.state_energy
-        stored = state_energy(controller.state)
+        stored0 = state_energy(controller.state)
         zero, no_state = self._zero_torque, self._zero_state
         for k in range(steps + 1):
             t = k / control_rate
+            recorded = k % every == 0
             q_measured, v_measured = plant.measure(q, v, dt)  # the controller sees only what is sensed
             controller.settle(
                 q_measured
             )  # PVFC: the flywheel pays the held torque's work (control.fixed_rate)
-            state = controller.state
-            stored, previous = state_energy(state), stored
-            control_work += stored - previous
+            if recorded or k == steps:
+                state = controller.state
             powered = not self.outages or self.powered(t + 0.5 * dt)
             state_torque = no_state
             if k == steps:  # the last sample: record the torque without advancing the controller
@@ -401,9 +405,12 @@ class _Loop:
                 tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
             else:
                 tau = zero
-            if k % every == 0:
+            if recorded:
                 if powered and k < steps:  # asked only for the record: it is the hot path
                     state_torque = controller.last_state_torque
+                control_work = mechanical_work + state_energy(state) - stored0
+                if gravity:
+                    control_work -= plant.potential_energy(q) - potential0
                 record.append(
                     (t, q, v, state, tau, state_torque, (external_work, friction_work, control_work))
                 )
@@ -415,7 +422,7 @@ class _Loop:
             if k not in touched:
                 q_next, v, friction_piece, actuator_work = plant.step(q, v, tau, dt, substeps)
                 friction_work += friction_piece
-                control_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
+                mechanical_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
                 q = q_next
             else:
                 for start, end in _pieces(t, t + dt, edges):
@@ -425,11 +432,8 @@ class _Loop:
                     dq = q_next - q
                     external_work += float(tau_e @ dq)
                     friction_work += friction_piece
-                    control_work += float(tau @ dq)
+                    mechanical_work += float(tau @ dq)
                     q = q_next
-            if self.plant_gravity:
-                potential, previous = plant.potential_energy(q), potential
-                control_work -= potential - previous
         columns = [np.array(column) for column in zip(*record, strict=True)]
         t_out, qs, vs, states, taus, state_torques, works = columns
         count = t_out.size

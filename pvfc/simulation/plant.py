@@ -169,35 +169,27 @@ class PinocchioPlant(ContinuousPlant):
     """The plant on Pinocchio's forward dynamics (ABA), stepped by classic RK4.
 
     Between the four ABA calls of a step, the stage arithmetic (each stage's configuration in
-    Pinocchio's form, its velocity and friction) runs in two small kernels
-    (:func:`pvfc.fields.field.compiled`): at n ≤ 7 each numpy call costs more than that arithmetic.
+    Pinocchio's form, its velocity and friction) runs in small kernels
+    (:func:`pvfc.fields.field.compiled`) on one work array: at n ≤ 7 each numpy call costs more
+    than that arithmetic, and a kernel's call costs by the argument.
     """
 
-    # the stage arithmetic's constants, (5, n): Pinocchio index, continuous?, Coulomb, viscous, ε
-    _constants: np.ndarray = field(init=False, repr=False, compare=False)
-    # its work rows: the four stage velocities, a stage's torque (friction in), a stage's configuration
-    _work: np.ndarray = field(init=False, repr=False, compare=False)
-    _views: tuple[np.ndarray, ...] = field(
-        init=False, repr=False, compare=False
-    )  # those rows, as ABA takes them
+    _work: np.ndarray = field(init=False, repr=False, compare=False)  # rows: see _ROWS
+    _views: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)  # the rows ABA takes
 
     def __post_init__(self) -> None:
         super().__post_init__()
         robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
-        constants = np.zeros((5, n))
-        constants[0, robot._direct_v] = robot._direct_q
-        constants[0, robot._wrapped_v] = robot._wrapped_q
-        constants[1, robot._wrapped_v] = 1.0
-        constants[4] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
+        work = np.zeros((_ROWS, max(n, nq)))
+        work[_INDEX, robot._direct_v] = robot._direct_q
+        work[_INDEX, robot._wrapped_v] = robot._wrapped_q
+        work[_WRAPPED, robot._wrapped_v] = 1.0
+        work[_SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
         if self.friction is not None:
-            constants[2], constants[3], constants[4] = (
-                self.friction.coulomb,
-                self.friction.viscous,
-                self.friction.smoothing,
-            )
-        work = np.zeros((6, max(n, nq)))
-        views = (*(work[k, :n] for k in range(5)), work[5, :nq])
-        object.__setattr__(self, "_constants", constants)
+            work[_COULOMB, :n] = self.friction.coulomb
+            work[_VISCOUS, :n] = self.friction.viscous
+            work[_SMOOTHING, :n] = self.friction.smoothing
+        views = (*(work[k, :n] for k in range(4)), work[_TORQUE, :n], work[_CONFIGURATION, :nq])
         object.__setattr__(self, "_work", work)
         object.__setattr__(self, "_views", views)
 
@@ -220,94 +212,100 @@ class PinocchioPlant(ContinuousPlant):
         ``actuator_work`` is the held torque's exact work τᵀ(q_end − q_start).
         """
         model, data = self.robot.model, self.robot.data
-        aba, (stage, combine) = pin.aba, _KERNELS or _compile_kernels()
-        constants, rows = self._constants, self._work
+        aba, (begin, stage, end) = pin.aba, _KERNELS or _compile_kernels()
+        work = self._work
         v1, v2, v3, v4, u, q_pin = self._views
         tau = np.asarray(tau, dtype=float)
         h = dt / substeps
         half, sixth = 0.5 * h, h / 6.0
-        friction_work = work = 0.0
+        friction_work = held_work = 0.0
         for _ in range(substeps):
             # stage k: its configuration q ⊕ c·(stage k−1's velocity) in Pinocchio's form, its
             # velocity q̇ + c·(stage k−1's acceleration), and τ + τ_friction there
-            p1 = stage(q, v, 0.0, 0, v, tau, constants, rows)
+            p1 = begin(q, v, tau, work)
             a1 = aba(model, data, q_pin, v1, u)
-            p2 = stage(q, v, half, 1, a1, tau, constants, rows)
+            p2 = stage(work, 1, half, a1)
             a2 = aba(model, data, q_pin, v2, u)
-            p3 = stage(q, v, half, 2, a2, tau, constants, rows)
+            p3 = stage(work, 2, half, a2)
             a3 = aba(model, data, q_pin, v3, u)
-            p4 = stage(q, v, h, 3, a3, tau, constants, rows)
+            p4 = stage(work, 3, h, a3)
             a4 = aba(model, data, q_pin, v4, u)
             friction_work += sixth * (p1 + 2.0 * (p2 + p3) + p4)
-            q_next, v_next = np.empty_like(q), np.empty_like(q)
-            work += combine(q, sixth, rows, a1, a2, a3, a4, tau, q_next, v_next)
-            q, v = q_next, v_next
-        return PlantStep(q, v, friction_work, work)
+            q, v = np.empty_like(q), np.empty_like(q)
+            held_work += end(work, a4, sixth, q, v)
+        return PlantStep(q, v, friction_work, held_work)
 
 
-_KERNELS: tuple[Callable[..., float], Callable[..., float]] | None = None  # compiled at the first step
+# the rows of PinocchioPlant's work array: the four stage velocities, then
+_ACCELERATION = 4  # 4–6: the first three stages' accelerations
+_TORQUE = 7  # a stage's torque, friction included, as ABA takes it
+_CONFIGURATION = 8  # a stage's configuration, in Pinocchio's form (nq entries)
+_POSITION = 9  # q at the step's start, local coordinates
+_HELD = 10  # the held torque τ
+_INDEX, _WRAPPED = 11, 12  # each coordinate's index in Pinocchio's configuration, 1.0 if continuous
+_COULOMB, _VISCOUS, _SMOOTHING = 13, 14, 15  # the plant's friction, per joint
+_ROWS = 16
+
+_KERNELS: tuple[Callable[..., float], ...] | None = None  # compiled at the first step
+_STAGE: Callable[..., float] = lambda *_: math.nan  # noqa: E731 - _rk4_stage as compiled, set below
 
 
-def _compile_kernels() -> tuple[Callable[..., float], Callable[..., float]]:
-    global _KERNELS
-    _KERNELS = (compiled(_rk4_stage), compiled(_rk4_combine))
+def _compile_kernels() -> tuple[Callable[..., float], ...]:
+    global _KERNELS, _STAGE
+    _STAGE = compiled(_rk4_stage)  # before _rk4_begin compiles: numba reads the globals it calls then
+    _KERNELS = (compiled(_rk4_begin), _STAGE, compiled(_rk4_end))
     return _KERNELS
 
 
-def _rk4_stage(
-    q: np.ndarray,
-    v: np.ndarray,
-    c: float,
-    k: int,
-    acceleration: np.ndarray,
-    tau: np.ndarray,
-    constants: np.ndarray,
-    rows: np.ndarray,
-) -> float:
-    """RK4's stage k (0–3) from stage k − 1: its velocity, configuration and torque, into ``rows``.
+def _rk4_begin(q: np.ndarray, v: np.ndarray, tau: np.ndarray, work: np.ndarray) -> float:
+    """RK4's first stage, at (q, q̇): copies q, q̇ and τ into ``work`` and prepares ABA's input.
 
-    ``rows[k]`` ← q̇ + c·acceleration; ``rows[5]`` ← q ⊕ c·rows[k − 1], Pinocchio's configuration
-    at the local coordinates q + c·rows[k − 1] (``pin.integrate`` for every 1-DoF joint:
-    (cos, sin) of a continuous joint, the coordinate itself otherwise); ``rows[4]`` ← τ +
-    τ_friction(rows[k]). Stage 0 is (q, q̇) itself. Returns the friction power τ_frictionᵀrows[k] [W].
-    A kernel (:func:`pvfc.fields.field.compiled`).
+    Returns the friction power τ_friction(q̇)ᵀq̇ [W]. A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    for i in range(q.shape[0]):
+        work[_POSITION, i] = q[i]
+        work[_HELD, i] = tau[i]
+        work[0, i] = v[i]
+    return _STAGE(work, 0, 0.0, v)
+
+
+def _rk4_stage(work: np.ndarray, k: int, c: float, acceleration: np.ndarray) -> float:
+    """RK4's stage k (1–3) from stage k − 1 and its ``acceleration``, into ``work``; k = 0 the first.
+
+    Velocity ← q̇ + c·acceleration; configuration ← q ⊕ c·(stage k − 1's velocity), Pinocchio's
+    configuration at the local coordinates q + c·v (``pin.integrate`` for every 1-DoF joint:
+    (cos, sin) of a continuous joint, the coordinate itself otherwise); torque ← τ +
+    τ_friction(velocity). Returns the friction power τ_frictionᵀ(velocity) [W]. A kernel.
     """
     power = 0.0
-    for i in range(q.shape[0]):
-        vi = v[i] + c * acceleration[i] if k else v[i]
-        rows[k, i] = vi
-        x = q[i] + c * rows[k - 1, i] if k else q[i]
-        j = int(constants[0, i])
-        if constants[1, i]:
-            rows[5, j] = math.cos(x)
-            rows[5, j + 1] = math.sin(x)
+    for i in range(acceleration.shape[0]):
+        if k:
+            work[_ACCELERATION + k - 1, i] = acceleration[i]
+            velocity = work[0, i] + c * acceleration[i]
+            x = work[_POSITION, i] + c * work[k - 1, i]
         else:
-            rows[5, j] = x
-        f = -(constants[2, i] * math.tanh(vi / constants[4, i]) + constants[3, i] * vi)
-        rows[4, i] = tau[i] + f
-        power += f * vi
+            velocity = work[0, i]
+            x = work[_POSITION, i]
+        work[k, i] = velocity
+        j = int(work[_INDEX, i])
+        if work[_WRAPPED, i]:
+            work[_CONFIGURATION, j] = math.cos(x)
+            work[_CONFIGURATION, j + 1] = math.sin(x)
+        else:
+            work[_CONFIGURATION, j] = x
+        f = -(work[_COULOMB, i] * math.tanh(velocity / work[_SMOOTHING, i]) + work[_VISCOUS, i] * velocity)
+        work[_TORQUE, i] = work[_HELD, i] + f
+        power += f * velocity
     return power
 
 
-def _rk4_combine(
-    q: np.ndarray,
-    sixth: float,
-    rows: np.ndarray,
-    a1: np.ndarray,
-    a2: np.ndarray,
-    a3: np.ndarray,
-    a4: np.ndarray,
-    tau: np.ndarray,
-    q_next: np.ndarray,
-    v_next: np.ndarray,
-) -> float:
-    """RK4's weighted sum of the four stages (velocities ``rows[:4]``) into (q_next, v_next); returns τᵀ(q_next − q).
-
-    A kernel (:func:`pvfc.fields.field.compiled`).
-    """
-    work = 0.0
-    for i in range(q.shape[0]):
-        q_next[i] = q[i] + sixth * (rows[0, i] + 2.0 * (rows[1, i] + rows[2, i]) + rows[3, i])
-        v_next[i] = rows[0, i] + sixth * (a1[i] + 2.0 * (a2[i] + a3[i]) + a4[i])
-        work += tau[i] * (q_next[i] - q[i])
-    return work
+def _rk4_end(work: np.ndarray, a4: np.ndarray, sixth: float, q_next: np.ndarray, v_next: np.ndarray) -> float:
+    """RK4's weighted sum of the four stages into (q_next, v_next); returns τᵀ(q_next − q). A kernel."""
+    held_work = 0.0
+    for i in range(a4.shape[0]):
+        q = work[_POSITION, i]
+        q_next[i] = q + sixth * (work[0, i] + 2.0 * (work[1, i] + work[2, i]) + work[3, i])
+        a1, a2, a3 = work[_ACCELERATION, i], work[_ACCELERATION + 1, i], work[_ACCELERATION + 2, i]
+        v_next[i] = work[0, i] + sixth * (a1 + 2.0 * (a2 + a3) + a4[i])
+        held_work += work[_HELD, i] * (q_next[i] - q)
+    return held_work

@@ -71,7 +71,9 @@ def test_the_compiled_and_interpreted_kernels_agree(monkeypatch):
         np.array([0.5, 0.1, -1.0, 0.2]),
     )
     compiled = plant.step(q, v, tau, 1e-3, 2)
-    monkeypatch.setattr(plant_module, "_KERNELS", (plant_module._rk4_stage, plant_module._rk4_combine))
+    monkeypatch.setattr(
+        plant_module, "_KERNELS", (plant_module._rk4_begin, plant_module._rk4_stage, plant_module._rk4_end)
+    )
     interpreted = plant.step(q, v, tau, 1e-3, 2)
     np.testing.assert_allclose(compiled.q, interpreted.q, rtol=0, atol=1e-15)
     np.testing.assert_allclose(compiled.v, interpreted.v, rtol=1e-14, atol=1e-14)
