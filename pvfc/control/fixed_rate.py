@@ -32,16 +32,19 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidParameterError, NonFiniteError
-from .law import PVFCLaw, TorqueParts, _new_tuple, _Sample
+from pvfc.fields.field import compiled
 
-__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel", "HeldSample"]
+from ..errors import InvalidParameterError, NonFiniteError
+from .law import PVFCLaw, TorqueParts, _Sample
+
+__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel"]
 
 UPDATES = ("energy-consistent", "explicit")
 PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
@@ -86,18 +89,6 @@ class EnergyLedger:
         return {key: getattr(self, key) for key in self.__dataclass_fields__}
 
 
-class HeldSample(NamedTuple):
-    """What a held torque needs to be settled once the next measured q is known."""
-
-    q: np.ndarray  # where the sample was taken
-    # rows [coupling; regulation; friction + gravity compensation; τ̄] ∈ Rⁿ⁺¹ as applied (scaled,
-    # saturated, clipped; zero where off): one product with Δq gives the work of each
-    torques: np.ndarray
-    friction: np.ndarray | None  # the compensation's friction part ∈ Rⁿ
-    v_predicted: float  # the explicit-Euler flywheel velocity at the next sample [rad/s]
-    dt: float  # [s]
-
-
 class FixedRateFlywheel:
     """The flywheel state of a fixed-rate PVFC loop and its update between samples (module docstring).
 
@@ -133,8 +124,14 @@ class FixedRateFlywheel:
         self._consistent = update == "energy-consistent"
         self._regulated = bool(law.speed_gain)
         self._compensated = law.friction is not None or law.gravity_compensation
-        self._dq = np.zeros(law.robot.nv + 1)  # settle's workspace, [Δq; 0]: see _pay
-        self._dq_robot = self._dq[:-1]
+        # step()'s one-kernel path: no torque limit, no delay, no lag (the others take _hold_applied)
+        self._plain = law.torque_limit is None and not delay_samples and not self.lag
+        n = law.robot.nv
+        self._held_q = np.zeros(n)  # where the held sample was taken
+        # the held sample's rows [coupling; regulation; compensation; τ̄] ∈ Rⁿ⁺¹ as applied (scaled,
+        # saturated, clipped; zero where off), and the compensation's friction part ∈ Rⁿ
+        self._held_torques = np.zeros((4, n + 1))
+        self._held_friction = self._no_friction = np.zeros(n)
         self._period = math.nan  # the last period step() checked (nan equals nothing)
         self.reset(flywheel_velocity)
 
@@ -142,27 +139,46 @@ class FixedRateFlywheel:
         """Start afresh from ``flywheel_velocity`` [rad/s], with an empty ledger."""
         if not math.isfinite(flywheel_velocity):
             raise NonFiniteError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number [rad/s]")
-        self.flywheel_velocity = float(flywheel_velocity)
+        # the flywheel's state and its account in one array the kernels update (slots: _VELOCITY …)
+        account = np.zeros(_SLOTS)
+        account[_VELOCITY] = float(flywheel_velocity)
+        account[_INERTIA] = self.law.flywheel_inertia
+        account[_CONSISTENT], account[_REGULATED] = self._consistent, self._regulated
+        account[_COMPENSATED] = self._compensated
+        self._account = account
         self._ledger = EnergyLedger()
         self._initial_flywheel_energy = self._flywheel_energy()
-        self._held: HeldSample | None = None  # what the held torque needs to be settled
+        self._holding = False  # whether a held torque waits to be settled
         self._pending: deque[tuple[np.ndarray, np.ndarray | None]] = deque()  # commands not applied yet
         self._lagged: tuple[np.ndarray, np.ndarray | None] | None = None  # the actuators' lagged torque
-        self._coupling_work = 0.0  # Σ τ_cᵀΔq
-        self._regulation_flywheel = 0.0  # Σ τ_reg,F ẋ_F dt
-        self.last_flywheel_torque = 0.0
+
+    @property
+    def flywheel_velocity(self) -> float:
+        """ẋ_F [rad/s]."""
+        return float(self._account[_VELOCITY])
+
+    @property
+    def last_flywheel_torque(self) -> float:
+        """τ̄[-1] of the last sample held [N·m]."""
+        return float(self._account[_LAST_TORQUE])
 
     @property
     def ledger(self) -> EnergyLedger:
-        """The energy ledger, its ``coupling`` entry brought up to date."""
+        """The energy ledger, brought up to date from the account."""
+        account, ledger = self._account, self._ledger
+        ledger.regulation = float(account[_REGULATION])
+        ledger.friction_compensation = float(account[_FRICTION_COMPENSATION])
+        ledger.gravity_compensation = float(account[_GRAVITY_COMPENSATION])
+        ledger.debt, ledger.max_debt = float(account[_DEBT]), float(account[_MAX_DEBT])
+        ledger.scaled_samples, ledger.samples = int(account[_SCALED_SAMPLES]), int(account[_SAMPLES])
         # with a debt d the flywheel is at rest while it owes d: the sum is then d, made and not repaid
-        self._ledger.coupling = (
-            self._coupling_work
+        ledger.coupling = float(
+            account[_COUPLING_WORK]
             + self._flywheel_energy()
             - self._initial_flywheel_energy
-            - self._regulation_flywheel
+            - account[_REGULATION_FLYWHEEL]
         )
-        return self._ledger
+        return ledger
 
     def _flywheel_energy(self) -> float:
         return 0.5 * self.law.flywheel_inertia * self.flywheel_velocity**2
@@ -170,52 +186,18 @@ class FixedRateFlywheel:
     # ---- the two halves of a sample
     def settle(self, q: ArrayLike) -> None:
         """Account the held torque's work up to the measured q; the energy-consistent update pays it."""
-        held = self._held
-        if held is None:
+        if not self._holding:
             return
         measured = np.asarray(q, dtype=float)
-        if measured.shape != held.q.shape or not math.isfinite(sum(measured.tolist())):
+        if measured.shape != self._held_q.shape or not math.isfinite(sum(measured.tolist())):
             # checked before anything is paid: a bad measurement must not corrupt the flywheel
             raise NonFiniteError(
-                f"measured q = {np.asarray(q).tolist()}; expected {held.q.size} finite positions"
+                f"measured q = {np.asarray(q).tolist()}; expected {self._held_q.size} finite positions"
             )
-        self._pay(held, measured)
-
-    def _pay(self, held: HeldSample, q: np.ndarray) -> None:
-        """:meth:`settle` the ``held`` sample at a checked measurement q."""
-        self._held = None
-        q_held, torques, friction_part, v_predicted, dt = held
-        # [q − q_held; 0]: the torques' flywheel column does no work on the robot
-        np.subtract(q, q_held, out=self._dq_robot)
-        coupling_work, regulation_work, compensation_work, _ = torques.dot(self._dq).tolist()
-        ledger = self._ledger
-        ledger.samples += 1
-        self._coupling_work += coupling_work
-        flywheel_share = 0.0
-        if self._regulated:
-            flywheel_share = float(torques[1, -1]) * self.flywheel_velocity * dt
-            self._regulation_flywheel += flywheel_share
-            ledger.regulation += regulation_work + flywheel_share
-        if self._compensated:
-            friction_work = 0.0 if friction_part is None else float(friction_part.dot(self._dq_robot))
-            ledger.friction_compensation += friction_work
-            ledger.gravity_compensation += compensation_work - friction_work
-        M_F = self.law.flywheel_inertia
-        if not self._consistent:
-            self.flywheel_velocity = v_predicted
-        else:
-            tank = self._flywheel_energy() - ledger.debt - coupling_work + flywheel_share  # exact
-            sign = math.copysign(1.0, v_predicted if v_predicted != 0.0 else self.flywheel_velocity)
-            if tank >= 0.0:
-                self.flywheel_velocity = sign * math.sqrt(2.0 * tank / M_F)
-                ledger.debt = 0.0
-            else:
-                # the flywheel cannot pay (it is at rest and the held torque's second-order work
-                # went the wrong way): it moves as the Euler step says, on credit, and repays
-                # from its next gains: otherwise a flywheel at rest could never start
-                self.flywheel_velocity = v_predicted
-                ledger.debt = self._flywheel_energy() - tank
-                ledger.max_debt = max(ledger.max_debt, ledger.debt)
+        self._holding = False
+        _kernel(_settle_kernel)(
+            measured, self._held_q, self._held_torques, self._held_friction, self._account
+        )
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
@@ -224,10 +206,20 @@ class FixedRateFlywheel:
             self._period = dt
         law = self.law
         q = law.robot.check_vector(q, "q")  # the measurement, checked once for the settling and the law
-        if self._held is not None:
-            self._pay(self._held, q)
+        if self._holding:
+            self._holding = False
+            _kernel(_settle_kernel)(q, self._held_q, self._held_torques, self._held_friction, self._account)
         v = law.robot.check_vector(v, "v")
-        return self._hold(q, dt, law._evaluate(q, v, self.flywheel_velocity, t))
+        sample = law._evaluate(q, v, float(self._account[_VELOCITY]), t)
+        if self._plain:  # one kernel: the flywheel affords the sample (scale 1), or the general path
+            scale = _kernel(_hold_kernel)(q, sample.rows, dt, self._account, self._held_q)
+            if scale == 1.0:
+                self._held_torques = sample.rows
+                self._held_friction = self._no_friction if sample.friction is None else sample.friction
+                self._holding = True
+                command: np.ndarray = sample.rows[3, :-1]
+                return command
+        return self._hold(q, dt, sample)
 
     def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
         """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.
@@ -250,13 +242,14 @@ class FixedRateFlywheel:
     def _hold(self, q: np.ndarray, dt: float, sample: _Sample) -> np.ndarray:
         """Scale the law's torque to what the flywheel affords, saturate it, and hold it."""
         law = self.law
-        vF = self.flywheel_velocity
+        account = self._account
+        vF = float(account[_VELOCITY])
         torques = sample.rows  # [coupling; regulation; compensation; τ̄], regulation 0 where off
         coupling_F, regulation_F, _, tau_F = torques[:, -1].tolist()
         scale = self._affordable(coupling_F, regulation_F, dt) if self._consistent else 1.0
         if scale < 1.0 or law.torque_limit is not None:
             if scale < 1.0:
-                self._ledger.scaled_samples += 1
+                account[_SCALED_SAMPLES] += 1
             torques = self._applied(sample, scale)
             tau_F = float(torques[3, -1])
         command = torques[3, :-1]
@@ -280,9 +273,12 @@ class FixedRateFlywheel:
                 friction = friction + (previous - friction) * decay
             self._lagged = (paid, friction)
             tau_F = float(paid[3, -1])
-        held = (q.copy(), paid, friction, vF + dt * tau_F / law.flywheel_inertia, dt)
-        self._held = _new_tuple(HeldSample, held)
-        self.last_flywheel_torque = tau_F
+        self._held_q[:] = q
+        self._held_torques = paid
+        self._held_friction = self._no_friction if friction is None else friction
+        account[_PREDICTED] = vF + dt * tau_F / law.flywheel_inertia
+        account[_HELD_PERIOD], account[_LAST_TORQUE] = dt, tau_F
+        self._holding = True
         return command
 
     def _applied(self, sample: _Sample, scale: float) -> np.ndarray:
@@ -319,8 +315,102 @@ class FixedRateFlywheel:
         payment = -tau_F * mid_velocity * dt
         if payment <= 0.0:
             return 1.0
-        available = PAYMENT_SHARE * (self._flywheel_energy() - self._ledger.debt)
+        available = PAYMENT_SHARE * (self._flywheel_energy() - float(self._account[_DEBT]))
         available += regulation_F * self.flywheel_velocity * dt  # 0 without regulation
         if payment <= available:
             return 1.0
         return max(0.0, available) / payment
+
+
+# the slots of FixedRateFlywheel's account: its state, its ledger's sums, the held sample's scalars
+# and the settings its kernels read
+_VELOCITY, _LAST_TORQUE, _PREDICTED, _HELD_PERIOD = 0, 1, 2, 3  # ẋ_F, τ̄_F held, Euler's ẋ_F, dt
+_COUPLING_WORK, _REGULATION_FLYWHEEL = 4, 5  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt
+_REGULATION, _FRICTION_COMPENSATION, _GRAVITY_COMPENSATION = 6, 7, 8  # the ledger's entries
+_DEBT, _MAX_DEBT, _SCALED_SAMPLES, _SAMPLES = 9, 10, 11, 12
+_INERTIA, _CONSISTENT, _REGULATED, _COMPENSATED = 13, 14, 15, 16  # M_F and the update's switches
+_SLOTS = 17
+
+_KERNELS: dict[Callable[..., Any], Callable[..., Any]] = {}
+
+
+def _kernel(kernel: Callable[..., Any]) -> Callable[..., Any]:
+    """``kernel`` compiled (:func:`pvfc.fields.field.compiled`), looked up in one dictionary access."""
+    try:
+        return _KERNELS[kernel]
+    except KeyError:
+        _KERNELS[kernel] = compiled(kernel)
+        return _KERNELS[kernel]
+
+
+def _settle_kernel(
+    q: np.ndarray, q_held: np.ndarray, torques: np.ndarray, friction: np.ndarray, account: np.ndarray
+) -> None:
+    """Pay the held sample's work up to the measured q: the module docstring's update, in ``account``.
+
+    Each row of ``torques`` times [q − q_held; 0] is its work (the flywheel column does none on the
+    robot): the coupling's is what the flywheel pays (energy-consistent) or what the explicit update
+    misses; the regulation's, the compensation's and the friction part's go to the ledger. A
+    flywheel that cannot pay moves as Euler says, on credit (the debt). A kernel
+    (:func:`pvfc.fields.field.compiled`).
+    """
+    coupling_work = regulation_work = compensation_work = friction_work = 0.0
+    for i in range(q.shape[0]):
+        dq = q[i] - q_held[i]
+        coupling_work += torques[0, i] * dq
+        regulation_work += torques[1, i] * dq
+        compensation_work += torques[2, i] * dq
+        friction_work += friction[i] * dq
+    account[_SAMPLES] += 1.0
+    account[_COUPLING_WORK] += coupling_work
+    velocity, predicted, inertia = account[_VELOCITY], account[_PREDICTED], account[_INERTIA]
+    flywheel_share = 0.0
+    if account[_REGULATED]:
+        flywheel_share = torques[1, q.shape[0]] * velocity * account[_HELD_PERIOD]
+        account[_REGULATION_FLYWHEEL] += flywheel_share
+        account[_REGULATION] += regulation_work + flywheel_share
+    if account[_COMPENSATED]:
+        account[_FRICTION_COMPENSATION] += friction_work
+        account[_GRAVITY_COMPENSATION] += compensation_work - friction_work
+    if not account[_CONSISTENT]:
+        account[_VELOCITY] = predicted
+        return
+    tank = 0.5 * inertia * velocity * velocity - account[_DEBT] - coupling_work + flywheel_share  # exact
+    sign = math.copysign(1.0, predicted if predicted != 0.0 else velocity)
+    if tank >= 0.0:
+        account[_VELOCITY] = sign * math.sqrt(2.0 * tank / inertia)
+        account[_DEBT] = 0.0
+    else:
+        # the flywheel cannot pay (it is at rest and the held torque's second-order work went the
+        # wrong way): it moves as the Euler step says, on credit, and repays from its next gains:
+        # otherwise a flywheel at rest could never start
+        account[_VELOCITY] = predicted
+        account[_DEBT] = 0.5 * inertia * predicted * predicted - tank
+        account[_MAX_DEBT] = max(account[_MAX_DEBT], account[_DEBT])
+
+
+def _hold_kernel(
+    q: np.ndarray, rows: np.ndarray, dt: float, account: np.ndarray, q_held: np.ndarray
+) -> float:
+    """Hold the law's sample ``rows`` at q when the flywheel affords it; returns the scale it affords.
+
+    The scale is :meth:`FixedRateFlywheel._affordable`'s; at 1 the sample is held (q copied into
+    ``q_held``, Euler's prediction and the period in ``account``), below 1 nothing is touched and
+    the caller takes the general path. A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    n = q.shape[0]
+    velocity, inertia = account[_VELOCITY], account[_INERTIA]
+    tau_F = rows[3, n]
+    if account[_CONSISTENT]:
+        coupling_F = rows[0, n]
+        payment = -coupling_F * (velocity + 0.5 * dt * coupling_F / inertia) * dt
+        if payment > 0.0:
+            available = PAYMENT_SHARE * (0.5 * inertia * velocity * velocity - account[_DEBT])
+            available += rows[1, n] * velocity * dt  # 0 without regulation
+            if payment > available:
+                return float(max(0.0, available) / payment)
+    for i in range(n):
+        q_held[i] = q[i]
+    account[_PREDICTED] = velocity + dt * tau_F / inertia
+    account[_HELD_PERIOD], account[_LAST_TORQUE] = dt, tau_F
+    return 1.0
