@@ -110,26 +110,27 @@ class FunctionField(VelocityField):
         return self.value(q, t), self._central_difference(q, v, t)
 
     def _central_difference(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        fn = self.fn
-        points = np.empty((2, len(q)))
+        fn, n = self.fn, len(q)
+        ahead, behind = np.empty(n), np.empty(n)
         h = (_CENTRAL_POINTS or _compile_central_points())(
-            np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(t), self.time_varying, points
+            np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(t), self.time_varying, ahead, behind
         )
         if h == 0.0:
             return np.zeros(np.shape(q))
-        ahead, behind = points
         if self.time_varying:
             forward, backward = fn(ahead, t + h), fn(behind, t - h)
         else:
             forward, backward = fn(ahead), fn(behind)
         forward, backward = np.asarray(forward, dtype=float), np.asarray(backward, dtype=float)
-        # the quotient goes into ``ahead`` unless an output is a view of the points (fn = q[::-1])
+        # the quotient goes into ``ahead`` unless an output is ``ahead`` or a view of it (fn = q[::-1])
         # or of odd shape (numpy's rules, then the law's checks, say what is wrong)
         if (
             forward.shape != ahead.shape
             or backward.shape != ahead.shape
-            or forward.base is points
-            or backward.base is points
+            or forward is ahead
+            or forward.base is ahead
+            or backward is ahead
+            or backward.base is ahead
         ):
             rate: np.ndarray = (forward - backward) / (2.0 * h)
             return rate
@@ -190,8 +191,10 @@ def _difference_quotient(forward: np.ndarray, backward: np.ndarray, width: float
         out[i] = (forward[i] - backward[i]) / width
 
 
-def _central_points(q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, points: np.ndarray) -> float:
-    """The step h of the central difference along (v, 1), and ``points`` ← [q + hv; q − hv].
+def _central_points(
+    q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, ahead: np.ndarray, behind: np.ndarray
+) -> float:
+    """The step h of the central difference along (v, 1), and ``ahead`` ← q + hv, ``behind`` ← q − hv.
 
     h is big enough to beat rounding and small against the scale of q (and t); 0 where v = 0 (and
     the field does not vary in time): then there is nothing to difference. A kernel
@@ -206,8 +209,8 @@ def _central_points(q: np.ndarray, v: np.ndarray, t: float, time_varying: bool, 
         return 0.0
     h = _CENTRAL_STEP * scale / reach
     for i in range(q.shape[0]):
-        points[0, i] = q[i] + h * v[i]
-        points[1, i] = q[i] - h * v[i]
+        ahead[i] = q[i] + h * v[i]
+        behind[i] = q[i] - h * v[i]
     return h
 
 
