@@ -47,24 +47,27 @@ def main() -> None:
     print(f"  torque_batch   {min(batch_times) * 1e6:6.2f} µs per state")
     print(f"  torque() loop  {min(loop_times) * 1e6:6.2f} µs per state")
     print(f"  ratio {np.median(ratios):.1f}× (three runs: {min(ratios):.1f}–{max(ratios):.1f}×)")
-    runs_ratio, batch_walls = [], []
+    runs_ratio, batch_walls, serial_walls = [], [], []
     scara = pvfc.robots.scara()
     two_task = pvfc.PVFC(scara, TwoTaskField(), energy=20.0, gamma=0.1)
     Q0, V0, F0 = rng.uniform(-3, 3, size=(100, 2)), rng.normal(size=(100, 2)), rng.normal(size=100)
-    for _ in range(3):
-        started = time.perf_counter()
+    for _ in range(3):  # CPU time (one thread): another process's load does not count against either
+        started = time.process_time()
         simulate_batch(two_task, Q0, V0, 2.0, flywheel_velocities=F0, progress=False)
-        batch_wall = time.perf_counter() - started
-        started = time.perf_counter()
+        batch_wall = time.process_time() - started
+        started = time.process_time()
         for q0, v0, vF0 in zip(Q0[:10], V0[:10], F0[:10], strict=True):
             simulate(two_task, q0, v0, 2.0, flywheel_velocity=vF0, mode="sampled", progress=False)
-        serial_wall = 10.0 * (time.perf_counter() - started)
+        serial_wall = 10.0 * (time.process_time() - started)
         batch_walls.append(batch_wall)
+        serial_walls.append(serial_wall)
         runs_ratio.append(serial_wall / batch_wall)
     print("simulate_batch of 100 two-task runs (2 s each, sampled 1 kHz), one thread")
     print(f"  batch {min(batch_walls):.2f} s ({200 / min(batch_walls):.0f}× real time over the 100 runs)")
+    print(f"  serial {min(serial_walls) / 100:.3f} s a run ({2.0 / (min(serial_walls) / 100):.0f}× real time)")
     print(
-        f"  throughput ratio {np.median(runs_ratio):.1f}× (three runs: {min(runs_ratio):.1f}–{max(runs_ratio):.1f}×)"
+        f"  throughput ratio {np.median(runs_ratio):.1f}× (three runs: {min(runs_ratio):.1f}–{max(runs_ratio):.1f}×; "
+        f"best against best {min(serial_walls) / min(batch_walls):.1f}×)"
     )
 
 

@@ -22,8 +22,10 @@ import math
 
 import numpy as np
 
+from pvfc.errors import DimensionError
+
 from .circle import JointCircleField
-from .field import VelocityField
+from .field import VelocityField, compiled
 from .regulation import RegulationField
 from .two_task import TwoTaskField
 
@@ -71,10 +73,23 @@ def _circle(
 def _two_task(
     field: TwoTaskField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    k, s, m = field.settle_gain, field.spin, field.modulation
-    values = np.stack([-k * np.cos(Q[:, 0]), s * (1.0 + m * np.cos(Q[:, 1]))], axis=1)
-    rates = np.stack([k * np.sin(Q[:, 0]) * V[:, 0], -s * m * np.sin(Q[:, 1]) * V[:, 1]], axis=1)
+    Q, V = np.asarray(Q, dtype=float), np.asarray(V, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != 2 or V.shape != Q.shape:  # checked here: the kernel reads two columns
+        raise DimensionError(f"TwoTaskField batch: Q {Q.shape}, V {V.shape}; expected (N, 2) each")
+    values, rates = np.empty_like(Q), np.empty_like(Q)
+    compiled(_two_task_rows)(Q, V, field.settle_gain, field.spin, field.modulation, values, rates)
     return values, rates
+
+
+def _two_task_rows(
+    Q: np.ndarray, V: np.ndarray, k: float, s: float, m: float, values: np.ndarray, rates: np.ndarray
+) -> None:
+    """TwoTaskField's V and V̇ at each row: one kernel (:func:`~pvfc.fields.field.compiled`), not a dozen numpy calls."""
+    for row in range(Q.shape[0]):
+        values[row, 0] = -k * math.cos(Q[row, 0])
+        values[row, 1] = s * (1.0 + m * math.cos(Q[row, 1]))
+        rates[row, 0] = k * math.sin(Q[row, 0]) * V[row, 0]
+        rates[row, 1] = -s * m * math.sin(Q[row, 1]) * V[row, 1]
 
 
 @value_and_rate_batch.register

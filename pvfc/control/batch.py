@@ -1,10 +1,11 @@
 """The PVFC law at N states at once: the same τ̄ as :meth:`PVFCLaw.torque`, row by row, at a fraction of the cost.
 
 Every product with M(q) and C(q, q̇) comes from Pinocchio's ``rneaInParallel`` over the batch
-(its C++ loop, on a :class:`pinocchio.ModelPool` of one model copy per thread):
+(its C++ loop, on a :class:`pinocchio.ModelPool` of one model copy per thread), on a copy of the
+model without gravity (RNEA₀), so that no pass is spent on g where nothing needs it:
 
-    g = RNEA(q, 0, 0),    M x = RNEA(q, 0, x) − g,
-    w = M V̇ + C(q, q̇)V = ¼[RNEA(q, q̇ + V, 4V̇) − RNEA(q, q̇ − V, 0)]
+    M x = RNEA₀(q, 0, x),    w = M V̇ + C(q, q̇)V = ¼[RNEA₀(q, q̇ + V, 4V̇) − RNEA₀(q, q̇ − V, 0)],
+    g = RNEA(q, 0, 0) for the gravity compensation only
 
 (with the Christoffel form, C(q, a)b is bilinear and symmetric in a and b, so C(q, q̇)V is the
 polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
@@ -15,6 +16,7 @@ polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -24,6 +26,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields.batch import value_and_rate_batch
+from pvfc.fields.field import compiled
 
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
 from .friction import FrictionCompensation
@@ -36,14 +39,19 @@ __all__ = ["THREADS", "LawParameters", "common_law", "split_torque_batch", "torq
 #: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
 THREADS = int(os.environ.get("PVFC_THREADS", "1"))
 
-_POOLS: dict[int, Any] = {}  # id(model) → (model, ModelPool): a pool is built once per model
+_POOLS: dict[
+    int, Any
+] = {}  # id(model) → (model, its pool, its gravity-free copy's pool), built once per model
 
 
-def _pool(model: pin.Model) -> Any:
+def _pools(model: pin.Model) -> tuple[Any, Any]:
+    """The ModelPools of ``model`` and of a copy of it without gravity."""
     entry = _POOLS.get(id(model))
     if entry is None or entry[0] is not model:
-        entry = _POOLS[id(model)] = (model, pin.ModelPool(model, THREADS))
-    return entry[1]
+        weightless = pin.Model(model)
+        weightless.gravity = pin.Motion.Zero()
+        entry = _POOLS[id(model)] = (model, pin.ModelPool(model, THREADS), pin.ModelPool(weightless, THREADS))
+    return entry[1], entry[2]
 
 
 def _states(
@@ -128,54 +136,76 @@ def split_torque_batch(
     compensation (:func:`common_law`).
     """
     law, parameters = common_law(laws)
-    Q, V, F = _states(law, Q, V, F)
-    robot, pool = law.robot, _pool(law.robot.model)
+    return _split_torque_batch(law, parameters, *_states(law, Q, V, F), t)
+
+
+def per_row(parameters: LawParameters, N: int) -> tuple[np.ndarray, ...]:
+    """Ē, M_F, δ and ω_d of each of N rows, as float arrays (the kernel's layout; a batch loop finds them once)."""
+    return tuple(
+        np.broadcast_to(np.asarray(x, dtype=float), (N,))
+        for x in (
+            parameters.energy,
+            parameters.flywheel_inertia,
+            parameters.speed_gain,
+            parameters.desired_speed,
+        )
+    )
+
+
+def _split_torque_batch(
+    law: PVFCLaw,
+    parameters: LawParameters,
+    Q: np.ndarray,
+    V: np.ndarray,
+    F: np.ndarray,
+    t: float,
+    rows: tuple[np.ndarray, ...] | None = None,
+) -> TorqueParts:
+    """:func:`split_torque_batch` on checked float arrays, the laws' :func:`common_law` (and :func:`per_row`) found."""
+    robot = law.robot
+    pool, weightless = _pools(robot.model)
     N, n = Q.shape
     Q_pin = robot.to_pinocchio_batch(Q)
     W, W_dot = value_and_rate_batch(law.field, Q, V, t)  # V(q) and V̇ per row (named W: V is q̇ here)
 
-    def rnea(velocity: np.ndarray, acceleration: np.ndarray) -> np.ndarray:
+    def rnea(velocity: np.ndarray, acceleration: np.ndarray, pool: Any = weightless) -> np.ndarray:
         out: np.ndarray = pin.rneaInParallel(THREADS, pool, Q_pin, velocity.T, acceleration.T).T
         return out
 
     zero = np.zeros((N, n))
-    g = rnea(zero, zero)
-    MW = rnea(zero, W) - g  # M V
-    Mv = rnea(zero, V) - g  # M q̇
-    # w = M V̇ + C(q, q̇)V, eq. (14), in two passes: RNEA(q, q̇ + V, 4V̇) − RNEA(q, q̇ − V, 0) = 4w
+    MW = rnea(zero, W)  # M V
+    Mv = rnea(zero, V)  # M q̇
+    # w = M V̇ + C(q, q̇)V, eq. (14), in two passes: RNEA₀(q, q̇ + V, 4V̇) − RNEA₀(q, q̇ − V, 0) = 4w
     w = 0.25 * (rnea(V + W, 4.0 * W_dot) - rnea(V - W, zero))
-    VMV = np.einsum("ij,ij->i", W, MW)
-    Vw = np.einsum("ij,ij->i", W, w)
-    vMV, vw, vMv = np.einsum("ij,ij->i", V, MW), np.einsum("ij,ij->i", V, w), np.einsum("ij,ij->i", V, Mv)
-    energy = parameters.energy
-    slack = energy - 0.5 * VMV
-    if not np.all(slack > 0.0):
-        row = int(np.flatnonzero(~(slack > 0.0))[0])
-        raise EnergyTooLowError(Q[row], 0.5 * VMV[row], float(np.broadcast_to(energy, (N,))[row]), t)
-    M_F, two_E = parameters.flywheel_inertia, 2.0 * energy
-    VF = np.sqrt(2.0 * slack / M_F)  # eq. (11)
-    wF = -Vw / VF  # M_F dV_F/dt, Lemma 1
-    PF, pF = M_F * VF, M_F * F
-    a = vMV + PF * F  # P̄ᵀq̄̇
-    b = vw + wF * F  # w̄ᵀq̄̇
-    c = vMv + pF * F  # p̄ᵀq̄̇
     gammas = parameters.gammas
-    gamma = gammas[0](t) if len(gammas) == 1 else np.array([schedule(t) for schedule in gammas])
-    k_w, k_P, k_p = a / two_E, gamma * c - b / two_E, -gamma * a
-    coupling = np.empty((N, n + 1))
-    coupling[:, :n] = k_P[:, None] * MW + k_w[:, None] * w + k_p[:, None] * Mv  # eq. (16), rows of [P; w; p]
-    coupling[:, n] = k_w * wF + k_P * PF + k_p * pF
-    if not np.all(np.isfinite(coupling)):
-        row = int(np.flatnonzero((~np.isfinite(coupling)).any(axis=1))[0])
+    gamma = np.full(N, gammas[0](t)) if len(gammas) == 1 else np.array([schedule(t) for schedule in gammas])
+    energy, flywheel_inertia, speed_gain, desired_speed = rows or per_row(parameters, N)
+    regulated = bool(np.any(parameters.speed_gain))
+    coupling, regulation_rows = np.empty((N, n + 1)), np.zeros((N, n + 1) if regulated else (0, n + 1))
+    row, field_energy = _rows_kernel()(
+        W,
+        MW,
+        Mv,
+        w,
+        V,
+        F,
+        energy,
+        flywheel_inertia,
+        gamma,
+        speed_gain,
+        desired_speed,
+        coupling,
+        regulation_rows,
+    )
+    if row >= 0:  # Ē ≤ ½VᵀMV there: eq. (11) has no V_F
+        raise EnergyTooLowError(Q[row], field_energy, float(energy[row]), t)
+    if row < -1:
         raise NonFiniteError(
-            f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
+            f"torque_batch: the coupling torque is not finite in row {-row - 2} (q = {Q[-row - 2].tolist()})"
         )
-    regulation = None
-    if np.any(parameters.speed_gain):
-        k_reg = parameters.speed_gain * (parameters.desired_speed - k_w)  # sign from eq. (46)
-        regulation = np.concatenate([k_reg[:, None] * MW, (k_reg * PF)[:, None]], axis=1)
+    regulation = regulation_rows if regulated else None
     friction = None if law.friction is None else law.friction.torque(V)
-    gravity = g if law.gravity_compensation else None
+    gravity = rnea(zero, zero, pool) if law.gravity_compensation else None  # g = RNEA(q, 0, 0)
     return TorqueParts(coupling, regulation, friction, gravity)
 
 
@@ -198,3 +228,71 @@ def torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: floa
             )
             tau_bar[row] = law.saturate(row_parts).tau_bar
     return tau_bar
+
+
+_ROWS_KERNEL: Any = None  # _law_rows compiled, at the first batch
+
+
+def _rows_kernel() -> Any:
+    global _ROWS_KERNEL
+    if _ROWS_KERNEL is None:
+        _ROWS_KERNEL = compiled(_law_rows)
+    return _ROWS_KERNEL
+
+
+def _law_rows(
+    W: np.ndarray,
+    MW: np.ndarray,
+    Mv: np.ndarray,
+    w: np.ndarray,
+    V: np.ndarray,
+    F: np.ndarray,
+    energy: np.ndarray,
+    flywheel_inertia: np.ndarray,
+    gamma: np.ndarray,
+    speed_gain: np.ndarray,
+    desired_speed: np.ndarray,
+    coupling: np.ndarray,
+    regulation: np.ndarray,
+) -> tuple[int, float]:
+    """Eqs. (11)–(18) and the speed regulation at each row, from MV, Mq̇ and w = MV̇ + C(q, q̇)V.
+
+    The single-state kernel's scalars (:func:`pvfc.control.law._law_kernel`) row by row: fills
+    ``coupling`` (N, n + 1) and, when it has rows, ``regulation``. Returns (−1, 0) when every row is
+    done, (row, ½VᵀMV) at the first row where Ē ≤ ½VᵀMV, (−2 − row, 0) at the first whose torque
+    is not finite. A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    N, n = W.shape
+    regulated = regulation.shape[0] > 0
+    for r in range(N):
+        VMV = Vw = vMV = vw = vMv = 0.0
+        for i in range(n):
+            VMV += W[r, i] * MW[r, i]
+            Vw += W[r, i] * w[r, i]
+            vMV += V[r, i] * MW[r, i]
+            vw += V[r, i] * w[r, i]
+            vMv += V[r, i] * Mv[r, i]
+        slack = energy[r] - 0.5 * VMV
+        if not slack > 0.0:
+            return r, 0.5 * VMV
+        M_F, vF, two_E = flywheel_inertia[r], F[r], 2.0 * energy[r]
+        VF = math.sqrt(2.0 * slack / M_F)  # eq. (11)
+        wF = -Vw / VF  # M_F dV_F/dt, Lemma 1
+        PF, pF = M_F * VF, M_F * vF
+        a = vMV + PF * vF  # P̄ᵀq̄̇
+        b = vw + wF * vF  # w̄ᵀq̄̇
+        c = vMv + pF * vF  # p̄ᵀq̄̇
+        k_w, k_P, k_p = a / two_E, gamma[r] * c - b / two_E, -gamma[r] * a
+        finite = True
+        for i in range(n):  # eq. (16), rows of [P; w; p]
+            coupling[r, i] = k_P * MW[r, i] + k_w * w[r, i] + k_p * Mv[r, i]
+            finite = finite and math.isfinite(coupling[r, i])
+        coupling[r, n] = k_w * wF + k_P * PF + k_p * pF
+        if not (finite and math.isfinite(coupling[r, n])):
+            return -2 - r, 0.0
+        if regulated:
+            k_reg = speed_gain[r] * (desired_speed[r] - k_w)  # sign from eq. (46)
+            for i in range(n):
+                regulation[r, i] = k_reg * MW[r, i]
+            regulation[r, n] = k_reg * PF
+    return -1, 0.0

@@ -9,13 +9,16 @@ that the flywheel velocities and the ledgers equal N single :class:`FixedRateFly
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
+from pvfc.fields.field import compiled
+
 from ..errors import NonFiniteError
-from .batch import common_law, split_torque_batch
+from .batch import _split_torque_batch, _states, common_law, per_row
 from .fixed_rate import PAYMENT_SHARE, EnergyLedger
 from .law import PVFCLaw, saturation_scale
 
@@ -48,17 +51,18 @@ class FixedRateFlywheels:
             raise NonFiniteError(
                 f"flywheel_velocities = {velocities.tolist()}; expected finite values [rad/s]"
             )
-        self.velocity = velocities
         N = velocities.size
+        # what settle() updates, as rows of three arrays its kernel writes in place; the attributes are views
+        self._flywheel = np.zeros((3, N))  # velocity, debt, max debt
+        self._flywheel[0] = velocities
+        self._account = np.zeros((3, N))  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the regulation's work
+        self._compensations = np.zeros((2, N))  # the friction and gravity compensation's work
+        self.velocity, self.debt, self.max_debt = self._flywheel
+        self._coupling_work, self._regulation_flywheel, self.regulation = self._account
+        self.friction_compensation, self.gravity_compensation = self._compensations
         self.M_F = np.broadcast_to(np.asarray(self.parameters.flywheel_inertia, dtype=float), (N,)).copy()
+        self._rows = per_row(self.parameters, N)  # the law's parameters per run, found once
         self._initial_energy = self._energy()
-        self._coupling_work = np.zeros(N)
-        self._regulation_flywheel = np.zeros(N)
-        self.regulation = np.zeros(N)
-        self.friction_compensation = np.zeros(N)
-        self.gravity_compensation = np.zeros(N)
-        self.debt = np.zeros(N)
-        self.max_debt = np.zeros(N)
         self.scaled_samples = np.zeros(N, dtype=int)
         self.samples = 0
         self.last_flywheel_torque = np.zeros(N)
@@ -73,33 +77,32 @@ class FixedRateFlywheels:
         if self._held is None:
             return
         held, self._held = self._held, None
-        dq = Q - held.q
         self.samples += 1
-        coupling_work = np.einsum("ij,ij->i", held.coupling_robot, dq)
-        self._coupling_work += coupling_work
-        share = np.zeros_like(coupling_work)
-        if held.regulation is not None:
-            share = held.regulation[:, -1] * self.velocity * held.dt
-            self._regulation_flywheel += share
-            self.regulation += np.einsum("ij,ij->i", held.regulation[:, :-1], dq) + share
-        if held.compensation is not None:
-            friction_work = 0.0 if held.friction is None else np.einsum("ij,ij->i", held.friction, dq)
-            self.friction_compensation += friction_work
-            self.gravity_compensation += np.einsum("ij,ij->i", held.compensation, dq) - friction_work
-        tank = self._energy() - self.debt - coupling_work + share
-        sign = np.copysign(1.0, np.where(held.v_predicted != 0.0, held.v_predicted, self.velocity))
-        paid = tank >= 0.0
-        # a flywheel that cannot pay moves as the Euler step says, on credit (FixedRateFlywheel.settle)
-        self.velocity = np.where(
-            paid, sign * np.sqrt(2.0 * np.maximum(tank, 0.0) / self.M_F), held.v_predicted
+        none = np.zeros((0, Q.shape[1]))  # a part that is off: no rows
+        compiled(_settle_rows)(
+            np.asarray(Q, dtype=float),
+            held.q,
+            held.coupling_robot,
+            none if held.regulation is None else held.regulation,
+            none if held.compensation is None else held.compensation,
+            none if held.friction is None else held.friction,
+            held.v_predicted,
+            held.dt,
+            self.M_F,
+            self._flywheel,
+            self._account,
+            self._compensations,
         )
-        self.debt = np.where(paid, 0.0, self._energy() - tank)
-        self.max_debt = np.maximum(self.max_debt, self.debt)
 
     def step(self, Q: np.ndarray, V: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle, then each run's robot torque to hold for dt: (N, n) [N·m]."""
         self.settle(Q)
-        coupling, regulation, friction, gravity = split_torque_batch(self.laws, Q, V, self.velocity, t)
+        # one sum finds a non-finite entry (then _states names its row); shapes are the loop's own
+        if not math.isfinite(float(Q.sum()) + float(V.sum()) + float(self.velocity.sum())):
+            _states(self.law, Q, V, self.velocity)
+        coupling, regulation, friction, gravity = _split_torque_batch(
+            self.law, self.parameters, Q, V, self.velocity, t, self._rows
+        )
         scale = self._affordable(coupling, regulation, dt)
         scaled = scale < 1.0
         if np.any(scaled):
@@ -133,15 +136,9 @@ class FixedRateFlywheels:
 
     def _affordable(self, coupling: np.ndarray, regulation: np.ndarray | None, dt: float) -> np.ndarray:
         """Each row's scale ≤ 1 at which its predicted payment fits its flywheel (FixedRateFlywheel._affordable)."""
-        tau_F = coupling[:, -1]
-        payment = -tau_F * (self.velocity + 0.5 * dt * tau_F / self.M_F) * dt
-        available = PAYMENT_SHARE * (self._energy() - self.debt)
-        if regulation is not None:
-            available = available + regulation[:, -1] * self.velocity * dt
-        with np.errstate(divide="ignore", invalid="ignore"):
-            scale = np.where(
-                (payment <= 0.0) | (payment <= available), 1.0, np.maximum(0.0, available) / payment
-            )
+        scale = np.empty(len(coupling))
+        regulation_F = coupling[:, -1] * 0.0 if regulation is None else regulation[:, -1]
+        compiled(_affordable_rows)(coupling[:, -1], regulation_F, self._flywheel, self.M_F, dt, scale)
         return scale
 
     def ledgers(self) -> list[EnergyLedger]:
@@ -160,3 +157,76 @@ class FixedRateFlywheels:
             )
             for i in range(self.velocity.size)
         ]
+
+
+def _settle_rows(
+    Q: np.ndarray,
+    q_held: np.ndarray,
+    coupling: np.ndarray,
+    regulation: np.ndarray,
+    compensation: np.ndarray,
+    friction: np.ndarray,
+    v_predicted: np.ndarray,
+    dt: float,
+    M_F: np.ndarray,
+    flywheel: np.ndarray,
+    ledger: np.ndarray,
+    compensations: np.ndarray,
+) -> None:
+    """:meth:`FixedRateFlywheel.settle` at each row, in place: one kernel (:func:`pvfc.fields.field.compiled`).
+
+    ``flywheel`` rows: velocity, debt, max debt; ``ledger``: Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the
+    regulation's work; ``compensations``: the friction and gravity compensation's work. A part
+    that is off (regulation, compensation, friction) has no rows.
+    """
+    N, n = Q.shape
+    for r in range(N):
+        coupling_work = regulation_work = compensation_work = friction_work = 0.0
+        for i in range(n):
+            dq = Q[r, i] - q_held[r, i]
+            coupling_work += coupling[r, i] * dq
+            if regulation.shape[0]:
+                regulation_work += regulation[r, i] * dq
+            if compensation.shape[0]:
+                compensation_work += compensation[r, i] * dq
+            if friction.shape[0]:
+                friction_work += friction[r, i] * dq
+        velocity, predicted, inertia = flywheel[0, r], v_predicted[r], M_F[r]
+        ledger[0, r] += coupling_work
+        share = 0.0
+        if regulation.shape[0]:
+            share = regulation[r, n] * velocity * dt
+            ledger[1, r] += share
+            ledger[2, r] += regulation_work + share
+        if compensation.shape[0]:
+            compensations[0, r] += friction_work
+            compensations[1, r] += compensation_work - friction_work
+        tank = 0.5 * inertia * velocity * velocity - flywheel[1, r] - coupling_work + share
+        sign = math.copysign(1.0, predicted if predicted != 0.0 else velocity)
+        if tank >= 0.0:
+            flywheel[0, r] = sign * math.sqrt(2.0 * tank / inertia)
+            flywheel[1, r] = 0.0
+        else:  # it cannot pay: it moves as the Euler step says, on credit (FixedRateFlywheel.settle)
+            flywheel[0, r] = predicted
+            flywheel[1, r] = 0.5 * inertia * predicted * predicted - tank
+        flywheel[2, r] = max(flywheel[2, r], flywheel[1, r])
+
+
+def _affordable_rows(
+    tau_F: np.ndarray,
+    regulation_F: np.ndarray,
+    flywheel: np.ndarray,
+    M_F: np.ndarray,
+    dt: float,
+    scale: np.ndarray,
+) -> None:
+    """``scale`` ← each row's :meth:`FixedRateFlywheel._affordable`, from its coupling's and regulation's flywheel torque.
+
+    ``flywheel`` rows: velocity, debt (as :func:`_settle_rows`). A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    for r in range(tau_F.shape[0]):
+        velocity = flywheel[0, r]
+        payment = -tau_F[r] * (velocity + 0.5 * dt * tau_F[r] / M_F[r]) * dt
+        available = PAYMENT_SHARE * (0.5 * M_F[r] * velocity * velocity - flywheel[1, r])
+        available += regulation_F[r] * velocity * dt  # 0 without regulation
+        scale[r] = 1.0 if payment <= 0.0 or payment <= available else max(0.0, available) / payment

@@ -604,11 +604,16 @@ class Robot:
     def to_pinocchio_batch(self, Q: np.ndarray) -> np.ndarray:
         """Pinocchio configurations of the rows of Q (shape (N, n)), as the columns of an (nq, N) array."""
         Q = np.asarray(Q, dtype=float)
+        if self._identity_map:
+            return Q.T  # Fortran order: the column-major layout Pinocchio's batch algorithms take
+        # exp(iθ) viewed as floats is the interleaved (cos θ, sin θ) pair, as in to_pinocchio
+        if self._all_wrapped:
+            all_pairs: np.ndarray = np.exp(1j * Q).view(np.float64).T
+            return all_pairs
         Q_pin = np.empty((Q.shape[0], self.model.nq))
         Q_pin[:, self._direct_q] = Q[:, self._direct_v]
-        Q_pin[:, self._wrapped_q] = np.cos(Q[:, self._wrapped_v])
-        Q_pin[:, self._wrapped_q + 1] = np.sin(Q[:, self._wrapped_v])
-        return Q_pin.T  # Fortran order: the column-major layout Pinocchio's batch algorithms take
+        Q_pin[:, self._pair_q] = np.exp(1j * Q[:, self._wrapped_v]).view(np.float64)
+        return Q_pin.T
 
     def to_local(self, q_pin: np.ndarray, reference: np.ndarray | None = None) -> np.ndarray:
         """Local coordinates of a Pinocchio configuration vector (the inverse of :meth:`to_pinocchio`).

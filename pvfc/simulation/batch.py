@@ -13,6 +13,7 @@ shared by every run, no force windows or outages.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -21,11 +22,14 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 from tqdm import tqdm
 
+from pvfc.fields.field import compiled
+
 from ..arguments import finite_number, positive_integer
-from ..control.batch import THREADS
+from ..control.batch import THREADS, _pools
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
 from ..errors import DimensionError, InvalidParameterError
+from ..model.robot import Robot
 from .energy_report import energy_report
 from .plant import PinocchioPlant
 from .result import SimulationResult
@@ -98,7 +102,8 @@ def simulate_batch(
     steps = int(round(duration * control_rate))
     every = max(1, int(round(control_rate / output_rate)))
     dt = 1.0 / control_rate
-    pool = pin.ModelPool(plant.robot.model, THREADS)
+    pool, _ = _pools(plant.robot.model)  # built once per model
+    layout = _layout(plant.robot)
     gravity = plant.robot.gravity_does_work
     works = np.zeros((3, N))  # external (none here), friction, control
     potential = _potentials(plant, Q) if gravity else np.zeros(N)
@@ -129,7 +134,7 @@ def simulate_batch(
                 bar.update(every * dt)
             if k == steps:
                 break
-            Q_next, V, friction_work = _rk4(plant, pool, Q, V, tau, dt, substeps)
+            Q_next, V, friction_work = _rk4(plant, pool, layout, Q, V, tau, dt, substeps)
             works[1] += friction_work
             works[2] += np.einsum("ij,ij->i", tau, Q_next - Q)
             Q = Q_next
@@ -160,46 +165,116 @@ def _potentials(plant: PinocchioPlant, Q: np.ndarray) -> np.ndarray:
 
 
 def _rk4(
-    plant: PinocchioPlant, pool: Any, Q: np.ndarray, V: np.ndarray, U: np.ndarray, dt: float, substeps: int
+    plant: PinocchioPlant,
+    pool: Any,
+    layout: np.ndarray,
+    Q: np.ndarray,
+    V: np.ndarray,
+    U: np.ndarray,
+    dt: float,
+    substeps: int,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Classic RK4 of every run under its held torque U (N, n) plus friction, as PinocchioPlant.step."""
+    """Classic RK4 of every run under its held torque U (N, n) plus friction, as PinocchioPlant.step.
+
+    ``layout``: :func:`_layout` of the plant's robot. Between the ABA passes, the stage arithmetic
+    is two small kernels (:func:`_rk4_stage`, :func:`_rk4_sum`) instead of a dozen numpy calls.
+    """
     robot, friction = plant.robot, plant.friction
+    stage, weighted_sum = compiled(_rk4_stage), compiled(_rk4_sum)
     h = dt / substeps
     weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
     friction_work = np.zeros(len(Q))
+    N, nq = len(Q), robot.model.nq
 
-    def aba(q: np.ndarray, v: np.ndarray, u: np.ndarray) -> np.ndarray:
-        out: np.ndarray = pin.abaInParallel(THREADS, pool, robot.to_pinocchio_batch(q), v.T, u.T).T
-        return out
+    def aba(c: float, previous: np.ndarray, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The stage at Q ⊕ c·previous with velocity V + c·acceleration: (its velocity, its acceleration)."""
+        Q_pin, velocity = np.empty((nq, N), order="F"), np.empty_like(V)
+        stage(Q, V, previous, acceleration, c, layout, Q_pin, velocity)
+        torque = U if friction is None else U + friction.torque(velocity)
+        out: np.ndarray = pin.abaInParallel(THREADS, pool, Q_pin, velocity.T, torque.T).T
+        return velocity, out
 
     for _ in range(substeps):
-        if friction is None:
-            a1 = aba(Q, V, U)
-            V2 = V + 0.5 * h * a1
-            a2 = aba(Q + 0.5 * h * V, V2, U)
-            V3 = V + 0.5 * h * a2
-            a3 = aba(Q + 0.5 * h * V2, V3, U)
-            V4 = V + h * a3
-            a4 = aba(Q + h * V3, V4, U)
-        else:
-            f1 = friction.torque(V)
-            a1 = aba(Q, V, U + f1)
-            V2 = V + 0.5 * h * a1
-            f2 = friction.torque(V2)
-            a2 = aba(Q + 0.5 * h * V, V2, U + f2)
-            V3 = V + 0.5 * h * a2
-            f3 = friction.torque(V3)
-            a3 = aba(Q + 0.5 * h * V2, V3, U + f3)
-            V4 = V + h * a3
-            f4 = friction.torque(V4)
-            a4 = aba(Q + h * V3, V4, U + f4)
-            powers = np.stack(
-                [np.einsum("ij,ij->i", f, v) for f, v in ((f1, V), (f2, V2), (f3, V3), (f4, V4))]
-            )
+        V1, a1 = aba(0.0, V, V)
+        V2, a2 = aba(0.5 * h, V1, a1)
+        V3, a3 = aba(0.5 * h, V2, a2)
+        V4, a4 = aba(h, V3, a3)
+        if friction is not None:
+            powers = np.stack([np.einsum("ij,ij->i", friction.torque(v), v) for v in (V1, V2, V3, V4)])
             friction_work += weights @ powers
-        Q = Q + np.einsum("s,sij->ij", weights, np.stack((V, V2, V3, V4)))
-        V = V + np.einsum("s,sij->ij", weights, np.stack((a1, a2, a3, a4)))
+        Q_next, V_next = np.empty_like(Q), np.empty_like(V)
+        weighted_sum(Q, V1, V2, V3, V4, a1, a2, a3, a4, h / 6.0, Q_next, V_next)
+        Q, V = Q_next, V_next
     return Q, V, friction_work
+
+
+def _rk4_stage(
+    Q: np.ndarray,
+    V: np.ndarray,
+    previous: np.ndarray,
+    acceleration: np.ndarray,
+    c: float,
+    layout: np.ndarray,
+    Q_pin: np.ndarray,
+    velocity: np.ndarray,
+) -> None:
+    """RK4's stage at each row: ``velocity`` ← V + c·acceleration, ``Q_pin`` (nq, N) ← Q ⊕ c·previous.
+
+    Q ⊕ x is Pinocchio's configuration at the local coordinates Q + x, as ``pin.integrate`` and
+    PinocchioPlant's stages: (cos, sin) of a continuous joint, the coordinate itself otherwise.
+    A kernel (:func:`pvfc.fields.field.compiled`).
+    """
+    for row in range(Q.shape[0]):
+        for i in range(Q.shape[1]):
+            velocity[row, i] = V[row, i] + c * acceleration[row, i]
+            x = Q[row, i] + c * previous[row, i]
+            j = layout[i, 0]
+            if layout[i, 1]:
+                Q_pin[j, row] = math.cos(x)
+                Q_pin[j + 1, row] = math.sin(x)
+            else:
+                Q_pin[j, row] = x
+
+
+def _rk4_sum(
+    Q: np.ndarray,
+    V1: np.ndarray,
+    V2: np.ndarray,
+    V3: np.ndarray,
+    V4: np.ndarray,
+    a1: np.ndarray,
+    a2: np.ndarray,
+    a3: np.ndarray,
+    a4: np.ndarray,
+    sixth: float,
+    Q_next: np.ndarray,
+    V_next: np.ndarray,
+) -> None:
+    """RK4's weighted sums of the four stages at each row into (Q_next, V_next). A kernel."""
+    for row in range(Q.shape[0]):
+        for i in range(Q.shape[1]):
+            Q_next[row, i] = Q[row, i] + sixth * (V1[row, i] + 2.0 * (V2[row, i] + V3[row, i]) + V4[row, i])
+            V_next[row, i] = V1[row, i] + sixth * (a1[row, i] + 2.0 * (a2[row, i] + a3[row, i]) + a4[row, i])
+
+
+def _layout(robot: Robot) -> np.ndarray:
+    """(n, 2): each local coordinate's index in Pinocchio's configuration, and 1 for a continuous joint."""
+    layout = np.zeros((robot.nv, 2), dtype=np.int64)
+    layout[robot._direct_v, 0] = robot._direct_q
+    layout[robot._wrapped_v, 0] = robot._wrapped_q
+    layout[robot._wrapped_v, 1] = 1
+    return layout
+
+
+def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """½q̇ᵀM_plant(q)q̇ at every recorded sample of every run, (N, T): M q̇ in one RNEA pass over them all."""
+    runs, samples, n = q.shape
+    Q, V = q.reshape(-1, n), v.reshape(-1, n)
+    _, weightless = _pools(plant.robot.model)
+    zero = np.zeros((n, Q.shape[0]), order="F")
+    Mv = pin.rneaInParallel(THREADS, weightless, plant.robot.to_pinocchio_batch(Q), zero, V.T).T
+    energies: np.ndarray = 0.5 * np.einsum("ij,ij->i", V, Mv).reshape(runs, samples)
+    return energies
 
 
 def _results(
@@ -218,13 +293,11 @@ def _results(
     )  # (N, T, …)
     works = np.stack([sample[6] for sample in record], axis=2)  # (3, N, T)
     ledgers = flywheels.ledgers()
+    robot_energy = _kinetic_energies(plant, q, v)
     results = []
     for i in range(q.shape[0]):
         controller = runs[0] if len(runs) == 1 else runs[i]
-        energy = (
-            np.array([plant.kinetic_energy(q[i, k], v[i, k]) for k in range(t.size)])
-            + 0.5 * flywheels.M_F[i] * vF[i] ** 2
-        )
+        energy = robot_energy[i] + 0.5 * flywheels.M_F[i] * vF[i] ** 2
         contour = controller.contour
         result = SimulationResult(
             t=t,

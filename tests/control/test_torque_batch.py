@@ -75,6 +75,8 @@ def test_vectorized_fields_equal_their_own_value_and_rate(field, rng):
 
 def test_batch_refuses_bad_shapes_and_values():
     controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(pvfc.DimensionError, match=r"TwoTaskField batch: Q \(3, 3\)"):
+        value_and_rate_batch(TwoTaskField(), np.zeros((3, 3)), np.zeros((3, 3)))  # its kernel reads two columns
     with pytest.raises(pvfc.DimensionError, match=r"expected \(N, 2\), \(N, 2\) and \(N,\)"):
         controller.torque_batch(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(4))
     with pytest.raises(pvfc.NonFiniteError, match="V has non-finite entries in row 1"):

@@ -93,6 +93,17 @@ def test_local_coordinates_round_trip_and_unwrap():
     np.testing.assert_allclose(robot.integrate(q, v, 0.7), q + 0.7 * v, atol=1e-12)
 
 
+@pytest.mark.parametrize("name", ["scara", "rrpc_arm", "panda"])
+def test_batch_coordinates_are_the_single_state_ones_as_columns(name, rng):
+    """Continuous joints only (SCARA), mixed (rrpc), none (Panda): one column per row of Q."""
+    robot = load_robot(name)
+    Q = np.array([robot.random_configuration(rng) + 4.0 * robot.continuous for _ in range(6)])
+    Q_pin = robot.to_pinocchio_batch(Q)
+    assert Q_pin.shape == (robot.model.nq, 6)
+    assert Q_pin.flags.f_contiguous
+    np.testing.assert_allclose(Q_pin, np.array([robot.to_pinocchio(q) for q in Q]).T, rtol=0, atol=1e-15)
+
+
 def test_continuous_joints_match_the_same_robot_with_revolute_joints():
     """A continuous joint is an unwrapped angle: same M, C, g as an equivalent revolute joint."""
     text = pvfc.robots.urdf_path("scara").read_text()
