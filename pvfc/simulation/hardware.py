@@ -185,20 +185,25 @@ _DECAY, _AMPLITUDE, _TORQUE_STEP, _LAG_ON, _QUANTIZATION_ON = range(5)
 
 
 def _actuate_kernel(
-    tau: np.ndarray, command: np.ndarray, wave: np.ndarray, parameters: np.ndarray, stages: np.ndarray
+    tau: np.ndarray,
+    command: np.ndarray,
+    q: np.ndarray,
+    periods: np.ndarray,
+    parameters: np.ndarray,
+    stages: np.ndarray,
 ) -> None:
     """One substep of :class:`Actuation` after the delay: each stage's torque into ``stages``.
 
     Rows: τ_cmd = ``tau``; τ_delayed = ``command``; τ_lagged = command + (τ_lagged − command)·decay,
     the lag's state, updated in place (command where the lag is off); the ripple's torque,
-    amplitude · ``wave`` (wave = sin(periods·q), empty without ripple); and the applied torque,
+    amplitude · sin(periods·q) (``periods`` empty without ripple); and the applied torque,
     quantize(τ_lagged + ripple). ``parameters``: [decay, amplitude, torque step, lag on,
     quantization on]. A kernel (:func:`pvfc.fields.field.compiled`): the arithmetic of the numpy
-    expressions it replaced, operation for operation, so the torque is the same to the bit.
+    expressions it replaced, operation for operation (the ripple's sine is libm's).
     """
     decay, amplitude, torque_step = parameters[_DECAY], parameters[_AMPLITUDE], parameters[_TORQUE_STEP]
     lagged, quantized = parameters[_LAG_ON] != 0.0, parameters[_QUANTIZATION_ON] != 0.0
-    rippled = wave.shape[0] != 0
+    rippled = periods.shape[0] != 0
     for i in range(tau.shape[0]):
         value = command[i]
         if lagged:
@@ -206,7 +211,7 @@ def _actuate_kernel(
         stages[_COMMANDED, i] = tau[i]
         stages[_DELAYED, i] = command[i]
         stages[_LAGGED, i] = value
-        ripple = amplitude * wave[i] if rippled else 0.0
+        ripple = amplitude * math.sin(periods[i] * q[i]) if rippled else 0.0
         stages[_RIPPLE, i] = ripple
         if rippled:
             value = value + ripple
@@ -309,6 +314,7 @@ class HardwarePlant(Plant):
             rng=np.random.default_rng(sensing.seed),
             noise=(None, None),  # the noise drawn ahead: (position, velocity) rows
             noise_row=_NOISE_BLOCK,
+            period=math.nan,  # the sample period measure() last saw
             pending=None,  # (τ_cmd, τ_cmdᵀΔq) of the last step: its sensing terms need the next q
             # the sensing terms need the command's true work only where the measured positions are not q
             senses=bool(resolution.size or sensing.position_noise),
@@ -371,7 +377,8 @@ class HardwarePlant(Plant):
         sense, resolution, estimate, noisy, parameters, memory, work = state["sensing"]
         if sense is None:  # nothing sensed: the true state
             return q, v
-        if dt != parameters[_DT]:
+        if dt != state["period"]:  # a Python float: comparing with the array's entry costs more
+            state["period"] = dt
             cutoff = self.sensing.velocity_cutoff
             parameters[_DT] = dt
             if estimate == _FILTERED and cutoff is not None:
@@ -444,8 +451,7 @@ class HardwarePlant(Plant):
         stages = state["stages"]
         friction_work = actuator_work = commanded_work = 0.0
         for _ in range(substeps):
-            wave = np.sin(periods * q) if rippled else _NONE  # numpy's sin, as before: the same bits
-            actuate(tau, command, wave, parameters, stages)
+            actuate(tau, command, q, periods if rippled else _NONE, parameters, stages)
             torque = stages[_APPLIED].copy()  # the wrapped plant's own
             q_next, v, piece, _ = plant.step(q, v, torque, h, 1)
             friction_work += piece
