@@ -105,9 +105,11 @@ def simulate_batch(
     pool, _ = _pools(plant.robot.model)  # built once per model
     layout = _layout(plant.robot)
     gravity = plant.robot.gravity_does_work
-    works = np.zeros((3, N))  # external (none here), friction, control
-    potential = _potentials(plant, Q) if gravity else np.zeros(N)
-    stored = flywheels._energy()
+    # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
+    # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
+    works = np.zeros((3, N))
+    potential0 = _potentials(plant, Q) if gravity else np.zeros(N)
+    stored0 = flywheels._energy()
     record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
     bar = tqdm(
         total=duration,
@@ -120,27 +122,25 @@ def simulate_batch(
         for k in range(steps + 1):
             t = k / control_rate
             flywheels.settle(Q)
-            stored, previous = flywheels._energy(), stored
-            works[2] += stored - previous
             if k == steps:  # the last sample: record the torque without advancing the controllers
                 tau, tau_F = _last_torque(runs, laws, Q, V, flywheels.velocity, t, plant)
             else:
                 tau = plant.saturate(flywheels.step(Q, V, dt, t))
                 tau_F = flywheels.last_flywheel_torque
             if k % every == 0:
+                recorded = works.copy()
+                recorded[2] += flywheels._energy() - stored0
+                if gravity:
+                    recorded[2] -= _potentials(plant, Q) - potential0
                 record.append(
-                    (t, Q.copy(), V.copy(), flywheels.velocity.copy(), tau.copy(), tau_F.copy(), works.copy())
+                    (t, Q.copy(), V.copy(), flywheels.velocity.copy(), tau.copy(), tau_F.copy(), recorded)
                 )
                 bar.update(every * dt)
             if k == steps:
                 break
-            Q_next, V, friction_work = _rk4(plant, pool, layout, Q, V, tau, dt, substeps)
+            Q, V, friction_work, held_work = _rk4(plant, pool, layout, Q, V, tau, dt, substeps)
             works[1] += friction_work
-            works[2] += np.einsum("ij,ij->i", tau, Q_next - Q)
-            Q = Q_next
-            if gravity:
-                potential, previous_potential = _potentials(plant, Q), potential
-                works[2] -= potential - previous_potential
+            works[2] += held_work
     finally:
         bar.close()
     return _results(runs, plant, record, flywheels, control_rate, output_rate, substeps, duration)
@@ -173,8 +173,10 @@ def _rk4(
     U: np.ndarray,
     dt: float,
     substeps: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Classic RK4 of every run under its held torque U (N, n) plus friction, as PinocchioPlant.step.
+
+    Returns Q, V at the end, each run's friction work and the held torque's work Σ Uᵀ(Q_end − Q).
 
     ``layout``: :func:`_layout` of the plant's robot. Between the ABA passes, the stage arithmetic
     is two small kernels (:func:`_rk4_stage`, :func:`_rk4_sum`) instead of a dozen numpy calls.
@@ -183,7 +185,7 @@ def _rk4(
     stage, weighted_sum = compiled(_rk4_stage), compiled(_rk4_sum)
     h = dt / substeps
     weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
-    friction_work = np.zeros(len(Q))
+    friction_work, held_work = np.zeros(len(Q)), np.zeros(len(Q))
     N, nq = len(Q), robot.model.nq
 
     def aba(c: float, previous: np.ndarray, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -203,9 +205,9 @@ def _rk4(
             powers = np.stack([np.einsum("ij,ij->i", friction.torque(v), v) for v in (V1, V2, V3, V4)])
             friction_work += weights @ powers
         Q_next, V_next = np.empty_like(Q), np.empty_like(V)
-        weighted_sum(Q, V1, V2, V3, V4, a1, a2, a3, a4, h / 6.0, Q_next, V_next)
+        weighted_sum(Q, V1, V2, V3, V4, a1, a2, a3, a4, h / 6.0, U, Q_next, V_next, held_work)
         Q, V = Q_next, V_next
-    return Q, V, friction_work
+    return Q, V, friction_work, held_work
 
 
 def _rk4_stage(
@@ -247,14 +249,17 @@ def _rk4_sum(
     a3: np.ndarray,
     a4: np.ndarray,
     sixth: float,
+    U: np.ndarray,
     Q_next: np.ndarray,
     V_next: np.ndarray,
+    held_work: np.ndarray,
 ) -> None:
-    """RK4's weighted sums of the four stages at each row into (Q_next, V_next). A kernel."""
+    """RK4's weighted sums of the four stages at each row into (Q_next, V_next); ``held_work`` += Uᵀ(Q_next − Q). A kernel."""
     for row in range(Q.shape[0]):
         for i in range(Q.shape[1]):
             Q_next[row, i] = Q[row, i] + sixth * (V1[row, i] + 2.0 * (V2[row, i] + V3[row, i]) + V4[row, i])
             V_next[row, i] = V1[row, i] + sixth * (a1[row, i] + 2.0 * (a2[row, i] + a3[row, i]) + a4[row, i])
+            held_work[row] += U[row, i] * (Q_next[row, i] - Q[row, i])
 
 
 def _layout(robot: Robot) -> np.ndarray:
