@@ -17,7 +17,7 @@ import numpy as np
 
 from pvfc.fields.field import compiled
 
-from ..errors import NonFiniteError
+from ..errors import DimensionError, NonFiniteError
 from .batch import _split_torque_batch, _states, common_law, per_row
 from .fixed_rate import PAYMENT_SHARE, EnergyLedger
 from .law import PVFCLaw, saturation_scale
@@ -76,11 +76,14 @@ class FixedRateFlywheels:
         """Pay each held torque's work up to the measured Q (N, n), as :meth:`FixedRateFlywheel.settle`."""
         if self._held is None:
             return
+        Q = np.asarray(Q, dtype=float)
+        if Q.shape != self._held.q.shape:  # checked before the kernel that indexes both reads them
+            raise DimensionError(f"settle: Q has shape {Q.shape}; the held sample's is {self._held.q.shape}")
         held, self._held = self._held, None
         self.samples += 1
         none = np.zeros((0, Q.shape[1]))  # a part that is off: no rows
         compiled(_settle_rows)(
-            np.asarray(Q, dtype=float),
+            Q,
             held.q,
             held.coupling_robot,
             none if held.regulation is None else held.regulation,

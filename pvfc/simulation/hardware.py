@@ -32,7 +32,7 @@ from pvfc.fields.field import compiled
 
 from ..arguments import finite_number
 from ..errors import InvalidParameterError
-from .plant import Plant, PlantStep
+from .plant import Plant, PlantStep, _step_inputs
 
 __all__ = ["EFFECTS", "Actuation", "HardwarePlant", "Sensing"]
 
@@ -423,7 +423,7 @@ class HardwarePlant(Plant):
         if plan is None or plan[0] != dt or plan[1] != substeps:
             plan = self._plan(dt, substeps)
         _, _, rippled, quantized, delay, h, periods, torque_step, parameters, kernels = plan
-        tau = np.asarray(tau, dtype=float)
+        q, v, tau = _step_inputs(self.robot, q, v, tau)
         work = state["work"]
         if delay:
             ring, slot = state["ring"], state["slot"]

@@ -17,10 +17,11 @@ from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from pvfc.fields.field import compiled
 
-from ..errors import InvalidParameterError
+from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
 
 __all__ = ["ContinuousPlant", "JointFriction", "PinocchioPlant", "Plant", "PlantDynamics", "PlantStep"]
@@ -215,7 +216,7 @@ class PinocchioPlant(ContinuousPlant):
         aba, (begin, stage, end) = pin.aba, _KERNELS or _compile_kernels()
         work = self._work
         v1, v2, v3, v4, u, q_pin = self._views
-        tau = np.asarray(tau, dtype=float)
+        q, v, tau = _step_inputs(self.robot, q, v, tau)
         h = dt / substeps
         half, sixth = 0.5 * h, h / 6.0
         friction_work = held_work = 0.0
@@ -235,6 +236,28 @@ class PinocchioPlant(ContinuousPlant):
             held_work += end(work, a4, sixth, q, v)
         return PlantStep(q, v, friction_work, held_work)
 
+
+def _step_inputs(robot: Robot, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> tuple[np.ndarray, ...]:
+    """q, q̇ and τ as float vectors of the robot's size: checked before kernels that index them read them."""
+    shape = (robot.nv,)
+    if (  # the loop's case first, in the fewest calls
+        type(q) is np.ndarray
+        and type(v) is np.ndarray
+        and type(tau) is np.ndarray
+        and q.dtype is _FLOAT
+        and v.dtype is _FLOAT
+        and tau.dtype is _FLOAT
+        and q.shape == v.shape == tau.shape == shape
+    ):
+        return q, v, tau
+    arrays = tuple(np.asarray(x, dtype=float) for x in (q, v, tau))
+    if any(x.shape != (robot.nv,) for x in arrays):
+        shapes = ", ".join(f"{name} {x.shape}" for name, x in zip(("q", "v", "tau"), arrays, strict=True))
+        raise DimensionError(f"plant step: {shapes}; expected ({robot.nv},) each for robot '{robot.name}'")
+    return arrays
+
+
+_FLOAT = np.dtype(np.float64)
 
 # the rows of PinocchioPlant's work array: the four stage velocities, then
 _ACCELERATION = 4  # 4–6: the first three stages' accelerations

@@ -76,7 +76,9 @@ def test_vectorized_fields_equal_their_own_value_and_rate(field, rng):
 def test_batch_refuses_bad_shapes_and_values():
     controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
     with pytest.raises(pvfc.DimensionError, match=r"TwoTaskField batch: Q \(3, 3\)"):
-        value_and_rate_batch(TwoTaskField(), np.zeros((3, 3)), np.zeros((3, 3)))  # its kernel reads two columns
+        value_and_rate_batch(
+            TwoTaskField(), np.zeros((3, 3)), np.zeros((3, 3))
+        )  # its kernel reads two columns
     with pytest.raises(pvfc.DimensionError, match=r"expected \(N, 2\), \(N, 2\) and \(N,\)"):
         controller.torque_batch(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(4))
     with pytest.raises(pvfc.NonFiniteError, match="V has non-finite entries in row 1"):
@@ -85,3 +87,16 @@ def test_batch_refuses_bad_shapes_and_values():
         pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=0.01).torque_batch(
             np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
         )
+
+
+def test_the_batch_flywheels_refuse_a_measurement_of_another_shape():
+    """Their settle kernel indexes the held and the measured positions together: shapes first, nothing paid."""
+    from pvfc.control.fixed_rate_batch import FixedRateFlywheels
+
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    flywheels = FixedRateFlywheels(controller.law, np.ones(3))
+    flywheels.step(np.zeros((3, 2)), np.ones((3, 2)), 1e-3)
+    with pytest.raises(pvfc.DimensionError, match=r"Q has shape \(2, 2\); the held sample's is \(3, 2\)"):
+        flywheels.settle(np.zeros((2, 2)))
+    flywheels.settle(np.zeros((3, 2)))  # the held sample is still there to settle
+    assert flywheels.samples == 1

@@ -7,7 +7,8 @@ import pinocchio as pin
 import pytest
 from conftest import load_robot
 
-from pvfc.simulation import JointFriction, PinocchioPlant
+import pvfc
+from pvfc.simulation import Actuation, HardwarePlant, JointFriction, PinocchioPlant
 from pvfc.simulation import plant as plant_module
 
 
@@ -93,3 +94,17 @@ def test_a_step_leaves_its_inputs_alone_and_returns_fresh_arrays():
     np.testing.assert_array_equal(first.v, kept[1])
     np.testing.assert_array_equal(q, [0.1, 0.2])
     np.testing.assert_array_equal(v, [1.0, 0.0])
+
+
+def test_a_step_takes_lists_and_refuses_wrong_sizes_by_name():
+    """The stage kernels index q, q̇ and τ: their sizes are checked first, and ints become floats."""
+    plant = PinocchioPlant(load_robot("scara"))
+    from_lists = plant.step([0, 1], [1, 0], [0, 1], 1e-3)
+    from_floats = plant.step(np.array([0.0, 1.0]), np.array([1.0, 0.0]), np.array([0.0, 1.0]), 1e-3)
+    np.testing.assert_array_equal(from_lists.q, from_floats.q)
+    assert from_lists.q.dtype == np.float64
+    with pytest.raises(pvfc.DimensionError, match=r"tau \(1,\); expected \(2,\) each for robot 'scara'"):
+        plant.step(np.zeros(2), np.zeros(2), np.zeros(1), 1e-3)
+    wrapped = HardwarePlant.around(plant, actuation=Actuation(ripple=0.1))
+    with pytest.raises(pvfc.DimensionError, match=r"q \(3,\)"):
+        wrapped.step(np.zeros(3), np.zeros(2), np.zeros(2), 1e-3)
