@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import abc
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -175,24 +176,44 @@ class PinocchioPlant(ContinuousPlant):
     than that arithmetic, and a kernel's call costs by the argument.
     """
 
-    _work: np.ndarray = field(init=False, repr=False, compare=False)  # rows: see _ROWS
-    _views: tuple[np.ndarray, ...] = field(init=False, repr=False, compare=False)  # the rows ABA takes
+    # each thread's work array (rows: see _ROWS) and the views of it ABA takes, made at its first step:
+    # a step's stages live there between Python calls, so two threads stepping one plant must not share it
+    _buffers: threading.local = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         super().__post_init__()
+        object.__setattr__(self, "_buffers", threading.local())
+
+    def __getstate__(self) -> dict[str, Any]:
+        """The plant without its work buffers (a copy or an unpickled plant makes its own)."""
+        state = dict(self.__dict__)
+        del state["_buffers"]
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        object.__setattr__(self, "_buffers", threading.local())
+
+    def _work(self) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """The calling thread's work array and its views, made at its first step."""
+        try:
+            work: tuple[np.ndarray, tuple[np.ndarray, ...]] = self._buffers.work
+            return work
+        except AttributeError:
+            pass
         robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
-        work = np.zeros((_ROWS, max(n, nq)))
-        work[_INDEX, robot._direct_v] = robot._direct_q
-        work[_INDEX, robot._wrapped_v] = robot._wrapped_q
-        work[_WRAPPED, robot._wrapped_v] = 1.0
-        work[_SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
+        rows = np.zeros((_ROWS, max(n, nq)))
+        rows[_INDEX, robot._direct_v] = robot._direct_q
+        rows[_INDEX, robot._wrapped_v] = robot._wrapped_q
+        rows[_WRAPPED, robot._wrapped_v] = 1.0
+        rows[_SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
         if self.friction is not None:
-            work[_COULOMB, :n] = self.friction.coulomb
-            work[_VISCOUS, :n] = self.friction.viscous
-            work[_SMOOTHING, :n] = self.friction.smoothing
-        views = (*(work[k, :n] for k in range(4)), work[_TORQUE, :n], work[_CONFIGURATION, :nq])
-        object.__setattr__(self, "_work", work)
-        object.__setattr__(self, "_views", views)
+            rows[_COULOMB, :n] = self.friction.coulomb
+            rows[_VISCOUS, :n] = self.friction.viscous
+            rows[_SMOOTHING, :n] = self.friction.smoothing
+        views = (*(rows[k, :n] for k in range(4)), rows[_TORQUE, :n], rows[_CONFIGURATION, :nq])
+        self._buffers.work = (rows, views)
+        return rows, views
 
     def dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> PlantDynamics:
         """q̈ = ABA(q, q̇, τ + τ_friction), τ_friction and g_plantᵀq̇."""
@@ -214,8 +235,7 @@ class PinocchioPlant(ContinuousPlant):
         """
         model, data = self.robot.model, self.robot.data
         aba, (begin, stage, end) = pin.aba, _KERNELS or _compile_kernels()
-        work = self._work
-        v1, v2, v3, v4, u, q_pin = self._views
+        work, (v1, v2, v3, v4, u, q_pin) = self._work()
         q, v, tau = _step_inputs(self.robot, q, v, tau)
         h = dt / substeps
         half, sixth = 0.5 * h, h / 6.0

@@ -108,3 +108,43 @@ def test_a_step_takes_lists_and_refuses_wrong_sizes_by_name():
     wrapped = HardwarePlant.around(plant, actuation=Actuation(ripple=0.1))
     with pytest.raises(pvfc.DimensionError, match=r"q \(3,\)"):
         wrapped.step(np.zeros(3), np.zeros(2), np.zeros(2), 1e-3)
+
+
+def test_copies_pickles_and_threads_each_step_on_their_own_buffers():
+    """A copied or unpickled plant steps as the original; two threads stepping one plant do not mix their stages."""
+    import copy
+    import pickle
+    import sys
+    import threading
+
+    robot = load_robot("rrpc_arm")
+    plant = PinocchioPlant(robot, JointFriction([0.2] * 4, [0.1] * 4))
+    q, v, tau = np.full(4, 0.3), np.full(4, 0.5), np.full(4, 0.2)
+    expected = plant.step(q, v, tau, 1e-2)
+    for clone in (copy.copy(plant), copy.deepcopy(plant), pickle.loads(pickle.dumps(plant))):
+        np.testing.assert_array_equal(clone.step(q, v, tau, 1e-2).v, expected.v)
+
+    def run(start, out):
+        state = (np.full(4, start), np.zeros(4))
+        for _ in range(300):
+            state = plant.step(*state, np.full(4, start), 1e-3)[:2]
+        out.append(state[0])
+
+    alone = [], []
+    run(0.1, alone[0])
+    run(-0.4, alone[1])
+    together = [], []
+    threads = [
+        threading.Thread(target=run, args=(s, out)) for s, out in zip((0.1, -0.4), together, strict=True)
+    ]
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # switch threads between almost any two calls
+    try:
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+    finally:
+        sys.setswitchinterval(interval)
+    for a, b in zip(alone, together, strict=True):
+        np.testing.assert_array_equal(a[0], b[0])
