@@ -18,7 +18,7 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
-from pvfc.errors import InvalidParameterError
+from pvfc.errors import DimensionError, InvalidParameterError
 
 __all__ = ["ContourField", "FunctionField", "VelocityField", "compiled"]
 
@@ -110,32 +110,30 @@ class FunctionField(VelocityField):
         return self.value(q, t), self._central_difference(q, v, t)
 
     def _central_difference(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        fn, n = self.fn, len(q)
+        fn = self.fn
+        q, v = np.asarray(q, dtype=float), np.asarray(v, dtype=float)
+        if q.ndim != 1 or v.shape != q.shape:  # checked here: the kernel indexes both by q's size
+            raise DimensionError(
+                f"FunctionField rate: q {q.shape}, v {v.shape}; expected two vectors of one size"
+            )
+        n = q.shape[0]
         ahead, behind = np.empty(n), np.empty(n)
-        h = (_CENTRAL_POINTS or _compile_central_points())(
-            np.asarray(q, dtype=float), np.asarray(v, dtype=float), float(t), self.time_varying, ahead, behind
-        )
+        h = (_CENTRAL_POINTS or _compile_central_points())(q, v, float(t), self.time_varying, ahead, behind)
         if h == 0.0:
-            return np.zeros(np.shape(q))
+            return np.zeros(n)
         if self.time_varying:
             forward, backward = fn(ahead, t + h), fn(behind, t - h)
         else:
             forward, backward = fn(ahead), fn(behind)
         forward, backward = np.asarray(forward, dtype=float), np.asarray(backward, dtype=float)
-        # the quotient goes into ``ahead`` unless an output is ``ahead`` or a view of it (fn = q[::-1])
-        # or of odd shape (numpy's rules, then the law's checks, say what is wrong)
-        if (
-            forward.shape != ahead.shape
-            or backward.shape != ahead.shape
-            or forward is ahead
-            or forward.base is ahead
-            or backward is ahead
-            or backward.base is ahead
-        ):
-            rate: np.ndarray = (forward - backward) / (2.0 * h)
-            return rate
-        (_QUOTIENT or _compile_quotient())(forward, backward, 2.0 * h, ahead)
-        return ahead
+        if forward.shape != (n,) or backward.shape != (
+            n,
+        ):  # numpy's rules, then the law's checks say what is wrong
+            odd: np.ndarray = (forward - backward) / (2.0 * h)
+            return odd
+        rate = np.empty(n)  # not into a point: fn may keep the points it was given
+        (_QUOTIENT or _compile_quotient())(forward, backward, 2.0 * h, rate)
+        return rate
 
     def __repr__(self) -> str:
         return f"FunctionField({getattr(self.fn, '__name__', self.fn)!r}, method={self.method!r})"

@@ -169,7 +169,8 @@ def _split_torque_batch(
     W, W_dot = value_and_rate_batch(law.field, Q, V, t)  # V(q) and V̇ per row (named W: V is q̇ here)
 
     def rnea(velocity: np.ndarray, acceleration: np.ndarray, pool: Any = weightless) -> np.ndarray:
-        out: np.ndarray = pin.rneaInParallel(THREADS, pool, Q_pin, velocity.T, acceleration.T).T
+        # (nv, N), or (nv,) for a batch of one: Pinocchio returns a vector then
+        out: np.ndarray = pin.rneaInParallel(THREADS, pool, Q_pin, velocity.T, acceleration.T).reshape(n, N).T
         return out
 
     zero = np.zeros((N, n))

@@ -41,7 +41,7 @@ from numpy.typing import ArrayLike
 
 from pvfc.fields.field import compiled
 
-from ..errors import InvalidParameterError, NonFiniteError
+from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from .law import PVFCLaw, TorqueParts, _Sample
 
 __all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel"]
@@ -228,8 +228,21 @@ class FixedRateFlywheel:
         :func:`pvfc.control.batch.split_torque_batch`; the previous sample must be settled already.
         """
         _check_period(dt)
-        coupling, regulation, friction, gravity = parts
-        rows = np.zeros((4, coupling.size))  # as the law's kernel lays them out (PVFCLaw._evaluate)
+        n = self.law.robot.nv
+        q = self.law.robot.check_vector(q, "q")
+        coupling, regulation, friction, gravity = (
+            None if x is None else np.asarray(x, dtype=float) for x in parts
+        )
+        # checked here: the settle kernel indexes the held parts by the robot's size
+        for name, part, size in (("coupling", coupling, n + 1), ("regulation", regulation, n + 1)) + (
+            ("friction", friction, n),
+            ("gravity", gravity, n),
+        ):
+            if part is not None and part.shape != (size,):
+                raise DimensionError(f"hold: parts.{name} has shape {part.shape}; expected ({size},)")
+        if coupling is None:
+            raise InvalidParameterError("hold: parts.coupling is None; expected the law's coupling torque")
+        rows = np.zeros((4, n + 1))  # as the law's kernel lays them out (PVFCLaw._evaluate)
         rows[0] = coupling
         if regulation is not None:
             rows[1] = regulation
@@ -237,7 +250,7 @@ class FixedRateFlywheel:
             if compensation is not None:
                 rows[2, :-1] += compensation
         rows[3] = rows[0] + rows[1] + rows[2]
-        return self._hold(np.asarray(q, dtype=float), dt, _Sample(rows, friction, gravity))
+        return self._hold(q, dt, _Sample(rows, friction, gravity))
 
     def _hold(self, q: np.ndarray, dt: float, sample: _Sample) -> np.ndarray:
         """Scale the law's torque to what the flywheel affords, saturate it, and hold it."""

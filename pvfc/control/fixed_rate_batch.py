@@ -57,9 +57,6 @@ class FixedRateFlywheels:
         self._flywheel[0] = velocities
         self._account = np.zeros((3, N))  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the regulation's work
         self._compensations = np.zeros((2, N))  # the friction and gravity compensation's work
-        self.velocity, self.debt, self.max_debt = self._flywheel
-        self._coupling_work, self._regulation_flywheel, self.regulation = self._account
-        self.friction_compensation, self.gravity_compensation = self._compensations
         self.M_F = np.broadcast_to(np.asarray(self.parameters.flywheel_inertia, dtype=float), (N,)).copy()
         self._rows = per_row(self.parameters, N)  # the law's parameters per run, found once
         self._initial_energy = self._energy()
@@ -68,8 +65,20 @@ class FixedRateFlywheels:
         self.last_flywheel_torque = np.zeros(N)
         self._held: _Held | None = None
 
+    @property
+    def velocity(self) -> np.ndarray:
+        """Each flywheel's velocity ẋ_F [rad/s] (a copy: the state is updated in place)."""
+        velocity: np.ndarray = self._flywheel[0].copy()
+        return velocity
+
+    @property
+    def debt(self) -> np.ndarray:
+        """What each flywheel owes [J] (a copy)."""
+        debt: np.ndarray = self._flywheel[1].copy()
+        return debt
+
     def _energy(self) -> np.ndarray:
-        energy: np.ndarray = 0.5 * self.M_F * self.velocity**2
+        energy: np.ndarray = 0.5 * self.M_F * self._flywheel[0] ** 2
         return energy
 
     def settle(self, Q: np.ndarray) -> None:
@@ -99,12 +108,16 @@ class FixedRateFlywheels:
 
     def step(self, Q: np.ndarray, V: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle, then each run's robot torque to hold for dt: (N, n) [N·m]."""
+        Q, V = np.asarray(Q, dtype=float), np.asarray(V, dtype=float)
+        velocity = self._flywheel[0]
+        shape = (velocity.size, self.law.robot.nv)
+        # shapes first (the kernels index by them), then one sum finds a non-finite entry; _states
+        # says which, by name and row
+        if Q.shape != shape or V.shape != shape or not math.isfinite(float(Q.sum()) + float(V.sum())):
+            _states(self.law, Q, V, velocity)
         self.settle(Q)
-        # one sum finds a non-finite entry (then _states names its row); shapes are the loop's own
-        if not math.isfinite(float(Q.sum()) + float(V.sum()) + float(self.velocity.sum())):
-            _states(self.law, Q, V, self.velocity)
         coupling, regulation, friction, gravity = _split_torque_batch(
-            self.law, self.parameters, Q, V, self.velocity, t, self._rows
+            self.law, self.parameters, Q, V, velocity, t, self._rows
         )
         scale = self._affordable(coupling, regulation, dt)
         scaled = scale < 1.0
@@ -132,7 +145,7 @@ class FixedRateFlywheels:
         if compensation is not None:
             applied = tau_bar[:, :-1] - coupling[:, :-1] - (0.0 if regulation is None else regulation[:, :-1])
         tau_F = tau_bar[:, -1].copy()
-        v_predicted = self.velocity + dt * tau_F / self.M_F
+        v_predicted = velocity + dt * tau_F / self.M_F
         self._held = _Held(Q.copy(), coupling[:, :-1], regulation, applied, friction, v_predicted, dt)
         self.last_flywheel_torque = tau_F
         return tau_bar[:, :-1]
@@ -146,19 +159,22 @@ class FixedRateFlywheels:
 
     def ledgers(self) -> list[EnergyLedger]:
         """Each run's :class:`EnergyLedger`, its ``coupling`` entry brought up to date."""
-        coupling = self._coupling_work + self._energy() - self._initial_energy - self._regulation_flywheel
+        coupling_work, regulation_flywheel, regulation = self._account
+        coupling = coupling_work + self._energy() - self._initial_energy - regulation_flywheel
+        friction_compensation, gravity_compensation = self._compensations
+        velocity, debt, max_debt = self._flywheel
         return [
             EnergyLedger(
                 coupling=float(coupling[i]),
-                regulation=float(self.regulation[i]),
-                friction_compensation=float(self.friction_compensation[i]),
-                gravity_compensation=float(self.gravity_compensation[i]),
-                debt=float(self.debt[i]),
-                max_debt=float(self.max_debt[i]),
+                regulation=float(regulation[i]),
+                friction_compensation=float(friction_compensation[i]),
+                gravity_compensation=float(gravity_compensation[i]),
+                debt=float(debt[i]),
+                max_debt=float(max_debt[i]),
                 scaled_samples=int(self.scaled_samples[i]),
                 samples=self.samples,
             )
-            for i in range(self.velocity.size)
+            for i in range(velocity.size)
         ]
 
 

@@ -288,6 +288,11 @@ class PVFCLaw:
         q_pin = robot.to_pinocchio(q)
         V, V_dot = self.field.value_and_rate(q, v, t)
         V, V_dot = np.asarray(V, dtype=float), np.asarray(V_dot, dtype=float)  # what the kernel compiles for
+        if V.shape != q.shape or V_dot.shape != q.shape:  # checked here: the kernel indexes them by n
+            raise DimensionError(
+                f"field {type(self.field).__name__} returned V {V.shape} and V̇ {V_dot.shape} at q = {q.tolist()}; "
+                f"expected ({robot.nv},) each for robot '{robot.name}'"
+            )
         M = pin.crba(model, data, q_pin)
         C = pin.computeCoriolisMatrix(model, data, q_pin, v)
         friction = None if self.friction is None else self.friction.torque(v)

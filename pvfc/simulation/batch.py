@@ -193,7 +193,9 @@ def _rk4(
         Q_pin, velocity = np.empty((nq, N), order="F"), np.empty_like(V)
         stage(Q, V, previous, acceleration, c, layout, Q_pin, velocity)
         torque = U if friction is None else U + friction.torque(velocity)
-        out: np.ndarray = pin.abaInParallel(THREADS, pool, Q_pin, velocity.T, torque.T).T
+        out: np.ndarray = (
+            pin.abaInParallel(THREADS, pool, Q_pin, velocity.T, torque.T).reshape(-1, N).T
+        )  # (nv,) at N = 1
         return velocity, out
 
     for _ in range(substeps):
@@ -277,7 +279,9 @@ def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np
     Q, V = q.reshape(-1, n), v.reshape(-1, n)
     _, weightless = _pools(plant.robot.model)
     zero = np.zeros((n, Q.shape[0]), order="F")
-    Mv = pin.rneaInParallel(THREADS, weightless, plant.robot.to_pinocchio_batch(Q), zero, V.T).T
+    Mv = (
+        pin.rneaInParallel(THREADS, weightless, plant.robot.to_pinocchio_batch(Q), zero, V.T).reshape(n, -1).T
+    )
     energies: np.ndarray = 0.5 * np.einsum("ij,ij->i", V, Mv).reshape(runs, samples)
     return energies
 

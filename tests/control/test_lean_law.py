@@ -470,3 +470,24 @@ def test_import_pvfc_does_not_load_numba():
         "assert 'numba' not in sys.modules, 'building a controller loaded numba'\n"
     )
     subprocess.run([sys.executable, "-c", script], check=True, timeout=120)
+
+
+def test_a_function_field_leaves_the_points_it_gave_alone_and_the_law_checks_sizes():
+    """fn may keep its arguments; a field's V of the wrong size is refused before the kernel reads it."""
+    seen = []
+
+    def keeps(q):
+        seen.append(q)
+        return np.sin(q)
+
+    q, v = np.array([0.3, 0.2]), np.array([1.0, -1.0])
+    rate = FunctionField(keeps).rate(q, v)
+    h = np.finfo(float).eps ** (1.0 / 3.0)  # the step, at |q| ≤ 1 and |v| = 1
+    np.testing.assert_allclose(seen[0], q + h * v, rtol=1e-15)
+    np.testing.assert_allclose(seen[1], q - h * v, rtol=1e-15)
+    assert not any(np.shares_memory(rate, point) for point in seen)
+    with pytest.raises(pvfc.DimensionError, match=r"q \(2,\), v \(3,\)"):
+        FunctionField(keeps).rate(q, np.ones(3))
+    wrong = pvfc.PVFC(load_robot("scara"), FunctionField(lambda q: np.ones(3)), energy=50.0)
+    with pytest.raises(pvfc.DimensionError, match=r"returned V \(3,\) and V̇ \(3,\).*expected \(2,\)"):
+        wrong.torque([0.1, 0.2], [0.0, 1.0], 1.0)

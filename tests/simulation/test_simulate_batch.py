@@ -35,6 +35,41 @@ def test_initial_conditions_in_lock_step_equal_serial_runs(rng):
         assert abs(run.meta["energy_report"]["coupling"]) < 1e-12  # lossless, run by run
 
 
+def test_a_batch_of_one_is_the_single_run():
+    """Pinocchio's batch algorithms return a vector for one state: the batch path reshapes it."""
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0, gamma=0.1)
+    (run,) = simulate_batch(
+        controller, [[0.3, 0.1]], [[1.0, 0.0]], 0.5, flywheel_velocities=[1.0], progress=False
+    )
+    single = simulate(
+        controller, [0.3, 0.1], [1.0, 0.0], 0.5, flywheel_velocity=1.0, mode="sampled", progress=False
+    )
+    assert_runs_equal(run, single, atol=1e-12)
+    np.testing.assert_allclose(
+        controller.torque_batch([[0.3, 0.1]], [[1.0, 0.0]], [1.0])[0],
+        controller.torque([0.3, 0.1], [1.0, 0.0], 1.0),
+    )
+
+
+def test_the_batch_flywheels_give_copies_and_copy_whole():
+    """Their state is updated in place by a kernel: what they hand out must not move afterwards, nor a deep copy drift."""
+    import copy
+
+    from pvfc.control.fixed_rate_batch import FixedRateFlywheels
+
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0, gamma=0.1)
+    flywheels = FixedRateFlywheels(controller.law, np.array([1.0, 2.0]))
+    Q, V = np.array([[0.3, 0.1], [1.0, -0.5]]), np.array([[1.0, 0.0], [0.5, 2.0]])
+    flywheels.step(Q, V, 1e-3)
+    kept = flywheels.velocity
+    twin = copy.deepcopy(flywheels)
+    flywheels.step(Q + 1e-3 * V, V, 1e-3)
+    twin.step(Q + 1e-3 * V, V, 1e-3)
+    np.testing.assert_array_equal(kept, [1.0, 2.0])  # settled only at the second step: unchanged, and a copy
+    assert not np.array_equal(flywheels.velocity, kept)
+    np.testing.assert_array_equal(twin.velocity, flywheels.velocity)
+
+
 def test_parameter_sets_on_a_panda_with_gravity_friction_and_limits(rng):
     robot = load_robot("panda")
     field = JointCircleField(
