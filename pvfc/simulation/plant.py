@@ -290,12 +290,11 @@ _COULOMB, _VISCOUS, _SMOOTHING = 13, 14, 15  # the plant's friction, per joint
 _ROWS = 16
 
 _KERNELS: tuple[Callable[..., float], ...] | None = None  # compiled at the first step
-_STAGE: Callable[..., float] = lambda *_: math.nan  # noqa: E731 - _rk4_stage as compiled, set below
 
 
 def _compile_kernels() -> tuple[Callable[..., float], ...]:
     global _KERNELS, _STAGE
-    _STAGE = compiled(_rk4_stage)  # before _rk4_begin compiles: numba reads the globals it calls then
+    _STAGE = compiled(_rk4_stage)
     _KERNELS = (compiled(_rk4_begin), _STAGE, compiled(_rk4_end))
     return _KERNELS
 
@@ -352,3 +351,8 @@ def _rk4_end(work: np.ndarray, a4: np.ndarray, sixth: float, q_next: np.ndarray,
         v_next[i] = work[0, i] + sixth * (a1 + 2.0 * (a2 + a3) + a4[i])
         held_work += work[_HELD, i] * (q_next[i] - q)
     return held_work
+
+
+#: the stage kernel _rk4_begin calls: the function itself until _compile_kernels puts its compiled
+#: form here, before _rk4_begin compiles (numba reads the globals a kernel calls when it compiles it)
+_STAGE: Callable[..., float] = _rk4_stage
