@@ -118,7 +118,7 @@ class FunctionField(VelocityField):
             )
         n = q.shape[0]
         ahead, behind = np.empty(n), np.empty(n)
-        h = (_CENTRAL_POINTS or _compile_central_points())(q, v, float(t), self.time_varying, ahead, behind)
+        h = compiled(_central_points)(q, v, float(t), self.time_varying, ahead, behind)
         if h == 0.0:
             return np.zeros(n)
         if self.time_varying:
@@ -132,7 +132,7 @@ class FunctionField(VelocityField):
             odd: np.ndarray = (forward - backward) / (2.0 * h)
             return odd
         rate = np.empty(n)  # not into a point: fn may keep the points it was given
-        (_QUOTIENT or _compile_quotient())(forward, backward, 2.0 * h, rate)
+        compiled(_difference_quotient)(forward, backward, 2.0 * h, rate)
         return rate
 
     def __repr__(self) -> str:
@@ -148,11 +148,14 @@ def compiled(kernel: Kernel) -> Kernel:
     several times slower. numba is imported at the first kernel a controller needs, not by
     ``import pvfc``, and caches what it compiles on disk (next to the source, in
     ``__pycache__``), so only the first run on a machine pays for compiling (about a second a
-    kernel).
+    kernel). A compiled kernel is looked up in one dictionary access: hot loops call this each
+    time rather than keep their own copies.
     """
-    if kernel not in _COMPILED:
+    try:
+        return cast(Kernel, _COMPILED[kernel])
+    except KeyError:
         _COMPILED[kernel] = _compile(kernel)
-    return cast(Kernel, _COMPILED[kernel])
+        return cast(Kernel, _COMPILED[kernel])
 
 
 def _compile(kernel: Callable[..., Any]) -> Callable[..., Any]:
@@ -163,24 +166,6 @@ def _compile(kernel: Callable[..., Any]) -> Callable[..., Any]:
     except ImportError:  # numba is a dependency; without it the kernels run, several times slower
         return kernel
     return cast(Callable[..., Any], numba.njit(cache=True)(kernel))
-
-
-_CENTRAL_POINTS: Callable[..., float] | None = None  # _central_points compiled, at the first rate
-
-
-def _compile_central_points() -> Callable[..., float]:
-    global _CENTRAL_POINTS
-    _CENTRAL_POINTS = compiled(_central_points)
-    return _CENTRAL_POINTS
-
-
-_QUOTIENT: Callable[..., None] | None = None  # _difference_quotient compiled, at the first rate
-
-
-def _compile_quotient() -> Callable[..., None]:
-    global _QUOTIENT
-    _QUOTIENT = compiled(_difference_quotient)
-    return _QUOTIENT
 
 
 def _difference_quotient(forward: np.ndarray, backward: np.ndarray, width: float, out: np.ndarray) -> None:

@@ -183,7 +183,7 @@ def _split_torque_batch(
     energy, flywheel_inertia, speed_gain, desired_speed = rows or per_row(parameters, N)
     regulated = bool(np.any(parameters.speed_gain))
     coupling, regulation_rows = np.empty((N, n + 1)), np.zeros((N, n + 1) if regulated else (0, n + 1))
-    row, field_energy = _rows_kernel()(
+    row, field_energy = compiled(_law_rows)(
         W,
         MW,
         Mv,
@@ -229,16 +229,6 @@ def torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: floa
             )
             tau_bar[row] = law.saturate(row_parts).tau_bar
     return tau_bar
-
-
-_ROWS_KERNEL: Any = None  # _law_rows compiled, at the first batch
-
-
-def _rows_kernel() -> Any:
-    global _ROWS_KERNEL
-    if _ROWS_KERNEL is None:
-        _ROWS_KERNEL = compiled(_law_rows)
-    return _ROWS_KERNEL
 
 
 def _law_rows(

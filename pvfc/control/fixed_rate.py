@@ -32,9 +32,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -195,7 +193,7 @@ class FixedRateFlywheel:
                 f"measured q = {np.asarray(q).tolist()}; expected {self._held_q.size} finite positions"
             )
         self._holding = False
-        _kernel(_settle_kernel)(
+        compiled(_settle_kernel)(
             measured, self._held_q, self._held_torques, self._held_friction, self._account
         )
 
@@ -208,11 +206,11 @@ class FixedRateFlywheel:
         q = law.robot.check_vector(q, "q")  # the measurement, checked once for the settling and the law
         if self._holding:
             self._holding = False
-            _kernel(_settle_kernel)(q, self._held_q, self._held_torques, self._held_friction, self._account)
+            compiled(_settle_kernel)(q, self._held_q, self._held_torques, self._held_friction, self._account)
         v = law.robot.check_vector(v, "v")
         sample = law._evaluate(q, v, float(self._account[_VELOCITY]), t)
         if self._plain:  # one kernel: the flywheel affords the sample (scale 1), or the general path
-            scale = _kernel(_hold_kernel)(q, sample.rows, dt, self._account, self._held_q)
+            scale = compiled(_hold_kernel)(q, sample.rows, dt, self._account, self._held_q)
             if scale == 1.0:
                 self._held_torques = sample.rows
                 self._held_friction = self._no_friction if sample.friction is None else sample.friction
@@ -343,17 +341,6 @@ _REGULATION, _FRICTION_COMPENSATION, _GRAVITY_COMPENSATION = 6, 7, 8  # the ledg
 _DEBT, _MAX_DEBT, _SCALED_SAMPLES, _SAMPLES = 9, 10, 11, 12
 _INERTIA, _CONSISTENT, _REGULATED, _COMPENSATED = 13, 14, 15, 16  # M_F and the update's switches
 _SLOTS = 17
-
-_KERNELS: dict[Callable[..., Any], Callable[..., Any]] = {}
-
-
-def _kernel(kernel: Callable[..., Any]) -> Callable[..., Any]:
-    """``kernel`` compiled (:func:`pvfc.fields.field.compiled`), looked up in one dictionary access."""
-    try:
-        return _KERNELS[kernel]
-    except KeyError:
-        _KERNELS[kernel] = compiled(kernel)
-        return _KERNELS[kernel]
 
 
 def _settle_kernel(

@@ -421,6 +421,12 @@ class Robot:
         self._pair_q = np.stack([self._wrapped_q, self._wrapped_q + 1], axis=1).ravel()
         self._all_wrapped = not direct_q and np.array_equal(self._wrapped_v, np.arange(self.model.nv))
         self._all_wrapped &= np.array_equal(self._pair_q, np.arange(self.model.nq))
+        # the same maps as the kernels read them: per local coordinate, its index in Pinocchio's
+        # configuration and 1 for a continuous joint ((cos, sin) from there)
+        self._pinocchio_layout = np.zeros((self.model.nv, 2), dtype=np.int64)
+        self._pinocchio_layout[self._direct_v, 0] = self._direct_q
+        self._pinocchio_layout[self._wrapped_v, 0] = self._wrapped_q
+        self._pinocchio_layout[self._wrapped_v, 1] = 1
 
     def _position_limits(self) -> tuple[np.ndarray, np.ndarray]:
         lower = np.full(self.nv, -np.inf)

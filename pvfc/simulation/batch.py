@@ -29,7 +29,6 @@ from ..control.batch import THREADS, _pools
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
 from ..errors import DimensionError, InvalidParameterError
-from ..model.robot import Robot
 from .energy_report import energy_report
 from .plant import PinocchioPlant
 from .result import SimulationResult
@@ -103,7 +102,7 @@ def simulate_batch(
     every = max(1, int(round(control_rate / output_rate)))
     dt = 1.0 / control_rate
     pool, _ = _pools(plant.robot.model)  # built once per model
-    layout = _layout(plant.robot)
+    layout = plant.robot._pinocchio_layout
     gravity = plant.robot.gravity_does_work
     # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
     # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
@@ -178,7 +177,7 @@ def _rk4(
 
     Returns Q, V at the end, each run's friction work and the held torque's work Σ Uᵀ(Q_end − Q).
 
-    ``layout``: :func:`_layout` of the plant's robot. Between the ABA passes, the stage arithmetic
+    ``layout``: the plant robot's ``_pinocchio_layout`` (each coordinate's Pinocchio index, 1 if continuous). Between the ABA passes, the stage arithmetic
     is two small kernels (:func:`_rk4_stage`, :func:`_rk4_sum`) instead of a dozen numpy calls.
     """
     robot, friction = plant.robot, plant.friction
@@ -262,15 +261,6 @@ def _rk4_sum(
             Q_next[row, i] = Q[row, i] + sixth * (V1[row, i] + 2.0 * (V2[row, i] + V3[row, i]) + V4[row, i])
             V_next[row, i] = V1[row, i] + sixth * (a1[row, i] + 2.0 * (a2[row, i] + a3[row, i]) + a4[row, i])
             held_work[row] += U[row, i] * (Q_next[row, i] - Q[row, i])
-
-
-def _layout(robot: Robot) -> np.ndarray:
-    """(n, 2): each local coordinate's index in Pinocchio's configuration, and 1 for a continuous joint."""
-    layout = np.zeros((robot.nv, 2), dtype=np.int64)
-    layout[robot._direct_v, 0] = robot._direct_q
-    layout[robot._wrapped_v, 0] = robot._wrapped_q
-    layout[robot._wrapped_v, 1] = 1
-    return layout
 
 
 def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np.ndarray:

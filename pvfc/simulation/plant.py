@@ -203,9 +203,7 @@ class PinocchioPlant(ContinuousPlant):
             pass
         robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
         rows = np.zeros((_ROWS, max(n, nq)))
-        rows[_INDEX, robot._direct_v] = robot._direct_q
-        rows[_INDEX, robot._wrapped_v] = robot._wrapped_q
-        rows[_WRAPPED, robot._wrapped_v] = 1.0
+        rows[_INDEX, :n], rows[_WRAPPED, :n] = robot._pinocchio_layout.T
         rows[_SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
         if self.friction is not None:
             rows[_COULOMB, :n] = self.friction.coulomb
