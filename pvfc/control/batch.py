@@ -181,7 +181,7 @@ def _split_torque_batch(
     gammas = parameters.gammas
     gamma = np.full(N, gammas[0](t)) if len(gammas) == 1 else np.array([schedule(t) for schedule in gammas])
     energy, flywheel_inertia, speed_gain, desired_speed = rows or per_row(parameters, N)
-    regulated = bool(np.any(parameters.speed_gain))
+    regulated = bool(speed_gain.any())  # the array's method: np.any's dispatch costs more than the test
     coupling, regulation_rows = np.empty((N, n + 1)), np.zeros((N, n + 1) if regulated else (0, n + 1))
     row, field_energy = compiled(_law_rows)(
         W,

@@ -121,7 +121,7 @@ class FixedRateFlywheels:
         )
         scale = self._affordable(coupling, regulation, dt)
         scaled = scale < 1.0
-        if np.any(scaled):
+        if scaled.any():
             coupling = coupling * scale[:, None]
             regulation = None if regulation is None else regulation * scale[:, None]
             self.scaled_samples += scaled

@@ -183,7 +183,6 @@ def _rk4(
     robot, friction = plant.robot, plant.friction
     stage, weighted_sum = compiled(_rk4_stage), compiled(_rk4_sum)
     h = dt / substeps
-    weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
     friction_work, held_work = np.zeros(len(Q)), np.zeros(len(Q))
     N, nq = len(Q), robot.model.nq
 
@@ -203,6 +202,7 @@ def _rk4(
         V3, a3 = aba(0.5 * h, V2, a2)
         V4, a4 = aba(h, V3, a3)
         if friction is not None:
+            weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
             powers = np.stack([np.einsum("ij,ij->i", friction.torque(v), v) for v in (V1, V2, V3, V4)])
             friction_work += weights @ powers
         Q_next, V_next = np.empty_like(Q), np.empty_like(V)
