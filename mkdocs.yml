@@ -44,6 +44,7 @@ nav:
       - Scenarios and the CLI: scenarios.md
       - The energy report: energy-report.md
       - Sweeps on Dask: sweeps.md
+      - Speed, and many runs at once: speed.md
   - Gallery: gallery.md
   - API reference:
       - pvfc: api/pvfc.md

@@ -32,7 +32,9 @@ def test_the_site_builds_strictly(tmp_path):
     assert (tmp_path / "site" / "api" / "control" / "index.html").read_text().count("PVFCLaw") > 5
 
 
-@pytest.mark.parametrize("page", ["getting-started.md", "fields.md", "fixed-rate.md", "hardware.md"])
+@pytest.mark.parametrize(
+    "page", ["getting-started.md", "fields.md", "fixed-rate.md", "hardware.md", "speed.md"]
+)
 def test_the_guides_python_runs(page, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     namespace: dict = {}
