@@ -1,9 +1,10 @@
 """Fields at many states at once: ``value_and_rate_batch(field, Q, V, t) -> (V(Q), V̇)``, each (N, n).
 
-A batch of states is what :meth:`pvfc.PVFC.torque_batch` and lock-step simulations need. The shipped
-joint-space fields have vectorized forms, the same formulas as their ``value`` and ``rate``
-evaluated on arrays; any other field falls back to a loop over its own ``value_and_rate``. Your
-own field can register its vectorized form:
+A batch of states is what :meth:`pvfc.PVFC.torque_batch` and lock-step simulations need.
+:class:`JointCircleField`, :class:`RegulationField` and :class:`TwoTaskField` have vectorized
+forms, the same formulas as their ``value`` and ``rate`` evaluated on arrays; any other field
+falls back to a loop over its own ``value_and_rate``. Your own field can register its vectorized
+form, which returns (values, rates), two float arrays of Q's shape:
 
 ```python
 from pvfc.fields.batch import value_and_rate_batch
@@ -13,12 +14,17 @@ def _(field: MyField, Q, V, t=0.0):
     ...
     return values, rates
 ```
+
+A form serves its own class only, not subclasses: a subclass may change V, so it takes the loop
+until it registers a form of its own.
 """
 
 from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -32,13 +38,42 @@ from .two_task import TwoTaskField
 __all__ = ["value_and_rate_batch"]
 
 
-@functools.singledispatch
-def value_and_rate_batch(
+def _loop(
     field: VelocityField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
 ) -> tuple[np.ndarray, np.ndarray]:
-    """V(q) and V̇ = (∂V/∂q)q̇ (+ ∂V/∂t) at each row of Q, V (shapes (N, n)); a loop for any field."""
+    """Any field: its own ``value_and_rate`` at each row."""
     pairs = [field.value_and_rate(q, v, t) for q, v in zip(Q, V, strict=True)]
     return np.array([value for value, _ in pairs]), np.array([rate for _, rate in pairs])
+
+
+class _ExactTypeDispatch:
+    """``functools.singledispatch``'s registration, dispatched on the field's exact class.
+
+    singledispatch would hand a subclass its parent's vectorized form, which computes the
+    parent's V; here a class without a form of its own takes the loop.
+    """
+
+    def __init__(self, default: Callable[..., tuple[np.ndarray, np.ndarray]]):
+        self._forms = functools.singledispatch(default)
+        self._default = default
+        functools.update_wrapper(self, default)
+
+    def register(self, cls: Any, func: Callable[..., Any] | None = None) -> Any:
+        """Register ``func`` as the vectorized form of ``cls`` (or, as a decorator, by its annotation)."""
+        return self._forms.register(cls, func)
+
+    def __call__(
+        self, field: VelocityField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """V(q) and V̇ = (∂V/∂q)q̇ (+ ∂V/∂t) at each row of Q, V (shapes (N, n))."""
+        form = self._forms.registry.get(type(field), self._default)
+        values, rates = form(field, Q, V, t)
+        return values, rates
+
+
+#: ``value_and_rate_batch(field, Q, V, t) -> (values, rates)``, each (N, n): the field's registered
+#: vectorized form, or a loop over its ``value_and_rate``; ``@value_and_rate_batch.register`` adds a form
+value_and_rate_batch = _ExactTypeDispatch(_loop)
 
 
 @value_and_rate_batch.register

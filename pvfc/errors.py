@@ -98,6 +98,7 @@ class EnergyTooLowError(InvalidParameterError):
         configuration: the joint configuration q where ½VᵀM(q)V ≥ Ē.
         field_energy: ½VᵀM(q)V at that configuration [J].
         energy: the Ē that was given [J].
+        row: the row of a batch (:func:`pvfc.control.batch.torque_batch`) it happened in, or None.
     """
 
     def __init__(
@@ -106,14 +107,17 @@ class EnergyTooLowError(InvalidParameterError):
         field_energy: float,
         energy: float,
         time: float | None = None,
+        row: int | None = None,
     ):
         self.configuration = configuration
         self.field_energy = float(field_energy)
         self.energy = float(energy)
+        self.row = row
         when = "" if time is None else f" at t = {time:.6g} s"
+        where = "" if row is None else f" (row {row} of the batch)"
         super().__init__(
             f"energy Ē = {energy:.6g} J is too small for the velocity field at q = "
-            f"{[round(float(x), 6) for x in configuration]}{when}: ½VᵀM(q)V = {field_energy:.6g} J there, "
+            f"{[round(float(x), 6) for x in configuration]}{where}{when}: ½VᵀM(q)V = {field_energy:.6g} J there, "
             f"and eq. (11) needs Ē > ½VᵀMV; choose energy > {field_energy:.6g} J "
             "(pvfc.suggest_energy proposes a safe value for a region of configurations)"
         )

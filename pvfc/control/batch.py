@@ -9,8 +9,8 @@ model without gravity (RNEA₀), so that no pass is spent on g where nothing nee
 
 (with the Christoffel form, C(q, a)b is bilinear and symmetric in a and b, so C(q, q̇)V is the
 polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
-(11)–(18) is then a handful of numpy operations on length-N arrays, and the field is evaluated by
-:func:`pvfc.fields.batch.value_and_rate_batch`. The results equal the single-state law to rounding
+(11)–(18) is then one compiled kernel over the rows (:func:`_law_rows`), and the field is
+evaluated by :func:`pvfc.fields.batch.value_and_rate_batch`. The results equal the single-state law to rounding
 (the polarization and Pinocchio's Coriolis matrix differ in the last bits); a test compares them.
 """
 
@@ -35,9 +35,24 @@ from .schedule import PiecewiseConstant
 
 __all__ = ["THREADS", "LawParameters", "common_law", "split_torque_batch", "torque_batch"]
 
+
+def _threads(setting: str) -> int:
+    """PVFC_THREADS as a positive integer, or an error that names it."""
+    try:
+        threads = int(setting)
+    except ValueError:
+        threads = 0
+    if threads < 1:
+        raise InvalidParameterError(
+            f"environment variable PVFC_THREADS = {setting!r}; expected a positive integer "
+            "(the threads of Pinocchio's batch algorithms)"
+        )
+    return threads
+
+
 #: threads of Pinocchio's batch algorithms; one unless PVFC_THREADS says more (on a shared machine more threads
 #: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
-THREADS = int(os.environ.get("PVFC_THREADS", "1"))
+THREADS = _threads(os.environ.get("PVFC_THREADS", "1"))
 
 _POOLS: dict[
     int, Any
@@ -167,6 +182,13 @@ def _split_torque_batch(
     N, n = Q.shape
     Q_pin = robot.to_pinocchio_batch(Q)
     W, W_dot = value_and_rate_batch(law.field, Q, V, t)  # V(q) and V̇ per row (named W: V is q̇ here)
+    W, W_dot = np.asarray(W, dtype=float), np.asarray(W_dot, dtype=float)
+    # checked here: Pinocchio and the kernel read them by row
+    if W.shape != Q.shape or W_dot.shape != Q.shape:
+        raise DimensionError(
+            f"field {type(law.field).__name__}'s batch form returned V {W.shape} and V̇ {W_dot.shape} for "
+            f"Q {Q.shape}; expected {Q.shape} each"
+        )
 
     def rnea(velocity: np.ndarray, acceleration: np.ndarray, pool: Any = weightless) -> np.ndarray:
         # (nv, N), or (nv,) for a batch of one: Pinocchio returns a vector then
@@ -199,7 +221,7 @@ def _split_torque_batch(
         regulation_rows,
     )
     if row >= 0:  # Ē ≤ ½VᵀMV there: eq. (11) has no V_F
-        raise EnergyTooLowError(Q[row], field_energy, float(energy[row]), t)
+        raise EnergyTooLowError(Q[row], field_energy, float(energy[row]), t, row=row)
     if row < -1:
         raise NonFiniteError(
             f"torque_batch: the coupling torque is not finite in row {-row - 2} (q = {Q[-row - 2].tolist()})"
@@ -210,9 +232,15 @@ def _split_torque_batch(
     return TorqueParts(coupling, regulation, friction, gravity)
 
 
-def torque_batch(law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0) -> np.ndarray:
-    """:meth:`PVFCLaw.torque` at each row of Q, V (N, n) and flywheel velocities F (N,): τ̄ as (N, n + 1)."""
-    parts = split_torque_batch(law, Q, V, F, t)
+def torque_batch(
+    laws: PVFCLaw | Sequence[PVFCLaw], Q: ArrayLike, V: ArrayLike, F: ArrayLike, t: float = 0.0
+) -> np.ndarray:
+    """:meth:`PVFCLaw.torque` at each row of Q, V (N, n) and flywheel velocities F (N,): τ̄ as (N, n + 1).
+
+    ``laws``: one law for every row, or one per row (:func:`common_law`).
+    """
+    law, parameters = common_law(laws)
+    parts = _split_torque_batch(law, parameters, *_states(law, Q, V, F), t)
     coupling, regulation, friction, gravity = parts
     tau_bar = coupling if regulation is None else coupling + regulation
     compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)

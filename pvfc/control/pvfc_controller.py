@@ -139,7 +139,9 @@ class PVFC(Controller):
         """:meth:`torque` at N states at once: Q, V of shape (N, n), flywheel velocities (N,) → (N, n + 1).
 
         The same τ̄ row by row, to rounding, for a fraction of the cost per state
-        (:mod:`pvfc.control.batch`: Pinocchio's RNEA over the batch in C++, the law's scalars in numpy).
+        (:mod:`pvfc.control.batch`: Pinocchio's RNEA over the batch in C++, the law's scalars in one
+        compiled kernel). The first row whose Ē ≤ ½VᵀMV raises :class:`~pvfc.EnergyTooLowError`
+        naming it.
         """
         return torque_batch(self.law, Q, V, flywheel_velocities, t)
 

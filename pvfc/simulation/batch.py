@@ -6,9 +6,10 @@ RK4 step whose accelerations come from Pinocchio's ``abaInParallel`` over the ba
 its own energy ledger and report. The runs equal :func:`simulate`'s sampled runs to rounding (the
 RK4 stages here add h·q̇ in local coordinates where the single plant uses ``pin.integrate``).
 
-Scope: PVFC controllers with the energy-consistent update that share the robot, the field and the
-compensation (they may differ in Ē, M_F, γ, δ, ω_d), a :class:`PinocchioPlant` of the same robot
-shared by every run, no force windows or outages.
+Scope, checked: PVFC controllers with the energy-consistent update and no actuation delay or lag,
+that share the robot, the field, the compensation and the torque limits (they may differ in Ē,
+M_F, γ, δ, ω_d), and a :class:`PinocchioPlant` (that class, not a subclass) of the same robot
+shared by every run; there are no force windows or outages.
 """
 
 from __future__ import annotations
@@ -80,18 +81,37 @@ def simulate_batch(
             f"simulate_batch: Q0 {Q.shape}, V0 {V.shape} for {len(runs)} controller(s); expected (N, {robot.nv}) "
             "each, and one controller or N"
         )
-    for controller in runs:
+    for index, controller in enumerate(runs):
         if controller.flywheel_update != "energy-consistent":
             raise InvalidParameterError(
                 "simulate_batch runs the energy-consistent flywheel update only; got "
                 f"flywheel_update = {controller.flywheel_update!r}"
+            )
+        flywheel = controller.flywheel
+        if flywheel.delay_samples or flywheel.lag:  # the batch flywheels pay the command as computed
+            raise InvalidParameterError(
+                f"simulate_batch: controller {index} has actuation_delay = {flywheel.delay_samples}, "
+                f"actuation_lag = {flywheel.lag:g} s; the batch pays each sample's command as computed, so "
+                "expected 0 and 0 (run delay- or lag-aware controllers with pvfc.simulation.simulate)"
             )
     N = len(Q)
     duration = finite_number("duration", duration, positive=True, unit="s")
     control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     substeps = positive_integer("plant_substeps", plant_substeps)
+    if duration * control_rate < 1.0:
+        raise InvalidParameterError(
+            f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
+            f"{1.0 / control_rate:g} s; expected at least one sample"
+        )
     plant = plant or PinocchioPlant(robot)
+    # the batch integrates the model itself: another plant's physics would be lost, so not a subclass either
+    if type(plant) is not PinocchioPlant:
+        raise InvalidParameterError(
+            f"simulate_batch: plant is a {type(plant).__name__}; the batch steps every run with Pinocchio's "
+            "abaInParallel, so it takes a PinocchioPlant (run MuJoCo, hardware or your own plant with "
+            "pvfc.simulation.simulate, or many of them as a sweep)"
+        )
     if plant.robot.nv != robot.nv:
         raise DimensionError(
             f"plant '{plant.robot.name}' has {plant.robot.nv} joints; the controllers' model has {robot.nv}"

@@ -8,7 +8,7 @@ from conftest import load_robot
 from field_cases import FIELD_CASES
 
 import pvfc
-from pvfc.control.batch import split_torque_batch
+from pvfc.control.batch import split_torque_batch, torque_batch
 from pvfc.control.energy import field_energy
 from pvfc.fields import JointCircleField, TwoTaskField
 from pvfc.fields.batch import value_and_rate_batch
@@ -83,10 +83,74 @@ def test_batch_refuses_bad_shapes_and_values():
         controller.torque_batch(np.zeros((3, 2)), np.zeros((3, 2)), np.zeros(4))
     with pytest.raises(pvfc.NonFiniteError, match="V has non-finite entries in row 1"):
         controller.torque_batch(np.zeros((3, 2)), [[0, 0], [np.nan, 0], [0, 0]], np.zeros(3))
-    with pytest.raises(pvfc.EnergyTooLowError, match="too small"):
+    with pytest.raises(pvfc.EnergyTooLowError, match=r"too small .* \(row 0 of the batch\)") as raised:
         pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=0.01).torque_batch(
             np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2)
         )
+    assert raised.value.row == 0
+
+
+class HalfCircle(JointCircleField):
+    """A subclass that changes V: the parent's vectorized form would compute the parent's field."""
+
+    def value_and_rate(self, q, v, t=0.0):
+        value, rate = super().value_and_rate(q, v, t)
+        return 0.5 * value, 0.5 * rate
+
+
+def test_a_subclass_of_a_vectorized_field_takes_the_loop_until_it_registers_its_own(rng):
+    field = HalfCircle(center=(0.3, -0.2))
+    Q, V = rng.normal(size=(6, 2)), rng.normal(size=(6, 2))
+    values, rates = value_and_rate_batch(field, Q, V)
+    parent_values, parent_rates = value_and_rate_batch(JointCircleField(center=(0.3, -0.2)), Q, V)
+    np.testing.assert_allclose(values, 0.5 * parent_values, rtol=1e-14)
+    np.testing.assert_allclose(rates, 0.5 * parent_rates, rtol=1e-13, atol=1e-15)
+    controller = pvfc.PVFC(load_robot("scara"), field, energy=20.0)
+    F = rng.normal(size=6)
+    single = np.array([controller.torque(q, v, f) for q, v, f in zip(Q, V, F, strict=True)])
+    np.testing.assert_allclose(controller.torque_batch(Q, V, F), single, rtol=RTOL, atol=1e-12)
+
+
+class Misshapen(TwoTaskField):
+    """Registers a batch form that returns one column too few."""
+
+
+@value_and_rate_batch.register
+def _misshapen(field: Misshapen, Q, V, t=0.0):
+    return np.zeros((len(Q), 1)), np.zeros((len(Q), 1))
+
+
+def test_a_batch_form_of_the_wrong_shape_is_refused_by_name():
+    """Pinocchio and the law's kernel read V and V̇ by row: a wrong shape is refused before them."""
+    controller = pvfc.PVFC(load_robot("scara"), Misshapen(), energy=20.0)
+    with pytest.raises(pvfc.DimensionError, match=r"field Misshapen's batch form returned V \(3, 1\)"):
+        controller.torque_batch(np.zeros((3, 2)), np.zeros((3, 2)), np.ones(3))
+
+
+def test_torque_batch_takes_one_law_per_row(rng):
+    robot = load_robot("scara")
+    field = TwoTaskField()
+    controllers = [pvfc.PVFC(robot, field, energy=e, gamma=g) for e, g in ((20.0, 0.1), (30.0, -0.5))]
+    Q, V, F = rng.normal(size=(2, 2)), rng.normal(size=(2, 2)), rng.normal(size=2)
+    batch = torque_batch([c.law for c in controllers], Q, V, F)
+    for row, controller in enumerate(controllers):
+        np.testing.assert_allclose(batch[row], controller.torque(Q[row], V[row], F[row]), rtol=RTOL)
+
+
+def test_a_bad_thread_count_is_named_at_import():
+    import os
+    import subprocess
+    import sys
+
+    for setting in ("abc", "0"):
+        result = subprocess.run(
+            [sys.executable, "-c", "import pvfc"],
+            env={**os.environ, "PVFC_THREADS": setting},
+            capture_output=True,
+            text=True,
+        )
+        assert result.returncode != 0
+        assert f"PVFC_THREADS = '{setting}'; expected a positive integer" in result.stderr
 
 
 def test_the_batch_flywheels_refuse_a_measurement_of_another_shape():

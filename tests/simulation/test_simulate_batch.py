@@ -118,3 +118,33 @@ def test_batch_refuses_what_it_cannot_run():
     other_field = pvfc.PVFC(robot, JointCircleField(), energy=20.0)
     with pytest.raises(pvfc.InvalidParameterError, match="differs from controller 0"):
         simulate_batch([controller, other_field], np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
+    with pytest.raises(pvfc.InvalidParameterError, match="shorter than one control period"):
+        simulate_batch(controller, np.zeros((2, 2)), np.zeros((2, 2)), 1e-4)
+
+
+@pytest.mark.parametrize("option", [{"actuation_delay": 2}, {"actuation_lag": 0.01}])
+def test_batch_refuses_delay_or_lag_aware_controllers(option):
+    """The batch flywheels pay each command as computed: a delay- or lag-aware payment would be lost."""
+    robot = load_robot("scara")
+    field = TwoTaskField()
+    plain, aware = (pvfc.PVFC(robot, field, energy=20.0, **extra) for extra in ({}, option))
+    with pytest.raises(pvfc.InvalidParameterError, match="controller 1 has actuation_delay"):
+        simulate_batch([plain, aware], np.zeros((2, 2)), np.zeros((2, 2)), 0.1)
+
+
+def test_batch_refuses_a_plant_it_would_not_step():
+    """It integrates the model with abaInParallel: a hardware or MuJoCo plant's own physics would be dropped."""
+    from pvfc.simulation import HardwarePlant, Sensing
+
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0)
+    plants = [(HardwarePlant.around(PinocchioPlant(robot), Sensing(position_noise=1e-3)), "HardwarePlant")]
+    try:
+        from pvfc.simulation.mujoco_plant import MuJoCoPlant
+
+        plants.append((MuJoCoPlant(robot), "MuJoCoPlant"))
+    except ImportError:  # mujoco is an extra: the hardware plant is refused all the same
+        pass
+    for plant, name in plants:
+        with pytest.raises(pvfc.InvalidParameterError, match=f"plant is a {name}; .* takes a PinocchioPlant"):
+            simulate_batch(controller, np.zeros((2, 2)), np.zeros((2, 2)), 0.1, plant=plant)
