@@ -15,7 +15,16 @@ Gravity compensation is on (the Panda's default). ``PVFC_JIT=0`` times the inter
 from __future__ import annotations
 
 import numpy as np
-from common import CPP_LAW, measure, panda, panda_circle_field, raw_law_work, report, together
+from common import (
+    CPP_LAW,
+    function_field_work,
+    measure,
+    panda,
+    panda_circle_field,
+    raw_law_work,
+    report,
+    together,
+)
 
 import pvfc
 from pvfc.fields import FunctionField, RegulationField
@@ -40,11 +49,11 @@ def main() -> None:
     for name, field in fields.items():
         controller = pvfc.PVFC(robot, field, energy=50.0, gamma=1.0)
         calls[f"{name}: torque()"] = lambda controller=controller: controller.torque(q, v, 0.3, 0.0)
-        if isinstance(field, FunctionField):
-            own = together(*[lambda: user_function(q)] * 3)  # the 3 raw evaluations of the function
+        if isinstance(field, FunctionField):  # the Pinocchio calls and 3 of the function, in one body
+            calls[f"{name}: unavoidable work"] = function_field_work(robot, q, v, user_function)
         else:
             own = lambda field=field: field.value_and_rate(q, v, 0.0)  # noqa: E731
-        calls[f"{name}: unavoidable work"] = together(raw, own)
+            calls[f"{name}: unavoidable work"] = together(raw, own)
     rows = {f"{name}: ratio": (f"{name}: torque()", f"{name}: unavoidable work") for name in fields}
     report(rows, calls, title="torque() on the Panda")
     regulation = measure({"": calls["RegulationField: torque()"]})[""]

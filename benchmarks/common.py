@@ -94,6 +94,29 @@ def raw_law_work(robot: pvfc.Robot, q: np.ndarray, v: np.ndarray) -> Callable[[]
     return work
 
 
+def function_field_work(
+    robot: pvfc.Robot, q: np.ndarray, v: np.ndarray, fn: Callable[[np.ndarray], np.ndarray]
+) -> Callable[[], None]:
+    """The unavoidable work of a FunctionField torque: :func:`raw_law_work`'s calls and 3 of ``fn``, in one body.
+
+    Called directly, not through :func:`together`, whose loop and lambdas would add Python work of
+    their own to the denominator.
+    """
+    model, data = robot.model, robot.data
+    q_pin = robot.to_pinocchio(q)
+
+    def work() -> None:
+        pin.crba(model, data, q_pin)
+        pin.nonLinearEffects(model, data, q_pin, v)
+        pin.nonLinearEffects(model, data, q_pin, v)
+        pin.computeGeneralizedGravity(model, data, q_pin)
+        fn(q)
+        fn(q)
+        fn(q)
+
+    return work
+
+
 def frame_kinematics(robot: pvfc.Robot, frame: str, q: np.ndarray, v: np.ndarray) -> Callable[[], None]:
     """One pass of the kinematics a task-space field needs: the frame's pose, its Jacobian and J̇."""
     model, data = robot.model, robot.model.createData()
