@@ -24,7 +24,7 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from typing import Any
+from typing import Any, TypeVar, overload
 
 import numpy as np
 
@@ -46,6 +46,9 @@ def _loop(
     return np.array([value for value, _ in pairs]), np.array([rate for _, rate in pairs])
 
 
+_Form = TypeVar("_Form", bound=Callable[..., Any])
+
+
 class _ExactTypeDispatch:
     """``functools.singledispatch``'s registration, dispatched on the field's exact class.
 
@@ -53,27 +56,46 @@ class _ExactTypeDispatch:
     parent's V; here a class without a form of its own takes the loop.
     """
 
-    def __init__(self, default: Callable[..., tuple[np.ndarray, np.ndarray]]):
+    def __init__(self, default: Callable[..., tuple[np.ndarray, np.ndarray]], name: str, doc: str):
         self._forms = functools.singledispatch(default)
         self._default = default
-        functools.update_wrapper(self, default)
+        self.__name__ = self.__qualname__ = name
+        self.__doc__ = doc
+
+    @overload
+    def register(self, cls: type, func: _Form) -> _Form: ...
+
+    @overload
+    def register(self, cls: _Form, func: None = None) -> _Form: ...
 
     def register(self, cls: Any, func: Callable[..., Any] | None = None) -> Any:
-        """Register ``func`` as the vectorized form of ``cls`` (or, as a decorator, by its annotation)."""
+        """Register ``func`` as the vectorized form of the class ``cls``; as a decorator, of its annotation."""
         return self._forms.register(cls, func)
 
     def __call__(
         self, field: VelocityField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
     ) -> tuple[np.ndarray, np.ndarray]:
-        """V(q) and V̇ = (∂V/∂q)q̇ (+ ∂V/∂t) at each row of Q, V (shapes (N, n))."""
         form = self._forms.registry.get(type(field), self._default)
         values, rates = form(field, Q, V, t)
         return values, rates
 
 
-#: ``value_and_rate_batch(field, Q, V, t) -> (values, rates)``, each (N, n): the field's registered
-#: vectorized form, or a loop over its ``value_and_rate``; ``@value_and_rate_batch.register`` adds a form
-value_and_rate_batch = _ExactTypeDispatch(_loop)
+value_and_rate_batch = _ExactTypeDispatch(
+    _loop,
+    "value_and_rate_batch",
+    """V(q) and V̇ = (∂V/∂q)q̇ (+ ∂V/∂t) at each row of Q, V (shapes (N, n)): ``(values, rates)``, each (N, n).
+
+    The field's registered vectorized form, or a loop over its own ``value_and_rate``;
+    ``@value_and_rate_batch.register`` adds a form (module docstring). Called as
+    ``value_and_rate_batch(field, Q, V, t=0.0)``.
+    """,
+)
+"""V(q) and V̇ at each row of Q, V: ``value_and_rate_batch(field, Q, V, t=0.0) -> (values, rates)``, each (N, n).
+
+The field's registered vectorized form (its exact class's: a subclass takes the loop until it
+registers its own), or a loop over its ``value_and_rate``. ``@value_and_rate_batch.register``
+adds a form, which returns two float arrays of Q's shape (module docstring).
+"""
 
 
 @value_and_rate_batch.register

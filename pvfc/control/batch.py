@@ -70,14 +70,19 @@ def _pools(model: pin.Model) -> tuple[Any, Any]:
 
 
 def _states(
-    law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike
+    law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, laws: int = 1
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Q, V, F as checked float arrays, for ``laws`` laws (1: the same law for every row)."""
     n = law.robot.nv
     Q, V, F = (np.asarray(x, dtype=float) for x in (Q, V, F))
     if Q.ndim != 2 or Q.shape[1] != n or V.shape != Q.shape or F.shape != (Q.shape[0],):
         raise DimensionError(
             f"torque_batch: Q {Q.shape}, V {V.shape}, flywheel_velocities {F.shape}; expected (N, {n}), "
             f"(N, {n}) and (N,) for robot '{law.robot.name}'"
+        )
+    if laws != 1 and laws != Q.shape[0]:
+        raise DimensionError(
+            f"torque_batch: {laws} laws for {Q.shape[0]} rows; expected one law, or one per row"
         )
     for name, values in (("Q", Q), ("V", V), ("flywheel_velocities", F)):
         if not np.all(np.isfinite(values)):
@@ -105,6 +110,8 @@ def common_law(laws: PVFCLaw | Sequence[PVFCLaw]) -> tuple[PVFCLaw, LawParameter
         return law, LawParameters(
             law.energy, law.flywheel_inertia, law.speed_gain, law.desired_speed, (law.gamma,)
         )
+    if not laws:
+        raise InvalidParameterError("a batch of laws is empty; expected one law, or one per row")
     law = laws[0]
     for index, other in enumerate(laws):
         same = (
@@ -132,6 +139,10 @@ def common_law(laws: PVFCLaw | Sequence[PVFCLaw]) -> tuple[PVFCLaw, LawParameter
     )
 
 
+def _count(laws: PVFCLaw | Sequence[PVFCLaw]) -> int:
+    return 1 if isinstance(laws, PVFCLaw) else len(laws)
+
+
 def _same(a: np.ndarray | None, b: np.ndarray | None) -> bool:
     return (a is None and b is None) or (a is not None and b is not None and np.array_equal(a, b))
 
@@ -151,7 +162,7 @@ def split_torque_batch(
     compensation (:func:`common_law`).
     """
     law, parameters = common_law(laws)
-    return _split_torque_batch(law, parameters, *_states(law, Q, V, F), t)
+    return _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
 
 
 def per_row(parameters: LawParameters, N: int) -> tuple[np.ndarray, ...]:
@@ -240,7 +251,7 @@ def torque_batch(
     ``laws``: one law for every row, or one per row (:func:`common_law`).
     """
     law, parameters = common_law(laws)
-    parts = _split_torque_batch(law, parameters, *_states(law, Q, V, F), t)
+    parts = _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
     coupling, regulation, friction, gravity = parts
     tau_bar = coupling if regulation is None else coupling + regulation
     compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)

@@ -135,6 +135,10 @@ def test_torque_batch_takes_one_law_per_row(rng):
     batch = torque_batch([c.law for c in controllers], Q, V, F)
     for row, controller in enumerate(controllers):
         np.testing.assert_allclose(batch[row], controller.torque(Q[row], V[row], F[row]), rtol=RTOL)
+    with pytest.raises(pvfc.DimensionError, match="2 laws for 3 rows; expected one law, or one per row"):
+        torque_batch([c.law for c in controllers], np.zeros((3, 2)), np.zeros((3, 2)), np.ones(3))
+    with pytest.raises(pvfc.InvalidParameterError, match="a batch of laws is empty"):
+        split_torque_batch([], Q, V, F)
 
 
 def test_a_bad_thread_count_is_named_at_import():
