@@ -1,4 +1,4 @@
-"""The issue-13 ratios in instructions executed, counted by valgrind's callgrind: the same to ~1% every run.
+"""The issue-13 ratios in instructions executed, counted by valgrind's callgrind: the same to 1–3% every run.
 
 Timings on a shared machine swing by 1.5× from minute to minute; the instructions a call executes
 do not. Each callable runs in a child process under callgrind twice, with K calls and with none
@@ -6,7 +6,7 @@ do not. Each callable runs in a child process under callgrind twice, with K call
 and numba's cache load cancel. Instructions are not time (Python's code runs at fewer
 instructions per cycle than Pinocchio's C++, so a wall-clock ratio of Python-heavy work over
 C++-heavy work comes out a few per cent higher), but they are what a change to the code changes,
-and a ratio of them moves by about 1% from run to run (hash seeds, the collector's timing).
+and a ratio of them moves by 1–3% from run to run (memory layout, the collector's timing).
 
 - FunctionField ``torque()`` / its unavoidable work (bench_torque.py's definition); target ≤ 2.0.
 - ``step()`` / ``torque()`` on the Panda (bench_step.py's); target ≤ 1.2.
@@ -62,6 +62,7 @@ def callables() -> dict[str, Callable[[], object]]:
     rng = np.random.default_rng(0)
     q = robot.random_configuration(rng)
     v = rng.normal(size=7)
+    slow = 0.3 * v  # bench_step.py's velocity
     function_law = pvfc.PVFC(robot, FunctionField(user_function), energy=50.0, gamma=1.0)
     circle = panda_circle_field()
     circle_law = pvfc.PVFC(robot, circle, energy=50.0, gamma=1.0)
@@ -83,8 +84,8 @@ def callables() -> dict[str, Callable[[], object]]:
     return {
         "FunctionField torque()": lambda: function_law.torque(q, v, 0.3, 0.0),
         "FunctionField unavoidable work": function_field_work(robot, q, v, user_function),
-        "step()": lambda: stepper.step(q, 0.3 * v, 1e-3),
-        "torque()": lambda: circle_law.torque(q, 0.3 * v, 5.0, 0.0),
+        "step()": lambda: stepper.step(q, slow, 1e-3),
+        "torque()": lambda: circle_law.torque(q, slow, 5.0, 0.0),
         "torque_batch, 1000 states": lambda: batch_law.torque_batch(Q, V, F, 0.3),
         "torque() loop, 1000 states": loop,
         "5 RNEA passes, 1000 states": passes,
@@ -116,18 +117,21 @@ def child(name: str, count: int) -> None:
 
 def instructions(name: str, count: int, valgrind: str) -> int:
     """Instructions a child process running ``name`` ``count`` times executes, by callgrind."""
-    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}  # no BLAS threads spinning
+    # no BLAS threads spinning, one hash seed: what would make two runs of the same code differ
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}
     result = subprocess.run(
         [valgrind, "--tool=callgrind", "--callgrind-out-file=/dev/null", sys.executable, __file__]
         + ["--child", name, str(count)],
         capture_output=True,
         text=True,
         env=env,
-        check=True,
+        check=False,
     )
     match = re.search(r"Collected : (\d+)", result.stderr)
-    if match is None:
-        raise RuntimeError(f"callgrind printed no count for {name!r}:\n{result.stderr[-2000:]}")
+    if result.returncode != 0 or match is None:
+        raise RuntimeError(
+            f"the {name!r} child under callgrind exited {result.returncode}:\n{result.stderr[-2000:]}"
+        )
     return int(match.group(1))
 
 
