@@ -126,9 +126,7 @@ class FunctionField(VelocityField):
         else:
             forward, backward = fn(ahead), fn(behind)
         forward, backward = np.asarray(forward, dtype=float), np.asarray(backward, dtype=float)
-        if forward.shape != (n,) or backward.shape != (
-            n,
-        ):  # numpy's rules, then the law's checks say what is wrong
+        if forward.shape != q.shape or backward.shape != q.shape:  # numpy's rules, then the law's checks
             odd: np.ndarray = (forward - backward) / (2.0 * h)
             return odd
         rate = np.empty(n)  # not into a point: fn may keep the points it was given

@@ -7,7 +7,7 @@ import numbers
 
 from .errors import InvalidParameterError, NonFiniteError
 
-__all__ = ["finite_number", "positive_integer"]
+__all__ = ["at_least_one_period", "finite_number", "positive_integer"]
 
 
 def finite_number(
@@ -43,3 +43,12 @@ def positive_integer(name: str, value: object) -> int:
     if not (math.isfinite(number) and number == math.floor(number) and number >= 1):
         raise InvalidParameterError(f"{name} = {value!r}; expected a whole number >= 1")
     return int(number)
+
+
+def at_least_one_period(duration: float, control_rate: float) -> None:
+    """Refuse a sampled run shorter than one control period (it would have no sample)."""
+    if duration * control_rate < 1.0:
+        raise InvalidParameterError(
+            f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
+            f"{1.0 / control_rate:g} s; expected at least one sample"
+        )

@@ -54,9 +54,8 @@ def _threads(setting: str) -> int:
 #: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
 THREADS = _threads(os.environ.get("PVFC_THREADS", "1"))
 
-_POOLS: dict[
-    int, Any
-] = {}  # id(model) → (model, its pool, its gravity-free copy's pool), built once per model
+# id(model) → (model, its pool, its gravity-free copy's pool), built once per model
+_POOLS: dict[int, Any] = {}
 
 
 def _pools(model: pin.Model) -> tuple[Any, Any]:

@@ -25,7 +25,7 @@ from tqdm import tqdm
 
 from pvfc.fields.field import compiled
 
-from ..arguments import finite_number, positive_integer
+from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.batch import THREADS, _pools
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
@@ -99,11 +99,7 @@ def simulate_batch(
     control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     substeps = positive_integer("plant_substeps", plant_substeps)
-    if duration * control_rate < 1.0:
-        raise InvalidParameterError(
-            f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
-            f"{1.0 / control_rate:g} s; expected at least one sample"
-        )
+    at_least_one_period(duration, control_rate)
     plant = plant or PinocchioPlant(robot)
     # the batch integrates the model itself: another plant's physics would be lost, so not a subclass either
     if type(plant) is not PinocchioPlant:

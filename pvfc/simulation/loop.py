@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from tqdm import tqdm
 
-from ..arguments import finite_number, positive_integer
+from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.controller import Controller
 from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
 from .disturbances import ForceWindow, Outage
@@ -120,11 +120,7 @@ def simulate(
     if mode == "sampled":
         control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
         plant_substeps = positive_integer("plant_substeps", plant_substeps)
-        if duration * control_rate < 1.0:
-            raise InvalidParameterError(
-                f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
-                f"{1.0 / control_rate:g} s; expected at least one sample"
-            )
+        at_least_one_period(duration, control_rate)
     else:
         rtol = finite_number("rtol", rtol, positive=True)
         atol = finite_number("atol", atol, positive=True)
