@@ -21,9 +21,13 @@ __all__ = [
     "OutputError",
     "PVFCError",
     "ResourceNotFoundError",
+    "ResultsTableError",
+    "SweepError",
     "URDFError",
+    "UnsafeDescriptionError",
     "URDFWarning",
     "ViewerError",
+    "CompileCacheWarning",
 ]
 
 
@@ -71,12 +75,41 @@ class URDFWarning(PVFCError, UserWarning):
         super().__init__(f"{source}: {element}: {problem}")
 
 
+class UnsafeDescriptionError(URDFError):
+    """An untrusted robot description asks for what pvfc will not do for data.
+
+    That is: run code, read a file outside its allowed folders, read the environment. The message names the file, the element and
+    the construct refused, and how to opt in (``trusted=True``) where one exists.
+    """
+
+
 class ResourceNotFoundError(PVFCError, FileNotFoundError):
     """A named file, robot or scenario that does not exist."""
 
 
 class OutputError(PVFCError, OSError):
     """An output file or folder that cannot be written; the message names the path and why."""
+
+
+class ResultsTableError(OutputError):
+    """A sweep's results table that pvfc did not write, is damaged, or is in use by another sweep.
+
+    The message names the file and what to do about it.
+    """
+
+
+class SweepError(PVFCError, RuntimeError):
+    """A sweep that cannot go on: its Dask scheduler was lost, or no worker is alive to run it.
+
+    The rows already written stay in the table, and the sweep resumes from them.
+    """
+
+
+class CompileCacheWarning(PVFCError, UserWarning):
+    """The compiled kernels' on-disk cache could not be used where it was looked for.
+
+    A read-only install, or a damaged entry; the message says where the kernels are cached or compiled instead.
+    """
 
 
 class MissingDependencyError(PVFCError, ImportError):
