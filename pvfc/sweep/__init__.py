@@ -1,10 +1,26 @@
 """Sweeps: a scenario over a grid or random draws of its settings, one Dask task per case.
 
 ``pvfc sweep CONFIG.toml --out RESULTS.parquet`` or ``pvfc.sweep.run(config, out=...)``; see
-:mod:`pvfc.sweep.config` for the file and :mod:`pvfc.sweep.runner` for how cases run and resume.
+:mod:`pvfc.sweep.config` for the file, the case keys and seeds, :mod:`pvfc.sweep.runner` for how
+cases run, resume and survive Dask faults, and :mod:`pvfc.sweep.table` for the results table.
 """
 
-from .config import Case, SweepConfig, read_sweep_config
-from .runner import SETTING_PREFIX, read_table, run, run_case
+from .config import MAX_CASES, Case, SweepConfig, canonical, case_key, read_sweep_config
+from .runner import SETTING_PREFIX, max_workers, run, run_case
+from .table import lock_table, read_table, write_table
 
-__all__ = ["SETTING_PREFIX", "Case", "SweepConfig", "read_sweep_config", "read_table", "run", "run_case"]
+__all__ = [
+    "MAX_CASES",
+    "SETTING_PREFIX",
+    "Case",
+    "SweepConfig",
+    "canonical",
+    "case_key",
+    "lock_table",
+    "max_workers",
+    "read_sweep_config",
+    "read_table",
+    "run",
+    "run_case",
+    "write_table",
+]

@@ -10,7 +10,7 @@ desired_speed = 2.0
 "plant.inertia_scale" = [0.6, 1.0, 1.4]
 "plant.coulomb" = [0.0, 1.5, 3.0]
 
-[random]                            # n draws, uniform over [low, high], from seed
+[random]                            # n draws, uniform over [low, high), from seed
 n = 8
 seed = 1
 "controller.gamma" = [0.5, 2.0]
@@ -18,18 +18,41 @@ seed = 1
 [plot]
 metric = "rms_contour_error"
 axes = ["plant.inertia_scale", "plant.coulomb"]   # default: the first two [grid] settings
+
+[sweep]                             # how the sweep runs (all optional)
+max_cases = 20000                   # the case cap (default MAX_CASES)
+retry_failed = false                # rerun the cases the table holds as failed
+worker_timeout = 30.0               # seconds with no live Dask worker before the sweep stops
 ```
 
-Nested tables (``[grid.plant] coulomb = [...]``) are the same as dotted names. Each case is keyed
-by a hash of its scenario and settings, so a rerun recognises the cases it already has.
+Nested tables (``[grid.plant] coulomb = [...]``) are the same as dotted names. Every value is
+checked against the type of the setting's default (:attr:`Sweepable.defaults`) before any case
+runs: a number where the default is a number, ``true``/``false`` where it is a bool, a string where
+it is a string, a list of the default's length where it is a list (a per-joint setting, whose
+default is a tuple, also takes one number for every joint).
+
+**Case key.** A case is keyed by :func:`case_key`: the first 16 hex digits of the SHA-256 of the
+canonical JSON (sorted keys, ``separators=(",", ":")``, ASCII) of
+``{"scenario": NAME, "scenario_file": SHA-256 hex of the custom scenario file's bytes or null,
+"settings": the complete settings}``, where the complete settings are the scenario's defaults
+overridden by the case's, each value made canonical by :func:`canonical` (every number a float,
+``-0.0`` as ``0.0``, tuples as lists). So ``1`` and ``1.0`` are one case, and editing a custom
+scenario's file gives new keys (its old rows are kept, not reused).
+
+**Seeds.** A case's seed is ``int(key[:8], 16)``. The random draws come from
+``numpy.random.default_rng(seed)`` of ``[random] seed``: for each of the ``n`` draws in turn, one
+``uniform(low, high)`` per ranged setting, in sorted order of their names.
 """
 
 from __future__ import annotations
 
+import datetime
 import hashlib
 import itertools
 import json
+import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -40,9 +63,15 @@ from ..errors import InvalidParameterError, ResourceNotFoundError
 from ..experiments.scenario_file import nearest
 from ..experiments.sweepable import Sweepable, sweepable
 
-__all__ = ["Case", "SweepConfig", "read_sweep_config"]
+__all__ = ["MAX_CASES", "Case", "SweepConfig", "canonical", "case_key", "read_sweep_config"]
 
-_TOP_LEVEL = ("scenario", "config", "settings", "grid", "random", "plot")
+#: the most cases a sweep may expand to without an explicit ``max_cases``
+MAX_CASES = 10_000
+#: the default of ``[sweep] worker_timeout`` [s]
+WORKER_TIMEOUT = 30.0
+_TOP_LEVEL = ("scenario", "config", "settings", "grid", "random", "plot", "sweep")
+_TABLES = ("settings", "grid", "random", "plot", "sweep")
+_SWEEP_KEYS = ("max_cases", "retry_failed", "worker_timeout")
 
 
 @dataclass(frozen=True)
@@ -52,6 +81,33 @@ class Case:
     key: str
     settings: dict[str, Any]
     seed: int
+
+
+def canonical(value: Any) -> Any:
+    """The form of a setting's value that its key hashes: numbers as floats, -0.0 as 0.0, lists."""
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | float | np.integer | np.floating):
+        return float(value) + 0.0  # + 0.0 turns -0.0 into 0.0
+    if isinstance(value, list | tuple | np.ndarray):
+        return [canonical(item) for item in value]
+    return value
+
+
+def case_key(scenario: str, scenario_file: str | None, settings: Mapping[str, Any]) -> str:
+    """A case's key (module docstring): the scenario, its file's hash and the complete settings."""
+    text = json.dumps(
+        {
+            "scenario": scenario,
+            "scenario_file": scenario_file,
+            "settings": {name: canonical(value) for name, value in settings.items()},
+        },
+        sort_keys=True,
+        separators=(",", ":"),
+        ensure_ascii=True,
+        allow_nan=False,
+    )
+    return hashlib.sha256(text.encode("ascii")).hexdigest()[:16]
 
 
 @dataclass(frozen=True)
@@ -68,57 +124,215 @@ class SweepConfig:
     plot_metric: str | None = None
     plot_axes: tuple[str, ...] = ()
     source: str = "sweep"
+    max_cases: int = MAX_CASES
+    retry_failed: bool = False
+    worker_timeout: float = WORKER_TIMEOUT
 
     @property
     def study(self) -> Sweepable:
         """The scenario's settings and runner."""
         return sweepable(self.scenario, self.config)
 
-    def cases(self) -> list[Case]:
-        """Every case, in a fixed order: the grid's product, each with the random draws (if any)."""
+    def scenario_file_hash(self) -> str | None:
+        """SHA-256 of the custom scenario file's bytes (None for a built-in scenario)."""
+        if self.config is None:
+            return None
+        try:
+            return hashlib.sha256(self.config.read_bytes()).hexdigest()
+        except OSError as err:
+            raise ResourceNotFoundError(
+                f"{self.source}: config = {str(self.config)!r} cannot be read: {err.strerror or err}"
+            ) from None
+
+    def count(self) -> int:
+        """How many cases the sweep expands to, computed without expanding it."""
+        return math.prod(len(values) for values in self.grid.values()) * max(self.draws, 1)
+
+    def cases(self, max_cases: int | None = None) -> list[Case]:
+        """Every case, in a fixed order: the grid's product, each with the random draws (if any).
+
+        Refused, before anything is expanded, when there are more than ``max_cases`` (default: the
+        file's ``[sweep] max_cases``, else :data:`MAX_CASES`); every value is checked first.
+        """
+        cap = self.max_cases if max_cases is None else _check_cap(max_cases, "max_cases")
+        total = self.count()
+        if total > cap:
+            raise InvalidParameterError(
+                f"{self.source}: the sweep expands to {total} cases, more than the cap of {cap}; "
+                "shrink the grid or [random] n, or raise the cap ([sweep] max_cases or max_cases=)"
+            )
         study = self.study
-        for name in [*self.settings, *self.grid, *self.random]:
-            study.complete({name: None}, self.scenario)  # an unknown name is refused here, with the nearest
-        names = list(self.grid)
-        points = [dict(zip(names, values, strict=True)) for values in itertools.product(*self.grid.values())]
+        defaults = study.defaults
+        values = {
+            name: _check_value(self.source, "settings", name, v, defaults)
+            for name, v in self.settings.items()
+        }
+        grid = {name: _check_axis(self.source, name, axis, defaults) for name, axis in self.grid.items()}
+        for name in self.random:
+            _check_range(self.source, name, defaults)
+        points = [dict(zip(grid, point, strict=True)) for point in itertools.product(*grid.values())]
         rng = np.random.default_rng(self.seed)
         draws = [
-            {name: float(rng.uniform(low, high)) for name, (low, high) in self.random.items()}
+            {name: float(rng.uniform(*self.random[name])) for name in sorted(self.random)}
             for _ in range(self.draws)
         ] or [{}]
-        cases = []
+        file_hash = self.scenario_file_hash()
+        cases: list[Case] = []
+        seen: dict[str, dict[str, Any]] = {}
         for point in points:
             for draw in draws:
-                settings = {**self.settings, **point, **draw}
-                key = _key(self.scenario, self.config, settings)
+                settings = {**values, **point, **draw}
+                key = case_key(self.scenario, file_hash, study.complete(settings, self.scenario))
+                if key in seen:
+                    raise InvalidParameterError(
+                        f"{self.source}: the cases {seen[key]} and {settings} are the same case; "
+                        "remove the duplicate value"
+                    )
+                seen[key] = settings
                 cases.append(Case(key, settings, int(key[:8], 16)))
         return cases
 
 
-def _key(scenario: str, config: Path | None, settings: dict[str, Any]) -> str:
-    content = config.read_text(encoding="utf-8") if config is not None else None
-    text = json.dumps({"scenario": scenario, "config": content, "settings": settings}, sort_keys=True)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
+# ---------------------------------------------------------------------------- value checks
+def _kind(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, int | float):
+        return "number"
+    if isinstance(value, str):
+        return "string"
+    if isinstance(value, list | tuple):
+        return "list"
+    return type(value).__name__
 
 
-def _flatten(table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+def _expected(default: Any) -> str:
+    kind = _kind(default)
+    if kind == "bool":
+        return "true or false"
+    if kind == "number":
+        return "a finite number"
+    if kind == "string":
+        return "a string"
+    if kind == "list":
+        item = _expected(default[0]) if len(default) else "values"
+        items = f"a list of {len(default)} × {item.removeprefix('a ')}"
+        return f"one number or {items}" if isinstance(default, tuple) else items
+    return "a number, a string, true/false or a list of them"
+
+
+def _check_value(source: str, where: str, name: str, value: Any, defaults: Mapping[str, Any]) -> Any:
+    """``value`` of setting ``name``, checked against its default's type; numbers as the default's."""
+    if name not in defaults:
+        raise InvalidParameterError(f"{source}: [{where}] has no setting {name!r}{nearest(name, defaults)}")
+    default = defaults[name]
+    bad = InvalidParameterError(
+        f"{source}: [{where}] {name} = {value!r}; expected {_expected(default)} (the default is {default!r})"
+    )
+    kind = _kind(value)
+    if kind == "number" and not math.isfinite(value):
+        raise bad
+    if default is None:  # no default to go by: any scalar or list of them; the run checks the rest
+        if kind in ("bool", "number", "string"):
+            return value
+        if kind == "list" and all(_kind(v) in ("bool", "number", "string") for v in value):
+            if any(_kind(v) == "number" and not math.isfinite(v) for v in value):
+                raise bad
+            return list(value)
+        raise bad
+    want = _kind(default)
+    if want == "number":
+        if kind != "number":
+            raise bad
+        return float(value) if isinstance(default, float) else value
+    if want == "list":
+        if kind == "number" and isinstance(default, tuple) and all(_kind(d) == "number" for d in default):
+            return float(value)  # a per-joint setting: one number for every joint
+        if kind != "list" or len(value) != len(default):
+            raise bad
+        return [_check_value(source, where, name, v, {name: d}) for v, d in zip(value, default, strict=True)]
+    if kind != want:
+        raise bad
+    return value
+
+
+def _check_axis(source: str, name: str, axis: list[Any], defaults: Mapping[str, Any]) -> list[Any]:
+    values = [_check_value(source, "grid", name, value, defaults) for value in axis]
+    kinds = {_kind(value) for value in values}
+    if len(kinds) > 1:
+        raise InvalidParameterError(
+            f"{source}: [grid] {name} = {axis!r} mixes {' and '.join(sorted(kinds))}s; expected one type"
+        )
+    seen: dict[str, Any] = {}
+    for value in values:
+        text = json.dumps(canonical(value))
+        if text in seen:
+            raise InvalidParameterError(
+                f"{source}: [grid] {name} = {axis!r} holds {seen[text]!r} and {value!r}, the same value; "
+                "each case would run twice: remove the duplicate"
+            )
+        seen[text] = value
+    return values
+
+
+def _check_range(source: str, name: str, defaults: Mapping[str, Any]) -> None:
+    if name not in defaults:
+        raise InvalidParameterError(f"{source}: [random] has no setting {name!r}{nearest(name, defaults)}")
+    default = defaults[name]
+    numeric = default is None or _kind(default) == "number"
+    per_joint = isinstance(default, tuple) and all(_kind(d) == "number" for d in default)
+    if not (numeric or per_joint):
+        raise InvalidParameterError(
+            f"{source}: [random] {name}: its default is {default!r}, not a number; only numeric settings "
+            "can be drawn (put its values in [grid])"
+        )
+
+
+def _check_cap(value: Any, name: str) -> int:
+    if not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1:
+        raise InvalidParameterError(f"{name} = {value!r}; expected a whole number of cases >= 1")
+    return int(value)
+
+
+# ---------------------------------------------------------------------------- the file
+def _flatten(source: str, where: str, table: dict[str, Any], prefix: str = "") -> dict[str, Any]:
     flat: dict[str, Any] = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict):
-            flat.update(_flatten(value, f"{name}."))
-        else:
-            flat[name] = value
+        inner = _flatten(source, where, value, f"{name}.") if isinstance(value, dict) else {name: value}
+        for dotted, item in inner.items():
+            if dotted in flat:
+                raise InvalidParameterError(
+                    f"{source}: [{where}] sets {dotted!r} twice (as a dotted name and as a nested table)"
+                )
+            if isinstance(item, datetime.date | datetime.time):
+                raise InvalidParameterError(
+                    f"{source}: [{where}] {dotted} = {item!r}; a date is no setting's value"
+                )
+            flat[dotted] = item
     return flat
 
 
-def read_sweep_config(path_or_table: str | Path | dict[str, Any]) -> SweepConfig:
-    """A :class:`SweepConfig` from a TOML file (or its already-parsed table), checked."""
-    if isinstance(path_or_table, dict):
-        table, source, folder = path_or_table, "sweep", Path.cwd()
-    else:
+def _table(source: str, table: dict[str, Any], name: str) -> dict[str, Any]:
+    value = table.get(name, {})
+    if not isinstance(value, dict):
+        raise InvalidParameterError(f"{source}: {name} = {value!r}; expected a table, [{name}]")
+    return value
+
+
+def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepConfig:
+    """A :class:`SweepConfig` from a TOML file (or its already-parsed table), checked.
+
+    The layout and the types are checked here; the values against the scenario's settings in
+    :meth:`SweepConfig.cases`, before any case runs.
+    """
+    if isinstance(path_or_table, Mapping):
+        table, source, folder = dict(path_or_table), "sweep", Path.cwd()
+    elif isinstance(path_or_table, str | Path):
         path = Path(path_or_table)
         source, folder = str(path), path.parent
+        if path.is_dir():
+            raise InvalidParameterError(f"sweep file {source!r} is a folder; expected a TOML file")
         try:
             table = tomllib.loads(path.read_text(encoding="utf-8"))
         except FileNotFoundError:
@@ -127,58 +341,127 @@ def read_sweep_config(path_or_table: str | Path | dict[str, Any]) -> SweepConfig
             raise InvalidParameterError(f"sweep file {source!r} cannot be read: {err}") from None
         except tomllib.TOMLDecodeError as err:
             raise InvalidParameterError(f"sweep file {source!r} is not valid TOML: {err}") from None
+    else:
+        raise InvalidParameterError(
+            f"sweep config = {path_or_table!r}; expected a TOML file's path or its parsed table"
+        )
     for key in table:
         if key not in _TOP_LEVEL:
-            raise InvalidParameterError(f"{source}: unknown key {key!r}{nearest(key, _TOP_LEVEL)}")
+            raise InvalidParameterError(f"{source}: unknown key {key!r}{nearest(str(key), _TOP_LEVEL)}")
     if "scenario" not in table:
         raise InvalidParameterError(
             f"{source}: no scenario; expected scenario = NAME (a `pvfc run` scenario)"
         )
+    scenario = table["scenario"]
+    if not isinstance(scenario, str):
+        raise InvalidParameterError(f"{source}: scenario = {scenario!r}; expected a scenario's name")
     config = table.get("config")
+    if config is not None and not (isinstance(config, str) and config):
+        raise InvalidParameterError(f"{source}: config = {config!r}; expected a scenario file's path")
+    if config is not None and scenario != "custom":
+        raise InvalidParameterError(
+            f'{source}: config = {config!r} is for scenario = "custom"; scenario {scenario!r} takes no file'
+        )
     config_path = (
-        None if config is None else (folder / config if not Path(config).is_absolute() else Path(config))
+        None if config is None else (Path(config) if Path(config).is_absolute() else folder / config)
     )
-    grid = _flatten(table.get("grid", {}))
+    for name in _TABLES:
+        _table(source, table, name)
+    settings = _flatten(source, "settings", _table(source, table, "settings"))
+    grid = _flatten(source, "grid", _table(source, table, "grid"))
     for name, values in grid.items():
         if not isinstance(values, list) or not values:
             raise InvalidParameterError(
                 f"{source}: [grid] {name} = {values!r}; expected a non-empty list of values"
             )
-    random = _flatten(table.get("random", {}))
-    draws, seed = random.pop("n", 0), random.pop("seed", 0)
-    if random and not (isinstance(draws, int) and draws >= 1):
-        raise InvalidParameterError(f"{source}: [random] n = {draws!r}; expected the number of draws, >= 1")
+    random = _flatten(source, "random", _table(source, table, "random"))
+    draws, seed = random.pop("n", None), random.pop("seed", None)
+    if random:
+        if draws is None or not isinstance(draws, int) or isinstance(draws, bool) or draws < 1:
+            raise InvalidParameterError(
+                f"{source}: [random] n = {draws!r}; expected the number of draws, a whole number >= 1"
+            )
+    elif draws is not None or seed is not None:
+        raise InvalidParameterError(
+            f"{source}: [random] has n or seed but no setting to draw; add NAME = [low, high], or remove [random]"
+        )
+    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63):
+        raise InvalidParameterError(f"{source}: [random] seed = {seed!r}; expected a whole number >= 0")
     ranges: dict[str, tuple[float, float]] = {}
     for name, bounds in random.items():
         if not (
             isinstance(bounds, list)
             and len(bounds) == 2
-            and all(isinstance(b, int | float) for b in bounds)
-            and bounds[0] <= bounds[1]
+            and all(_kind(b) == "number" and math.isfinite(b) for b in bounds)
+            and bounds[0] < bounds[1]
         ):
-            raise InvalidParameterError(f"{source}: [random] {name} = {bounds!r}; expected [low, high]")
+            raise InvalidParameterError(
+                f"{source}: [random] {name} = {bounds!r}; expected [low, high], finite numbers with low < high"
+            )
         ranges[name] = (float(bounds[0]), float(bounds[1]))
-    unknown_plot = set(table.get("plot", {})) - {"metric", "axes"}
+    for first, second in (("settings", "grid"), ("settings", "random"), ("grid", "random")):
+        names = {"settings": settings, "grid": grid, "random": ranges}
+        both = sorted(set(names[first]) & set(names[second]))
+        if both:
+            raise InvalidParameterError(
+                f"{source}: {both[0]!r} is in both [{first}] and [{second}]; give each setting in one place"
+            )
+    plot = _table(source, table, "plot")
+    unknown_plot = sorted(set(plot) - {"metric", "axes"})
     if unknown_plot:
-        name = sorted(unknown_plot)[0]
         raise InvalidParameterError(
-            f"{source}: [plot] unknown key {name!r}{nearest(name, ['metric', 'axes'])}"
+            f"{source}: [plot] unknown key {unknown_plot[0]!r}{nearest(unknown_plot[0], ['metric', 'axes'])}"
         )
-    axes = tuple(table.get("plot", {}).get("axes", ()))
+    metric = plot.get("metric")
+    if metric is not None and not (isinstance(metric, str) and metric):
+        raise InvalidParameterError(f"{source}: [plot] metric = {metric!r}; expected a metric's name")
+    axes = plot.get("axes", [])
+    if not isinstance(axes, list) or not all(isinstance(a, str) for a in axes) or len(axes) > 2:
+        raise InvalidParameterError(
+            f"{source}: [plot] axes = {axes!r}; expected a list of one or two [grid] settings"
+        )
     for name in axes:
         if name not in grid:
             raise InvalidParameterError(
                 f"{source}: [plot] axes: {name!r} is not a [grid] setting{nearest(name, grid)}"
             )
+    run = _table(source, table, "sweep")
+    unknown_run = sorted(set(run) - set(_SWEEP_KEYS))
+    if unknown_run:
+        raise InvalidParameterError(
+            f"{source}: [sweep] unknown key {unknown_run[0]!r}{nearest(unknown_run[0], _SWEEP_KEYS)}"
+        )
+    try:
+        max_cases = _check_cap(run.get("max_cases", MAX_CASES), "[sweep] max_cases")
+    except InvalidParameterError as err:
+        raise InvalidParameterError(f"{source}: {err}") from None
+    retry_failed = run.get("retry_failed", False)
+    if not isinstance(retry_failed, bool):
+        raise InvalidParameterError(
+            f"{source}: [sweep] retry_failed = {retry_failed!r}; expected true or false"
+        )
+    worker_timeout = check_worker_timeout(run.get("worker_timeout", WORKER_TIMEOUT), source)
     return SweepConfig(
-        scenario=str(table["scenario"]),
+        scenario=scenario,
         config=config_path,
-        settings=_flatten(table.get("settings", {})),
+        settings=settings,
         grid=grid,
         random=ranges,
-        draws=int(draws),
-        seed=int(seed),
-        plot_metric=table.get("plot", {}).get("metric"),
-        plot_axes=axes,
+        draws=0 if draws is None else draws,
+        seed=0 if seed is None else seed,
+        plot_metric=metric,
+        plot_axes=tuple(axes),
         source=source,
+        max_cases=max_cases,
+        retry_failed=retry_failed,
+        worker_timeout=worker_timeout,
     )
+
+
+def check_worker_timeout(value: Any, source: str = "sweep") -> float:
+    """``worker_timeout``: seconds > 0 with no live Dask worker before the sweep stops."""
+    if _kind(value) != "number" or not math.isfinite(value) or value <= 0:
+        raise InvalidParameterError(
+            f"{source}: [sweep] worker_timeout = {value!r}; expected a finite number of seconds > 0"
+        )
+    return float(value)

@@ -1,14 +1,23 @@
 """Running a sweep: one Dask task per case, rows written as cases complete, resumable, failures kept.
 
 Each case runs :func:`run_case` on a worker: the scenario at the case's settings, its metrics (or
-the error it raised) returned as one row. Rows go to a tidy table (Parquet or CSV, by the file's
-suffix) rewritten atomically after every completed case, so a killed sweep keeps what it finished;
-rerun with the same config, it skips the cases whose key is already in the table.
+the error it raised) returned as one row. Rows go to a results table (:mod:`pvfc.sweep.table`:
+marked, locked, rewritten atomically at most once a second and at the end), so a killed sweep
+keeps what it finished; rerun with the same config, it skips the cases whose key is already in the
+table (and reruns the failed ones with ``retry_failed``).
+
+Dask faults: a case whose worker dies is rescheduled by Dask on another worker, up to
+``distributed.scheduler.allowed-failures`` times (3 by default); after that it is recorded as
+failed with ``error = "worker died: ..."``. With no live worker for ``worker_timeout`` seconds, or
+with the scheduler lost, the sweep stops with a :class:`~pvfc.errors.SweepError`; the rows already
+finished are in the table, and a rerun resumes from them.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
+import logging
 import os
 import time
 import uuid
@@ -19,18 +28,21 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from tqdm import tqdm
 
-from ..errors import InvalidParameterError, MissingDependencyError, PVFCError
-from ..files import atomic_path
-from .config import Case, SweepConfig, read_sweep_config
+from ..errors import InvalidParameterError, MissingDependencyError, SweepError
+from .config import Case, SweepConfig, check_worker_timeout, read_sweep_config
+from .table import SUFFIXES, lock_table, read_table, table_path, write_table
 
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["SETTING_PREFIX", "read_table", "run", "run_case"]
+__all__ = ["SETTING_PREFIX", "SUFFIXES", "max_workers", "read_table", "run", "run_case"]
 
 #: setting columns are named ``setting.<dotted name>``, so a setting never collides with a metric
 SETTING_PREFIX = "setting."
-SUFFIXES = (".parquet", ".csv")
+#: the longest the table goes unwritten while rows come in [s]
+WRITE_INTERVAL = 1.0
+#: how often the Dask loop looks at the scheduler and its workers [s]
+POLL = 0.5
 
 
 def run_case(config: SweepConfig, case: Case) -> dict[str, Any]:
@@ -39,8 +51,7 @@ def run_case(config: SweepConfig, case: Case) -> dict[str, Any]:
     A case that raises is recorded with its error, never re-raised: the sweep goes on.
     """
     np.random.seed(case.seed % 2**32)  # noqa: NPY002 - seeds the legacy generator a user's field may draw from
-    row: dict[str, Any] = {"key": case.key, "seed": case.seed}
-    row.update({SETTING_PREFIX + name: _cell(value) for name, value in case.settings.items()})
+    row = _row(case)
     started = time.perf_counter()
     try:
         study = config.study
@@ -52,9 +63,51 @@ def run_case(config: SweepConfig, case: Case) -> dict[str, Any]:
     return row
 
 
+def _row(case: Case) -> dict[str, Any]:
+    row: dict[str, Any] = {"key": case.key, "seed": case.seed}
+    row.update({SETTING_PREFIX + name: _cell(value) for name, value in case.settings.items()})
+    return row
+
+
+def _failed(case: Case, error: str) -> dict[str, Any]:
+    return {**_row(case), "status": "failed", "error": error, "wall_time": float("nan")}
+
+
 def _cell(value: Any) -> Any:
     """Scalars as they are; lists (per-joint settings, q) as JSON text, so every column has one type."""
     return json.dumps(value) if isinstance(value, list | tuple) else value
+
+
+def max_workers() -> int:
+    """The most local worker processes a sweep starts: the CPUs this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _check_workers(workers: Any, scheduler: Any) -> None:
+    if scheduler is not None:
+        if not isinstance(scheduler, str) or not scheduler.strip():
+            raise InvalidParameterError(
+                f"scheduler = {scheduler!r}; expected an address such as tcp://HOST:8786"
+            )
+        if workers is not None:
+            raise InvalidParameterError(
+                f"workers = {workers!r} with scheduler = {scheduler!r}: the scheduler's own workers run the "
+                "cases; give one or the other"
+            )
+        return
+    if workers is None:
+        return
+    limit = max_workers()
+    if not isinstance(workers, int | np.integer) or isinstance(workers, bool):
+        raise InvalidParameterError(f"workers = {workers!r}; expected a whole number from 0 to {limit}")
+    if not 0 <= workers <= limit:
+        raise InvalidParameterError(
+            f"workers = {workers}; expected 0 (here, serially) to {limit} (this machine's CPUs: "
+            "more processes than CPUs only share them)"
+        )
 
 
 def run(
@@ -64,48 +117,78 @@ def run(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: bool | None = None,
+    max_cases: int | None = None,
+    retry_failed: bool | None = None,
+    worker_timeout: float | None = None,
 ) -> pd.DataFrame:
     """Run every case of a sweep not already in ``out``; returns the whole table, one row per case.
+
+    Everything is checked before any case runs: the config's values, the case cap, the workers, the
+    table (marked as a sweep's, of this scenario, not in use by another sweep, writable).
 
     Args:
         config: a sweep file, its parsed table, or a :class:`SweepConfig`.
         out: the results table (``.parquet`` or ``.csv``); None keeps the rows in memory only.
         workers: 0 runs the cases here, one after another; otherwise a Dask ``LocalCluster`` of
-            that many worker processes (default: one per core). Ignored with ``scheduler``.
+            that many worker processes, at most :func:`max_workers` (default: one per CPU).
         scheduler: the address of a running Dask scheduler (``tcp://host:port``) to use instead.
         progress: a progress bar of the cases done; None shows it only on a terminal.
+        max_cases: the case cap (default: the file's ``[sweep] max_cases``, else
+            :data:`~pvfc.sweep.config.MAX_CASES`).
+        retry_failed: rerun the cases the table holds as failed (default: ``[sweep] retry_failed``).
+        worker_timeout: seconds with no live Dask worker before the sweep stops with a
+            :class:`~pvfc.errors.SweepError` (default: ``[sweep] worker_timeout``).
+
+    Raises:
+        SweepError: the scheduler was lost or no worker was alive; the table holds the finished rows.
+        ResultsTableError: ``out`` is not a sweep's table, is damaged, or is in use.
     """
     import pandas as pd
 
     sweep = config if isinstance(config, SweepConfig) else read_sweep_config(config)
-    path = None if out is None else _table_path(out)
-    cases = sweep.cases()
-    previous = read_table(path) if path is not None and path.exists() else pd.DataFrame()
-    done = set(previous["key"]) if "key" in previous else set()
-    pending = [case for case in cases if case.key not in done]
-    rows = previous.to_dict("records")
-    invocation = uuid.uuid4().hex[:12]
-    bar = tqdm(
-        total=len(cases),
-        initial=len(cases) - len(pending),
-        desc="sweep cases",
-        unit="case",
-        disable=None if progress is None else not progress,
-    )
-    try:
-        for row in _rows(sweep, pending, workers, scheduler):
-            row["run"] = invocation
-            rows.append(row)
-            if path is not None:
-                _write(rows, path, [case.key for case in cases])
-            bar.update()
-    finally:
-        bar.close()
-    return _table(rows, [case.key for case in cases])
+    _check_workers(workers, scheduler)
+    if retry_failed is not None and not isinstance(retry_failed, bool):
+        raise InvalidParameterError(f"retry_failed = {retry_failed!r}; expected True or False")
+    retry = sweep.retry_failed if retry_failed is None else retry_failed
+    timeout = sweep.worker_timeout if worker_timeout is None else check_worker_timeout(worker_timeout, "run")
+    cases = sweep.cases(max_cases)
+    order = [case.key for case in cases]
+    path = None if out is None else table_path(out)
+    with contextlib.ExitStack() as stack:
+        if path is not None:
+            stack.enter_context(lock_table(path))
+        previous = read_table(path, sweep.scenario) if path is not None and path.exists() else pd.DataFrame()
+        rows = {row["key"]: row for row in previous.to_dict("records")}
+        pending = [
+            case for case in cases if case.key not in rows or (retry and rows[case.key].get("status") != "ok")
+        ]
+        invocation = uuid.uuid4().hex[:12]
+        bar = tqdm(
+            total=len(cases),
+            initial=len(cases) - len(pending),
+            desc="sweep cases",
+            unit="case",
+            disable=None if progress is None else not progress,
+        )
+        unwritten, written_at = 0, time.monotonic()
+        try:
+            for row in _rows(sweep, pending, workers, scheduler, timeout):
+                row["run"] = invocation
+                rows[row["key"]] = row
+                unwritten += 1
+                bar.update()
+                if path is not None and time.monotonic() - written_at >= WRITE_INTERVAL:
+                    write_table(_table(list(rows.values()), order), path, sweep.scenario)
+                    unwritten, written_at = 0, time.monotonic()
+        finally:
+            bar.close()
+            if path is not None and unwritten:  # what finished is kept, whatever stopped the sweep
+                write_table(_table(list(rows.values()), order), path, sweep.scenario)
+    return _table(list(rows.values()), order)
 
 
 def _rows(
-    sweep: SweepConfig, cases: list[Case], workers: int | None, scheduler: str | None
+    sweep: SweepConfig, cases: list[Case], workers: int | None, scheduler: str | None, timeout: float
 ) -> Iterator[dict[str, Any]]:
     if not cases:
         return
@@ -114,45 +197,98 @@ def _rows(
             yield run_case(sweep, case)
         return
     try:
-        from dask.distributed import Client, LocalCluster, as_completed
+        from dask.distributed import Client, LocalCluster
     except ImportError as err:  # pragma: no cover - depends on the environment
         raise MissingDependencyError(
             'sweeps on Dask need the sweep extra: pip install "pvfc[sweep]"'
         ) from err
-    if workers is not None and workers < 0:
-        raise InvalidParameterError(f"workers = {workers}; expected 0 (here, serially) or more")
+    cluster = None
     if scheduler is not None:
         try:
             client = Client(scheduler, timeout="20s")
-        except (OSError, TimeoutError) as err:
-            raise PVFCError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}") from None
-        cluster = None
+        except Exception as err:  # noqa: BLE001 - OSError, TimeoutError, ValueError for a bad address
+            raise SweepError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}") from None
     else:
         cluster = LocalCluster(
-            n_workers=workers or os.cpu_count() or 1,
+            n_workers=workers or max_workers(),
             threads_per_worker=1,  # the runs are pure Python and numpy: one per process
             processes=True,
             dashboard_address=None,
             host="127.0.0.1",
         )
         client = Client(cluster)
+    where = scheduler or "the local cluster"
+    quiet = _quiet_dask()
     try:
-        futures = [
-            client.submit(run_case, sweep, case, key=f"pvfc-case-{case.key}", pure=False) for case in cases
-        ]
-        for future in as_completed(futures):
-            yield future.result()
+        yield from _gather(client, sweep, cases, where, timeout)
     finally:
-        client.close()
+        with contextlib.suppress(Exception):
+            client.close(timeout=5)
         if cluster is not None:
-            cluster.close()
+            with contextlib.suppress(Exception):
+                cluster.close(timeout=10)
+        quiet.close()
 
 
-def _table_path(out: str | Path) -> Path:
-    path = Path(out)
-    if path.suffix not in SUFFIXES:
-        raise InvalidParameterError(f"results table {str(path)!r}: expected a .parquet or .csv file name")
-    return path
+def _quiet_dask() -> contextlib.ExitStack:
+    """Silence Dask's own log lines about a lost scheduler or worker: the sweep reports them itself."""
+    stack = contextlib.ExitStack()
+    for name in ("distributed.client", "distributed.core", "distributed.comm", "distributed.batched"):
+        logger = logging.getLogger(name)
+        level = logger.level
+        logger.setLevel(logging.CRITICAL)
+        stack.callback(logger.setLevel, level)
+    return stack
+
+
+def _gather(
+    client: Any, sweep: SweepConfig, cases: list[Case], where: str, timeout: float
+) -> Iterator[dict[str, Any]]:
+    """The cases' rows as they finish; a case whose workers all died gets a failed row."""
+    from dask.distributed import wait
+    from distributed.scheduler import KilledWorker
+
+    futures = {
+        client.submit(run_case, sweep, case, key=f"pvfc-case-{case.key}", pure=False): case for case in cases
+    }
+    pending = set(futures)
+    alive_at = time.monotonic()
+    while pending:
+        with contextlib.suppress(Exception):  # a timeout, or futures cancelled: looked at below
+            wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED")
+        for future in [f for f in pending if f.status != "pending"]:
+            pending.discard(future)
+            case = futures[future]
+            if future.status == "finished":
+                yield future.result()
+            elif future.status == "error":
+                error = future.exception()
+                if isinstance(error, KilledWorker):
+                    yield _failed(case, f"worker died: {error}")
+                else:  # the task itself could not run (it does not raise): a worker-side fault
+                    yield _failed(case, f"{type(error).__name__}: {error}")
+            else:  # cancelled or lost: the scheduler has gone
+                raise SweepError(_lost(where, len(pending) + 1))
+        if client.status != "running":
+            raise SweepError(_lost(where, len(pending)))
+        try:
+            live = len(client.scheduler_info(n_workers=-1)["workers"])
+        except Exception:  # noqa: BLE001 - the scheduler did not answer
+            raise SweepError(_lost(where, len(pending))) from None
+        if live:
+            alive_at = time.monotonic()
+        elif time.monotonic() - alive_at > timeout:
+            raise SweepError(
+                f"no Dask worker alive at {where} for {timeout:g} s; {len(pending)} cases not run "
+                "(the finished rows are in the table: start workers and rerun to resume)"
+            )
+
+
+def _lost(where: str, left: int) -> str:
+    return (
+        f"lost the Dask scheduler at {where}; {left} cases not run "
+        "(the finished rows are in the table: rerun to resume)"
+    )
 
 
 def _table(rows: list[dict[str, Any]], order: list[str]) -> pd.DataFrame:
@@ -164,24 +300,3 @@ def _table(rows: list[dict[str, Any]], order: list[str]) -> pd.DataFrame:
     rank = {key: index for index, key in enumerate(order)}
     table["_order"] = table["key"].map(lambda key: rank.get(key, len(rank)))
     return table.sort_values("_order", kind="stable").drop(columns="_order").reset_index(drop=True)
-
-
-def _write(rows: list[dict[str, Any]], path: Path, order: list[str]) -> None:
-    table = _table(rows, order)
-    with atomic_path(path) as temporary:
-        if path.suffix == ".parquet":
-            table.to_parquet(temporary, index=False)
-        else:
-            table.to_csv(temporary, index=False)
-
-
-def read_table(path: str | Path) -> pd.DataFrame:
-    """A results table written by :func:`run`."""
-    import pandas as pd
-
-    path = _table_path(path)
-    if path.suffix == ".parquet":
-        return pd.read_parquet(path)
-    table = pd.read_csv(path, dtype={"key": str, "status": str, "error": str, "run": str})
-    table["error"] = table["error"].fillna("")  # CSV writes an empty message as nothing
-    return table
