@@ -215,10 +215,10 @@ def _expected(default: Any) -> str:
     if kind == "string":
         return "a string"
     if kind == "list":
-        item = _expected(default[0]) if len(default) else "values"
-        items = f"a list of {len(default)} × {item.removeprefix('a ')}"
-        return f"one number or {items}" if isinstance(default, tuple) else items
-    return "a number, a string, true/false or a list of them"
+        each = f", each {_expected(default[0])}" if len(default) else ""
+        items = f"a list of {len(default)} values{each}"
+        return f"one number (for every joint) or {items}" if isinstance(default, tuple) else items
+    return "a finite number, a string, true or false, or a list of them"
 
 
 def _check_value(source: str, where: str, name: str, value: Any, defaults: Mapping[str, Any]) -> Any:
@@ -261,17 +261,17 @@ def _check_axis(source: str, name: str, axis: list[Any], defaults: Mapping[str, 
     kinds = {_kind(value) for value in values}
     if len(kinds) > 1:
         raise InvalidParameterError(
-            f"{source}: [grid] {name} = {axis!r} mixes {' and '.join(sorted(kinds))}s; expected one type"
+            f"{source}: [grid] {name} = {axis!r} mixes {' and '.join(sorted(kinds))} values; expected one type"
         )
     seen: dict[str, Any] = {}
-    for value in values:
+    for given, value in zip(axis, values, strict=True):
         text = json.dumps(canonical(value))
         if text in seen:
             raise InvalidParameterError(
-                f"{source}: [grid] {name} = {axis!r} holds {seen[text]!r} and {value!r}, the same value; "
+                f"{source}: [grid] {name} = {axis!r} holds {seen[text]!r} and {given!r}, the same value; "
                 "each case would run twice: remove the duplicate"
             )
-        seen[text] = value
+        seen[text] = given
     return values
 
 
@@ -421,6 +421,10 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
             f"{source}: [plot] axes = {axes!r}; expected a list of one or two [grid] settings"
         )
     for name in axes:
+        if not grid:
+            raise InvalidParameterError(
+                f"{source}: [plot] axes = {axes!r}, but the sweep has no [grid] to plot against"
+            )
         if name not in grid:
             raise InvalidParameterError(
                 f"{source}: [plot] axes: {name!r} is not a [grid] setting{nearest(name, grid)}"
