@@ -11,13 +11,29 @@ from __future__ import annotations
 import codecs
 import os
 import re
+import stat
 from dataclasses import dataclass
 
 from lxml import etree
 
 from ..errors import URDFError
 
-__all__ = ["DescriptionText", "parse_xml", "read_description"]
+__all__ = [
+    "MAX_BODIES",
+    "MAX_DESCRIPTION_BYTES",
+    "MAX_JOINTS",
+    "DescriptionText",
+    "check_size",
+    "parse_xml",
+    "read_bytes",
+    "read_description",
+]
+
+#: Largest description file read [bytes]: 64 MiB. The largest robot description of
+#: example-robot-data is under 1 MiB, and a URDF is parsed into memory several times over
+#: (lxml, yourdfpy, Pinocchio); a file beyond this is a mistake or an attack, refused before
+#: any byte is read.
+MAX_DESCRIPTION_BYTES = 64 * 1024 * 1024
 
 #: What error messages call a description given as text rather than as a file.
 STRING_NAME = "<{kind} string>"
@@ -41,6 +57,11 @@ _DECLARED_ENCODING = re.compile(rb"""^\s*<\?xml[^>]*?encoding\s*=\s*["']([A-Za-z
 _DECLARATION = re.compile(r"^\s*<\?xml[^>]*\?>")
 # A DTD is how XXE and entity bombs get in; no robot description needs one.
 _DOCTYPE = re.compile(r"<!(DOCTYPE|ENTITY)\b")
+#: Most joints (of any type) and links or bodies a description may declare. The largest robots of
+#: example-robot-data have under 100 joints; M(q) of n joints is n × n and checked by an
+#: eigendecomposition at load, so a description of 10⁵ joints would take minutes and gigabytes.
+MAX_JOINTS = 1000
+MAX_BODIES = 5000
 
 
 @dataclass(frozen=True)
@@ -65,30 +86,96 @@ def read_description(path_or_xml: str | os.PathLike[str] | bytes, kind: str = "U
     A file's encoding is taken from its byte-order mark, then from the pattern of its first
     bytes (XML 1.0 Appendix F: UTF-16 and UTF-32 without a mark), then from its
     ``<?xml encoding="…"?>`` declaration; UTF-8 otherwise. Raises :class:`URDFError` when the
-    file does not exist, cannot be read, or is not valid text in that encoding.
+    argument is neither a path nor text, the file does not exist, is not a regular file (a
+    folder, ``/dev/zero``, a FIFO, a socket), is larger than :data:`MAX_DESCRIPTION_BYTES`,
+    cannot be read, is empty, or is not valid text in that encoding.
     """
-    if isinstance(path_or_xml, bytes):
-        return DescriptionText(
-            _decode(path_or_xml, STRING_NAME.format(kind=kind)), STRING_NAME.format(kind=kind), None
+    if isinstance(path_or_xml, (bytes, bytearray, memoryview)):
+        name = STRING_NAME.format(kind=kind)
+        data = bytes(path_or_xml)
+        if len(data) > MAX_DESCRIPTION_BYTES:
+            raise URDFError(name, "text", f"is {len(data)} bytes; at most {MAX_DESCRIPTION_BYTES} are read")
+        return DescriptionText(_not_empty(_decode(data, name), name), name, None)
+    if not isinstance(path_or_xml, (str, os.PathLike)):
+        raise URDFError(
+            f"<{kind} argument>",
+            repr(path_or_xml)[:80],
+            f"is a {type(path_or_xml).__name__}; expected a path to a {kind} file (str or os.PathLike) "
+            f"or the {kind} XML text (str or bytes)",
         )
     text = os.fspath(path_or_xml)
+    if isinstance(text, bytes):  # a PathLike whose path is bytes
+        text = os.fsdecode(text)
     if text.lstrip("\ufeff \t\r\n").startswith("<"):
-        return DescriptionText(
-            _without_declaration(text.lstrip("\ufeff")), STRING_NAME.format(kind=kind), None
+        name = STRING_NAME.format(kind=kind)
+        if len(text) > MAX_DESCRIPTION_BYTES:
+            raise URDFError(
+                name, "text", f"is {len(text)} characters; at most {MAX_DESCRIPTION_BYTES} are read"
+            )
+        return DescriptionText(_without_declaration(text.lstrip("\ufeff")), name, None)
+    if not text.strip():
+        raise URDFError(
+            repr(text), "file", f"is an empty path; expected a path to a {kind} file or the {kind} XML text"
         )
     name = os.path.normpath(text)
-    if not os.path.exists(text):
+    data = read_bytes(text, name, kind)
+    return DescriptionText(
+        _not_empty(_decode(data, name), name), name, os.path.dirname(os.path.abspath(text))
+    )
+
+
+def read_bytes(path: str, name: str, kind: str = "URDF") -> bytes:
+    """The bytes of a regular file of at most :data:`MAX_DESCRIPTION_BYTES`, else URDFError naming ``name``.
+
+    The file is opened without blocking (a FIFO does not hang the open) and checked through its
+    open descriptor, so what is checked is what is read.
+    """
+    if "\x00" in path:
+        raise URDFError(repr(path), "file", "the path holds a NUL character")
+    try:
+        _check_regular(os.stat(path), name, kind)
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
+    except FileNotFoundError:
         raise URDFError(
             name, "file", f"does not exist (expected a path to a {kind} file or the {kind} XML text)"
-        )
-    if os.path.isdir(text):
-        raise URDFError(name, "file", f"is a directory; expected a {kind} file")
-    try:
-        with open(text, "rb") as stream:
-            data = stream.read()
+        ) from None
     except OSError as err:
-        raise URDFError(name, "file", f"cannot be read: {err.strerror or err}") from None
-    return DescriptionText(_decode(data, name), name, os.path.dirname(os.path.abspath(text)))
+        raise URDFError(name, "file", f"cannot be opened: {err.strerror or err}") from None
+    with os.fdopen(fd, "rb") as stream:
+        _check_regular(os.fstat(stream.fileno()), name, kind)  # the file opened is the file checked
+        try:
+            data = stream.read(MAX_DESCRIPTION_BYTES + 1)
+        except OSError as err:
+            raise URDFError(name, "file", f"cannot be read: {err.strerror or err}") from None
+    if len(data) > MAX_DESCRIPTION_BYTES:  # it grew after the check
+        raise URDFError(name, "file", f"is larger than {MAX_DESCRIPTION_BYTES} bytes")
+    return data
+
+
+def _check_regular(info: os.stat_result, name: str, kind: str) -> None:
+    if stat.S_ISDIR(info.st_mode):
+        raise URDFError(name, "file", f"is a directory; expected a {kind} file")
+    if not stat.S_ISREG(info.st_mode):
+        what = (
+            "a FIFO"
+            if stat.S_ISFIFO(info.st_mode)
+            else "a socket"
+            if stat.S_ISSOCK(info.st_mode)
+            else "a device"
+        )
+        raise URDFError(name, "file", f"is not a regular file ({what}); expected a {kind} file")
+    if info.st_size > MAX_DESCRIPTION_BYTES:
+        raise URDFError(
+            name,
+            "file",
+            f"is {info.st_size} bytes; a {kind} file of at most {MAX_DESCRIPTION_BYTES} bytes (64 MiB) is read",
+        )
+
+
+def _not_empty(text: str, name: str) -> str:
+    if not text.strip():
+        raise URDFError(name, "file", "is empty; expected an XML robot description")
+    return text
 
 
 def _decode(data: bytes, name: str) -> str:
@@ -164,3 +251,11 @@ def parse_xml(text: str, name: str) -> etree._Element:
         raise URDFError(name, "text", f"is not valid Unicode: {err.reason} at index {err.start}") from None
     except etree.XMLSyntaxError as err:
         raise URDFError(name, f"line {err.lineno}", f"malformed XML: {err.msg}") from None
+
+
+def check_size(name: str, root: etree._Element, bodies: tuple[str, ...], joints: tuple[str, ...]) -> None:
+    """URDFError when a description declares more than :data:`MAX_BODIES` bodies or :data:`MAX_JOINTS` joints."""
+    for tags, cap, what in ((bodies, MAX_BODIES, "links or bodies"), (joints, MAX_JOINTS, "joints")):
+        count = sum(1 for _ in root.iter(*tags))
+        if count > cap:
+            raise URDFError(name, "robot", f"declares {count} {what}; pvfc loads at most {cap}")

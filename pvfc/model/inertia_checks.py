@@ -25,6 +25,7 @@ __all__ = [
     "INERTIA_ATOL",
     "INERTIA_RTOL",
     "LEVER_RTOL",
+    "MAX_INERTIA",
     "VALIDATION_MODES",
     "Finding",
     "body_findings",
@@ -32,6 +33,7 @@ __all__ = [
     "check_validation",
     "inertia_problem",
     "inertia_text",
+    "magnitude_problem",
     "massless_joints",
     "report",
 ]
@@ -48,6 +50,10 @@ INERTIA_ATOL = 1e-15
 LEVER_RTOL = 1e-12
 #: The values ``validation=`` takes.
 VALIDATION_MODES = ("strict", "warn")
+#: Largest mass [kg] or rotational inertia entry [kg·m²] a body may have: far beyond any robot
+#: (a robot in grams and millimetres stays below 1e12), and small enough that M(q), its
+#: eigenvalues and the kinetic energy stay finite in float64 (1e308 overflows them).
+MAX_INERTIA = 1e30
 
 
 @dataclass(frozen=True)
@@ -72,6 +78,18 @@ def inertia_text(inertia: np.ndarray) -> str:
     return f"(ixx={i[0, 0]:g}, ixy={i[0, 1]:g}, ixz={i[0, 2]:g}, iyy={i[1, 1]:g}, iyz={i[1, 2]:g}, izz={i[2, 2]:g})"
 
 
+def magnitude_problem(mass: float, inertia: ArrayLike) -> str | None:
+    """Why a mass [kg] or rotational inertia [kg·m²] is beyond :data:`MAX_INERTIA` (None when it is not)."""
+    matrix = np.asarray(inertia, dtype=float)
+    largest = float(np.abs(matrix).max()) if matrix.size else 0.0
+    if abs(mass) > MAX_INERTIA or largest > MAX_INERTIA:
+        return (
+            f"mass = {mass:g} kg, largest rotational inertia entry {largest:g} kg·m²: beyond {MAX_INERTIA:g}, "
+            "which no robot has and which overflows M(q) and the energies in float64"
+        )
+    return None
+
+
 def inertia_problem(mass: float, inertia: ArrayLike, tolerance: float = 0.0) -> str | None:
     """The physical condition a body breaks, or None when it is a possible rigid body.
 
@@ -80,7 +98,12 @@ def inertia_problem(mass: float, inertia: ArrayLike, tolerance: float = 0.0) -> 
     of the moments.
     """
     matrix = np.asarray(inertia, dtype=float)
-    moments = np.linalg.eigvalsh(0.5 * (matrix + matrix.T))
+    # scaled to its largest entry, so that a huge inertia does not overflow the eigensolver
+    scale = float(np.abs(matrix).max())
+    if not math.isfinite(scale):
+        return f"rotational inertia {inertia_text(matrix)} is not finite"
+    unit = scale if scale > 0.0 else 1.0
+    moments = unit * np.linalg.eigvalsh(0.5 * (matrix / unit + (matrix / unit).T))
     if mass == 0.0:
         if np.abs(matrix).max() > INERTIA_ATOL + tolerance:
             return (
@@ -182,6 +205,9 @@ def check_model_values(model: pin.Model, where: str) -> None:
                 body_element(model, joint_id),
                 f"mass, centre of mass or inertia is not finite: {values}",
             )
+        too_large = magnitude_problem(float(body.mass), body.inertia)
+        if too_large is not None:
+            raise URDFError(where, body_element(model, joint_id), too_large)
         if body.mass < 0.0:
             raise URDFError(
                 where, body_element(model, joint_id), f"mass = {body.mass:g} kg; expected mass >= 0"

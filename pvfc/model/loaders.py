@@ -21,8 +21,11 @@ import pinocchio as pin
 from lxml import etree
 
 from ..errors import InvalidParameterError, MissingDependencyError, URDFError
-from .description_text import DescriptionText, parse_xml, read_description
+from .description_text import DescriptionText, check_size, parse_xml, read_description
+from .mesh_paths import default_mesh_dirs
+from .mjcf_checks import check_mjcf, expand_includes
 from .urdf_validation import URDFSource, finite_numbers, urdf_tree
+from .xacro_sandbox import XACRO_LOCK, untrusted_xacro
 
 __all__ = [
     "ExampleRobot",
@@ -88,34 +91,108 @@ def expand_xacro(
     path_or_xml: str | os.PathLike[str],
     args: Mapping[str, object] | None = None,
     package_dirs: Sequence[str] | None = None,
+    trusted: bool = False,
 ) -> URDFSource:
     """The URDF a ``.urdf.xacro`` expands to, with its ``<xacro:arg>`` set from ``args``.
 
     ``$(find pkg)`` resolves to ``<d>/pkg`` for the first ``d`` in ``package_dirs`` that has it
-    (default: the file's folder and its two parents; ROS's package index only when none has
-    it). The xacro text is refused as any description is (DTDs, malformed XML) before xacro
-    reads it; every xacro error becomes a :class:`URDFError` naming the file. Needs the
-    optional ``xacro`` package.
+    (default: the file's folder and its two parents). The xacro text is refused as any
+    description is (not a regular file, too large, DTDs, malformed XML) before xacro reads it;
+    every xacro error becomes a :class:`URDFError` naming the file. Needs the optional
+    ``xacro`` package.
+
+    Untrusted (the default), the xacro is expanded as data (see :mod:`~pvfc.model.xacro_sandbox`):
+    no Python is evaluated, no environment variable read, and no file outside the xacro's own
+    folder, its ROS package (the parent folder when it holds a ``package.xml``) and the
+    ``package_dirs`` given explicitly is read; each refusal is an
+    :class:`~pvfc.errors.UnsafeDescriptionError`. ``trusted=True`` runs xacro as it is: its
+    expressions are Python, and the file can read any file, the environment and run any code
+    with this process's rights (ROS's package index is consulted when no ``package_dirs`` has
+    the package).
     """
     try:
         import xacro
     except ImportError as err:
         raise MissingDependencyError(XACRO_HINT) from err
+    if not isinstance(trusted, bool):
+        raise InvalidParameterError(f"trusted = {trusted!r}; expected True or False")
     text = read_description(path_or_xml, "xacro")
     parse_xml(text.text, text.name)
-    if package_dirs is None:
-        package_dirs = parents(text.directory) if text.directory is not None else []
-    mappings = {str(key): str(value) for key, value in (args or {}).items()}
+    mappings = xacro_mappings(text.name, args)
+    explicit = None if package_dirs is None else [os.fspath(folder) for folder in package_dirs]
+    if explicit is not None and not all(isinstance(folder, str) for folder in explicit):
+        raise InvalidParameterError(f"package_dirs = {package_dirs!r}; expected a list of folder paths")
+    search = explicit if explicit is not None else (parents(text.directory) if text.directory else [])
     filename = os.path.abspath(os.fspath(path_or_xml)) if text.directory is not None else None
+    if trusted:
+        sandbox: contextlib.AbstractContextManager[None] = _find_in(search)
+    else:
+        allowed = [os.path.realpath(folder) for folder in default_mesh_dirs(text.directory, explicit)]
+        sandbox = untrusted_xacro(text.name, search, allowed)
     try:
-        with _find_in(package_dirs):
+        with XACRO_LOCK, sandbox:
             xacro.init_stacks(filename)
             document = xacro.parse(text.text)
             xacro.process_doc(document, mappings=mappings)
+            urdf = document.documentElement.toxml()
+    except URDFError:
+        raise
     except Exception as err:  # xacro raises XacroException, and bare errors from its expressions
+        inner = _wrapped_description_error(err)
+        if inner is not None:
+            raise inner from None
         raise URDFError(text.name, "xacro", f"could not be expanded: {_xacro_message(err)}") from None
-    urdf = document.documentElement.toxml()
+    finally:
+        xacro.init_stacks(None)
+        xacro.substitution_args_context["arg"] = {}
     return URDFSource(xml=urdf, name=f"{text.name} (expanded by xacro)", directory=text.directory)
+
+
+def xacro_mappings(name: str, args: Mapping[str, object] | None) -> dict[str, str]:
+    """The ``<xacro:arg>`` values as xacro takes them (strings); InvalidParameterError for keys or values it cannot take.
+
+    A value is a string, a number (written as Python writes it) or a bool (``true``/``false``,
+    as xacro's conditions read them).
+    """
+    if args is None:
+        return {}
+    if not isinstance(args, Mapping):
+        raise InvalidParameterError(
+            f"args = {args!r}; expected a mapping of xacro argument names to values, e.g. {{'prefix': 'left_'}}"
+        )
+    mappings = {}
+    for key, value in args.items():
+        if not isinstance(key, str) or not key:
+            raise InvalidParameterError(
+                f"{name}: args has the key {key!r}; expected argument names (strings)"
+            )
+        if isinstance(value, bool):
+            mappings[key] = "true" if value else "false"
+        elif isinstance(value, str):
+            mappings[key] = value
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            mappings[key] = repr(float(value)) if isinstance(value, float) else str(int(value))
+        elif type(value).__module__ == "numpy" and hasattr(value, "item") and getattr(value, "ndim", 1) == 0:
+            mappings[key] = str(value.item())
+        else:
+            raise InvalidParameterError(
+                f"{name}: args['{key}'] = {value!r} ({type(value).__name__}); expected a string, a number or a bool"
+            )
+        if "\x00" in mappings[key]:
+            raise InvalidParameterError(f"{name}: args['{key}'] holds a NUL character")
+    return mappings
+
+
+def _wrapped_description_error(err: BaseException) -> URDFError | None:
+    """The URDFError (an unsafe construct, say) xacro wrapped into its own exception, if any."""
+    seen = 0
+    current: BaseException | None = err
+    while current is not None and seen < 100:
+        if isinstance(current, URDFError):
+            return current
+        current = getattr(current, "exc", None) or current.__cause__ or current.__context__
+        seen += 1
+    return None
 
 
 def _xacro_message(err: Exception) -> str:
@@ -154,35 +231,38 @@ def _find_in(package_dirs: Sequence[str]) -> Iterator[None]:
 
 
 # ---------------------------------------------------------------------------------------- MJCF
-def mjcf_model(path_or_xml: str | os.PathLike[str] | bytes) -> tuple[pin.Model, DescriptionText]:
-    """Pinocchio's model of a MuJoCo MJCF file (or text), and the description it came from.
+def mjcf_model(
+    path_or_xml: str | os.PathLike[str] | bytes, validation: str = "strict"
+) -> tuple[pin.Model, DescriptionText, list[str]]:
+    """Pinocchio's model of a MuJoCo MJCF file (or text), the description it came from, and the bodies warned about.
 
-    The text is checked as any description is (encoding, DTDs, malformed XML, a root other
-    than ``<mujoco>``) before Pinocchio's MJCF parser reads it. A ``<freejoint>`` becomes a
-    free-flyer joint, which ``fixed_base=True`` welds. Slide-joint ranges are metres whatever
-    ``<compiler angle>`` says; Pinocchio's parser (up to 4.1 at least) converts them as degrees,
-    which is undone here when a probe shows it still does.
+    The text is checked as any description is (a regular file under the size cap, encoding,
+    DTDs, malformed XML, a root other than ``<mujoco>``), its ``<include>`` files expanded and
+    what Pinocchio's parser would drop or misread refused (see :mod:`~pvfc.model.mjcf_checks`);
+    Pinocchio then reads the checked document, never the file again. A ``<freejoint>``
+    becomes a free-flyer joint, which ``fixed_base=True`` welds. Slide-joint ranges are metres
+    whatever ``<compiler angle>`` says; Pinocchio's parser (up to 4.1 at least) converts them as
+    degrees, which is undone here when a probe shows it still does.
     """
     text = read_description(path_or_xml, "MJCF")
     root = parse_xml(text.text, text.name)
     if root.tag != "mujoco":
         raise URDFError(text.name, f"root element <{root.tag}>", "expected <mujoco>")
+    expand_includes(root, text)
+    check_size(text.name, root, ("body",), ("joint", "freejoint"))
     _check_mjcf_numbers(text.name, root)
-    with contextlib.ExitStack() as stack:
-        if text.directory is None:  # Pinocchio's parser reads files only
-            folder = stack.enter_context(tempfile.TemporaryDirectory(prefix="pvfc-mjcf-"))
-            path = join(folder, "model.xml")
-            with open(path, "w", encoding="utf-8") as stream:
-                stream.write(text.text)
-        else:
-            path = os.path.join(text.directory, os.path.basename(text.name))
+    reported = check_mjcf(root, text, validation)
+    with tempfile.TemporaryDirectory(prefix="pvfc-mjcf-") as folder:  # Pinocchio's parser reads files only
+        path = join(folder, "model.xml")
+        with open(path, "w", encoding="utf-8") as stream:
+            stream.write(etree.tostring(root, encoding="unicode"))
         try:
             model = pin.buildModelFromMJCF(path)
         except (RuntimeError, ValueError) as err:
             raise URDFError(text.name, "mujoco", f"Pinocchio could not build a model: {err}") from None
     if _angle_unit(root) == "degree" and _pinocchio_converts_slide_ranges():
         _undo_degree_conversion_of_slides(model)
-    return model, text
+    return model, text, reported
 
 
 #: MJCF element → its numeric attributes checked before Pinocchio reads them, and their counts

@@ -185,6 +185,7 @@ class Robot:
         cls,
         path: str | os.PathLike[str],
         args: Mapping[str, object] | None = None,
+        trusted: bool = False,
         *,
         locked_joints: LockedJoints = None,
         package_dirs: Sequence[str] | None = None,
@@ -196,12 +197,30 @@ class Robot:
         """Load a robot from a ``.urdf.xacro`` file, expanded by the ``xacro`` package with ``args``.
 
         ``args`` sets the file's ``<xacro:arg>`` values (as ``xacro file.urdf.xacro name:=value``
-        does); ``$(find pkg)`` resolves against ``package_dirs``. The expanded URDF goes through
+        does; strings, numbers or bools); ``$(find pkg)`` resolves against ``package_dirs``
+        (default: the file's folder and its two parents). The expanded URDF goes through
         :meth:`from_urdf`'s validation; the other arguments are :meth:`from_urdf`'s. Needs the
         optional extra: ``pip install "pvfc[xacro]"``
         (:class:`~pvfc.errors.MissingDependencyError` otherwise).
+
+        A xacro is a program: xacro evaluates its ``${...}`` as Python, and its ``$(env)``,
+        ``$(eval)``, ``xacro.load_yaml`` and ``<xacro:include>`` read the environment and any file.
+        By default (``trusted=False``) it is expanded as data: its expressions may use numbers,
+        strings, arithmetic, comparisons, conditionals, properties, macro parameters, xacro's
+        math (``pi``, ``sin``, ``radians``…) and basic functions (``min``, ``max``, ``len``…);
+        ``$(arg)``, ``$(find pkg)`` and ``$(dirname)`` are resolved; and it reads no file outside
+        its own folder, its ROS package (the parent folder when it holds a ``package.xml``) and
+        the ``package_dirs`` given. Anything else (attribute access, other calls, ``load_yaml``,
+        ``$(env)``, ``$(optenv)``, ``$(eval)``, ``$(cwd)``, an include or package elsewhere) is a
+        :class:`~pvfc.errors.UnsafeDescriptionError` naming the file, the expression or element
+        and the construct.
+
+        ``trusted=True`` runs the file as xacro itself does: **as a program**, with this
+        process's rights. Its expressions can call any Python, read any file and the
+        environment, and ``$(find)`` falls back to ROS's package index. Use it only for a xacro
+        you would run as a script.
         """
-        source = expand_xacro(path, args, package_dirs)
+        source = expand_xacro(path, args, package_dirs, trusted=trusted)
         return cls._from_source(
             source,
             locked_joints=locked_joints,
@@ -263,7 +282,7 @@ class Robot:
         :meth:`from_urdf`'s.
         """
         check_validation(validation)
-        model, text = mjcf_model(path_or_xml)
+        model, text, reported = mjcf_model(path_or_xml, validation)
         welded = floating_root_joints(model) if fixed_base else []
         return cls._with_locked_joints(
             model,
@@ -273,6 +292,7 @@ class Robot:
             name=name,
             description=text.name,
             validation=validation,
+            reported_links=reported,
         )
 
     @classmethod
@@ -640,6 +660,12 @@ class Robot:
     def integrate(self, q: np.ndarray, v: np.ndarray, dt: float = 1.0) -> np.ndarray:
         """Configuration reached from q moving at constant velocity v for dt, via ``pin.integrate``."""
         q = self.check_vector(q, "q")
+        if (
+            isinstance(dt, bool)
+            or not isinstance(dt, (int, float, np.floating, np.integer))
+            or not math.isfinite(dt)
+        ):
+            raise InvalidParameterError(f"dt = {dt!r}; expected a finite number [s]")
         q_pin = pin.integrate(self.model, self.to_pinocchio(q), self.check_vector(v, "v") * dt)
         return self.to_local(q_pin, reference=q + np.asarray(v) * dt)
 
@@ -675,18 +701,23 @@ class Robot:
         return array
 
     # ------------------------------------------------------------------ dynamics, eq. (4)
+    # Each method checks its vectors (shape, finite: a NaN in q would give a finite, wrong M);
+    # the control law's hot path calls Pinocchio directly on vectors it checked once.
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia M(q) ∈ Rⁿˣⁿ (CRBA) [kg·m² / kg]."""
+        q = self.check_vector(q, "q")
         M: np.ndarray = pin.crba(self.model, self.data, self.to_pinocchio(q))
         return M
 
     def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Coriolis matrix C(q, v) ∈ Rⁿˣⁿ of eq. (4), the Christoffel form (Ṁ = C + Cᵀ)."""
+        q, v = self.check_vector(q, "q"), self.check_vector(v, "v")
         C: np.ndarray = pin.computeCoriolisMatrix(self.model, self.data, self.to_pinocchio(q), v).copy()
         return C
 
     def coriolis_vector(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """C(q, v) v = rnea(q, v, 0) − g(q) ∈ Rⁿ [N·m]."""
+        q, v = self.check_vector(q, "q"), self.check_vector(v, "v")
         q_pin = self.to_pinocchio(q)
         c: np.ndarray = pin.rnea(self.model, self.data, q_pin, v, self._zero) - pin.computeGeneralizedGravity(
             self.model, self.data, q_pin
@@ -695,6 +726,7 @@ class Robot:
 
     def christoffel_product(self, q: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """C(q, a) b, symmetric in a and b, by polarization: ¼[c(a + b) − c(a − b)] with c(x) = C(q, x)x."""
+        q, a, b = self.check_vector(q, "q"), self.check_vector(a, "a"), self.check_vector(b, "b")
         q_pin = self.to_pinocchio(q)
         product: np.ndarray = 0.25 * (
             pin.rnea(self.model, self.data, q_pin, a + b, self._zero)
@@ -704,31 +736,35 @@ class Robot:
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """Generalized gravity g(q) ∈ Rⁿ [N·m / N], gravity along the URDF world's −z."""
+        q = self.check_vector(q, "q")
         g: np.ndarray = pin.computeGeneralizedGravity(self.model, self.data, self.to_pinocchio(q))
         return g
 
     def kinetic_energy(self, q: np.ndarray, v: np.ndarray) -> float:
         """½ vᵀ M(q) v [J]."""
+        q, v = self.check_vector(q, "q"), self.check_vector(v, "v")
         return float(pin.computeKineticEnergy(self.model, self.data, self.to_pinocchio(q), v))
 
     def forward_dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """q̈ = M⁻¹(τ − C(q, v)v − g(q)) by Pinocchio's ABA [rad/s² / m/s²]."""
+        q, v, tau = self.check_vector(q, "q"), self.check_vector(v, "v"), self.check_vector(tau, "tau")
         a: np.ndarray = pin.aba(self.model, self.data, self.to_pinocchio(q), v, tau)
         return a
 
     def inverse_dynamics(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """τ = M(q)a + C(q, v)v + g(q) by Pinocchio's RNEA [N·m / N]."""
+        q, v, a = self.check_vector(q, "q"), self.check_vector(v, "v"), self.check_vector(a, "a")
         tau: np.ndarray = pin.rnea(self.model, self.data, self.to_pinocchio(q), v, a)
         return tau
 
     def joint_origins(self, q: np.ndarray) -> np.ndarray:
         """World positions of the joint frames at q, shape (n_joints + 1, 3), the base first [m]."""
-        pin.forwardKinematics(self.model, self.data, self.to_pinocchio(q))
+        pin.forwardKinematics(self.model, self.data, self.to_pinocchio(self.check_vector(q, "q")))
         return np.array([placement.translation for placement in self.data.oMi])
 
     def frame_id(self, frame: str) -> int:
         """Pinocchio's index of a URDF link or frame; ValueError listing the frames if there is none."""
-        if not self.model.existFrame(frame):
+        if not isinstance(frame, str) or not self.model.existFrame(frame):
             names = [f.name for f in self.model.frames]
             raise InvalidParameterError(f"robot '{self.name}' has no frame {frame!r}; frames are {names}")
         return int(self.model.getFrameId(frame))
@@ -748,7 +784,11 @@ class Robot:
         """Translational Jacobian ∂x/∂q of a frame's origin, world-aligned (3 × n) [m/rad or m/m]."""
         frame_id = self.frame_id(frame)
         J = pin.computeFrameJacobian(
-            self.model, self.data, self.to_pinocchio(q), frame_id, pin.LOCAL_WORLD_ALIGNED
+            self.model,
+            self.data,
+            self.to_pinocchio(self.check_vector(q, "q")),
+            frame_id,
+            pin.LOCAL_WORLD_ALIGNED,
         )
         linear: np.ndarray = J[:3].copy()
         return linear

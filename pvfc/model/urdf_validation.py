@@ -24,8 +24,15 @@ import numpy as np
 from lxml import etree
 
 from ..errors import URDFError
-from .description_text import parse_xml, read_description
-from .inertia_checks import Finding, check_validation, inertia_problem, inertia_text, report
+from .description_text import check_size, parse_xml, read_description
+from .inertia_checks import (
+    Finding,
+    check_validation,
+    inertia_problem,
+    inertia_text,
+    magnitude_problem,
+    report,
+)
 
 if TYPE_CHECKING:
     import yourdfpy
@@ -78,6 +85,7 @@ def urdf_tree(source: URDFSource) -> etree._Element:
     root = parse_xml(source.xml, source.name)
     if root.tag != "robot":
         raise URDFError(source.name, f"root element <{root.tag}>", "expected <robot>")
+    check_size(source.name, root, ("link",), ("joint",))
     return root
 
 
@@ -96,8 +104,10 @@ def check_urdf(source: URDFSource, validation: str = "strict") -> tuple[yourdfpy
     more than one root link, an unsupported joint type (floating, planar or unknown), an
     ``<origin>``, ``<axis>``, ``<limit>``, ``<mass>``, ``<inertia>``, ``<mimic>`` or mesh
     ``scale`` that is not the right count of finite numbers, a zero axis, a revolute or
-    prismatic joint with lower > upper or without a ``<limit>``, a negative effort or velocity
-    limit, and a negative mass.
+    prismatic joint with lower > upper or without a ``<limit>``, a prismatic joint of zero
+    range (lower = upper, the defaults 0 included) and a revolute one other than the unset
+    ``0 0``, a negative effort or velocity limit, a negative mass, and a mass or inertia entry
+    beyond :data:`~pvfc.model.inertia_checks.MAX_INERTIA`.
 
     A link whose inertia is physically impossible (mass 0 with rotational inertia, a negative
     principal moment, or moments breaking the triangle inequality, each within the tolerances
@@ -241,9 +251,19 @@ def _check_joint(name: str, joint: yourdfpy.Joint) -> None:
             raise URDFError(name, element, f"a {joint.type} joint needs a <limit> element")
         return
     if joint.type in ("revolute", "prismatic"):
-        lower, upper = limit.lower, limit.upper
-        if lower is not None and upper is not None and lower > upper:
+        lower = 0.0 if limit.lower is None else limit.lower  # URDF's defaults
+        upper = 0.0 if limit.upper is None else limit.upper
+        if lower > upper:
             raise URDFError(name, f"{element} <limit>", f"lower = {lower} > upper = {upper}")
+        # a revolute 0 0 is how exporters write an unset range (example-robot-data's double
+        # pendulum): read as unbounded; any other zero width is a joint that cannot move
+        if lower == upper and (joint.type == "prismatic" or lower != 0.0):
+            raise URDFError(
+                name,
+                f"{element} <limit>",
+                f"lower = upper = {lower}: a {joint.type} joint of zero range cannot move; make it "
+                "fixed, or give it lower < upper",
+            )
     if limit.effort is not None and not limit.effort >= 0:
         raise URDFError(name, f"{element} <limit>", f"effort = {limit.effort}; expected effort >= 0")
     if limit.velocity is not None and not limit.velocity >= 0:
@@ -279,6 +299,9 @@ def _check_inertial(name: str, link: yourdfpy.Link) -> Finding | None:
         raise URDFError(name, f"{element} <inertial>", "has no <mass>")
     if mass < 0.0:
         raise URDFError(name, element, f"mass = {mass} kg; expected mass > 0 (mass 0 for a massless frame)")
+    too_large = magnitude_problem(mass, inertia)
+    if too_large is not None:
+        raise URDFError(name, element, too_large)
     problem = inertia_problem(mass, inertia)
     if problem is None:
         return None

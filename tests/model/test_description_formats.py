@@ -133,7 +133,9 @@ def test_xacro_finds_packages_in_package_dirs(tmp_path):
     robot = pvfc.Robot.from_xacro(main, args={"length": 0.5}, package_dirs=[str(tmp_path / "share")])
     assert robot.joint_names == ("joint1", "joint2")
     np.testing.assert_allclose(robot.mass_matrix(np.zeros(2))[1, 1], 0.8 * 0.5**2 / 3, rtol=1e-12)
-    with pytest.raises(pvfc.URDFError, match="xacro: could not be expanded.*package_dirs"):
+    with pytest.raises(
+        pvfc.URDFError, match=r"\$\(find arm_description\): no package 'arm_description'.*package_dirs"
+    ):
         pvfc.Robot.from_xacro(main, package_dirs=[str(tmp_path)])
 
 

@@ -1,0 +1,518 @@
+"""An untrusted xacro expanded as data: its expressions evaluated without Python's ``eval``.
+
+xacro evaluates every ``${...}`` with Python's ``eval`` and its ``$(...)`` substitutions read the
+environment, run ``$(eval ...)`` as Python and find packages through the ROS index; its
+``<xacro:include>`` and ``xacro.load_yaml`` read any file. Through Python's object graph
+(``().__class__.__base__.__subclasses__()``) an expression reaches ``os.system``. So a xacro is a
+program, and :func:`untrusted_xacro` runs xacro with four of its module functions replaced
+for the duration of a block:
+
+- ``safe_eval`` by :func:`evaluate`, a tree-walking evaluator over :mod:`ast` that knows
+  numbers, strings, lists, tuples and dicts, arithmetic, comparison and boolean operators,
+  conditional expressions, subscripts of those built-in values, the names of xacro properties
+  and macro parameters, and a fixed table of functions (xacro's math and its ``list``, ``len``,
+  ``str``, ``float``, ``int``, ``bool``, ``min``, ``max``, ``round``…, and ``xacro.arg``).
+  Everything else (attributes, calls of anything else, dunder names, lambdas, comprehensions,
+  ``load_yaml``) is an :class:`~pvfc.errors.UnsafeDescriptionError` naming the file, the
+  expression and the construct. Results are bounded (strings and lists of 10⁶ items, integers of
+  10⁴ bits), so an expression cannot exhaust memory or time either.
+- ``eval_extension``: ``$(arg name)``, ``$(dirname)`` and ``$(find pkg)`` (only a package among
+  the allowed folders) are resolved; ``$(env)``, ``$(optenv)``, ``$(eval)`` and ``$(cwd)`` are refused.
+- ``get_include_files``: an included file must resolve (symbolic links and ``..`` followed)
+  inside the allowed folders, and may not include itself.
+- ``parse``: an included file is read as any description is (a regular file under the size cap,
+  its encoding, no DTD) and macro expansion is bounded (``handle_macro_call``).
+
+The replaced functions are restored when the block ends, whatever happens; xacro keeps its
+state in module globals, so expansions (trusted or not) are serialized by one lock.
+"""
+
+from __future__ import annotations
+
+import ast
+import contextlib
+import math
+import operator
+import os
+import re
+import threading
+from collections.abc import Callable, Iterator, Sequence
+from typing import Any
+
+from ..errors import UnsafeDescriptionError, URDFError
+from .description_text import parse_xml, read_description
+
+__all__ = ["XACRO_LOCK", "evaluate", "inside", "untrusted_xacro"]
+
+#: xacro keeps its file stack, arguments and includes in module globals: one expansion at a time.
+XACRO_LOCK = threading.RLock()
+#: Longest string, list, tuple or dict an expression may build.
+MAX_ITEMS = 1_000_000
+#: Largest integer an expression may build, in bits.
+MAX_INT_BITS = 10_000
+#: Macro calls one expansion may make, and how deeply they may nest.
+MAX_MACRO_CALLS = 20_000
+MAX_MACRO_DEPTH = 100
+#: How deeply ``<xacro:include>`` may nest.
+MAX_INCLUDE_DEPTH = 32
+
+_TRUSTED_HINT = "trusted=True runs the xacro as xacro itself does (as a program: only for files you trust)"
+
+# ---------------------------------------------------------------------------------------- the table of names
+_MATH_NAMES = (
+    "pi e tau inf nan sin cos tan asin acos atan atan2 sinh cosh tanh asinh acosh atanh sqrt exp "
+    "expm1 log log10 log2 log1p pow fabs floor ceil trunc fmod hypot degrees radians copysign "
+    "isfinite isinf isnan isclose modf frexp ldexp remainder cbrt exp2 fsum"
+).split()
+_MATH = {name: getattr(math, name) for name in _MATH_NAMES if hasattr(math, name)}
+
+
+def _bounded_range(*args: int) -> range:
+    values = range(*args)
+    if len(values) > MAX_ITEMS:
+        raise ValueError(f"range of {len(values)} items; at most {MAX_ITEMS}")
+    return values
+
+
+_BUILTINS: dict[str, Any] = {
+    "list": list,
+    "dict": dict,
+    "tuple": tuple,
+    "len": len,
+    "str": str,
+    "float": float,
+    "int": int,
+    "bool": bool,
+    "min": min,
+    "max": max,
+    "round": round,
+    "abs": abs,
+    "sum": sum,
+    "any": any,
+    "all": all,
+    "sorted": sorted,
+    "reversed": reversed,
+    "zip": zip,
+    "enumerate": enumerate,
+    "map": map,
+    "range": _bounded_range,
+}
+_CONSTANTS = {"True": True, "False": False, "None": None, "true": True, "false": False}
+
+#: str methods an expression may call on a string value (e.g. ``${prefix.upper()}``).
+_STR_METHODS = frozenset(
+    "upper lower capitalize title strip lstrip rstrip split rsplit startswith endswith replace join "
+    "isdigit isalpha isalnum".split()
+)
+#: Built-in value types an expression may subscript, take methods of or compare.
+_DATA = (str, int, float, bool, list, tuple, dict, type(None))
+
+_BINARY: dict[type[ast.operator], Callable[[Any, Any], Any]] = {
+    ast.Add: operator.add,
+    ast.Sub: operator.sub,
+    ast.Mult: operator.mul,
+    ast.Div: operator.truediv,
+    ast.FloorDiv: operator.floordiv,
+    ast.Mod: operator.mod,
+    ast.Pow: operator.pow,
+    ast.LShift: operator.lshift,
+    ast.RShift: operator.rshift,
+    ast.BitAnd: operator.and_,
+    ast.BitOr: operator.or_,
+    ast.BitXor: operator.xor,
+}
+_UNARY: dict[type[ast.unaryop], Callable[[Any], Any]] = {
+    ast.UAdd: operator.pos,
+    ast.USub: operator.neg,
+    ast.Not: operator.not_,
+    ast.Invert: operator.invert,
+}
+_COMPARE: dict[type[ast.cmpop], Callable[[Any, Any], Any]] = {
+    ast.Eq: operator.eq,
+    ast.NotEq: operator.ne,
+    ast.Lt: operator.lt,
+    ast.LtE: operator.le,
+    ast.Gt: operator.gt,
+    ast.GtE: operator.ge,
+    ast.In: lambda a, b: a in b,
+    ast.NotIn: lambda a, b: a not in b,
+    ast.Is: operator.is_,
+    ast.IsNot: operator.is_not,
+}
+#: What refusals call the constructs the evaluator does not know.
+_CONSTRUCTS = {
+    ast.Lambda: "a lambda",
+    ast.ListComp: "a comprehension",
+    ast.SetComp: "a comprehension",
+    ast.DictComp: "a comprehension",
+    ast.GeneratorExp: "a generator expression",
+    ast.NamedExpr: "an assignment expression (:=)",
+    ast.Await: "await",
+    ast.Yield: "yield",
+    ast.YieldFrom: "yield",
+    ast.Starred: "a starred expression",
+    ast.JoinedStr: "an f-string",
+    ast.Set: "a set",
+}
+_FORMAT_WIDTH = re.compile(r"%[-+ #0]*(\*|\d{4,})|%[-+ #0]*\d*\.(\*|\d{4,})")
+
+
+class _Refused(Exception):
+    """An expression uses a construct an untrusted xacro may not (the message says which)."""
+
+
+def _size_checked(value: Any) -> Any:
+    if isinstance(value, (str, list, tuple, dict)) and len(value) > MAX_ITEMS:
+        raise ValueError(f"a result of {len(value)} items; an expression may build at most {MAX_ITEMS}")
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > MAX_INT_BITS:
+        raise ValueError(f"an integer of {value.bit_length()} bits; at most {MAX_INT_BITS}")
+    return value
+
+
+def _binary(op: type[ast.operator], left: Any, right: Any) -> Any:
+    """``left op right`` after refusing the operands that would build an unbounded result."""
+    if op is ast.Pow and isinstance(left, int) and isinstance(right, int) and right > 0:
+        if max(abs(left).bit_length(), 1) * right > MAX_INT_BITS and abs(left) > 1:
+            raise ValueError(f"{left} ** {right} exceeds {MAX_INT_BITS} bits")
+    if op is ast.LShift and isinstance(right, int) and right > MAX_INT_BITS:
+        raise ValueError(f"<< {right} exceeds {MAX_INT_BITS} bits")
+    if op is ast.Mult:
+        for sequence, count in ((left, right), (right, left)):
+            if isinstance(sequence, (str, list, tuple)) and isinstance(count, int):
+                if len(sequence) * max(count, 0) > MAX_ITEMS:
+                    raise ValueError(f"a repetition of {len(sequence)} × {count} items; at most {MAX_ITEMS}")
+    if op is ast.Mod and isinstance(left, str) and _FORMAT_WIDTH.search(left):
+        raise _Refused("a %-format with a width or precision of 1000 or more (or *)")
+    return _size_checked(_BINARY[op](left, right))
+
+
+class _Evaluator:
+    """Evaluates one parsed expression against xacro's symbol table (see the module docstring)."""
+
+    def __init__(self, symbols: Any, lookup: Callable[[Any, str], Any]):
+        self.symbols = symbols
+        self.lookup = lookup
+
+    def run(self, node: ast.AST) -> Any:
+        method = getattr(self, f"_{type(node).__name__}", None)
+        if method is None:
+            raise _Refused(_CONSTRUCTS.get(type(node), f"Python's {type(node).__name__} construct"))
+        return method(node)
+
+    def _Expression(self, node: ast.Expression) -> Any:
+        return self.run(node.body)
+
+    def _Constant(self, node: ast.Constant) -> Any:
+        if isinstance(node.value, (bytes, complex)) or node.value is Ellipsis:
+            raise _Refused(f"a {type(node.value).__name__} literal")
+        return node.value
+
+    def _Name(self, node: ast.Name) -> Any:
+        return self.name(node.id)
+
+    def name(self, name: str) -> Any:
+        if name.startswith("_"):
+            raise _Refused(f"the name {name!r} (names beginning with '_' reach Python's internals)")
+        if name in ("load_yaml", "abs_filename", "dotify"):
+            raise _Refused(f"{name}() (it reads files)")
+        return self.lookup(self.symbols, name)
+
+    def _Attribute(self, node: ast.Attribute) -> Any:
+        if node.attr.startswith("_"):
+            raise _Refused(f"the attribute {node.attr!r} (it reaches Python's internals)")
+        if isinstance(node.value, ast.Name):
+            space = node.value.id
+            if space == "math" and node.attr in _MATH:
+                return _MATH[node.attr]
+            if space == "python" and node.attr in _BUILTINS:
+                return _BUILTINS[node.attr]
+            if space == "xacro":
+                if node.attr == "arg":
+                    return _xacro_arg
+                if node.attr in ("load_yaml", "abs_filename", "dotify"):
+                    raise _Refused(f"xacro.{node.attr}() (it reads files)")
+                raise _Refused(f"xacro.{node.attr} (of xacro's functions only xacro.arg is allowed)")
+            value = self.name(space)
+            if _is_namespace(value):  # a property of <xacro:include ns="..."> or a namespace table
+                return self.lookup(value, node.attr)
+        raise _Refused(f"the attribute access .{node.attr} (attributes reach Python's object graph)")
+
+    def _Call(self, node: ast.Call) -> Any:
+        if isinstance(node.func, ast.Attribute) and not (
+            isinstance(node.func.value, ast.Name) and node.func.value.id in ("math", "python", "xacro")
+        ):
+            return self._method_call(node, node.func)
+        function = self.run(node.func)
+        if not any(function is allowed for allowed in _CALLABLE):
+            raise _Refused(f"a call of {ast.unparse(node.func)!r} (only xacro's math and basic functions)")
+        args = [self.run(arg) for arg in node.args]
+        kwargs = {self._keyword(k): self.run(k.value) for k in node.keywords}
+        return _size_checked(function(*args, **kwargs))
+
+    def _keyword(self, keyword: ast.keyword) -> str:
+        if keyword.arg is None:
+            raise _Refused("**keyword unpacking")
+        return keyword.arg
+
+    def _method_call(self, node: ast.Call, func: ast.Attribute) -> Any:
+        owner = self.run(func.value)
+        if not isinstance(owner, str) or func.attr not in _STR_METHODS:
+            raise _Refused(f"the method call .{func.attr}() on a {type(owner).__name__}")
+        args = [self.run(arg) for arg in node.args]
+        if node.keywords:
+            raise _Refused(f"keyword arguments to .{func.attr}()")
+        if func.attr == "replace" and len(args) >= 2 and isinstance(args[1], str):
+            if owner.count(args[0]) * len(args[1]) > MAX_ITEMS if isinstance(args[0], str) else False:
+                raise ValueError(f"a replacement of more than {MAX_ITEMS} characters")
+        if func.attr == "join" and len(args) == 1 and isinstance(args[0], (list, tuple)):
+            if sum(len(str(item)) for item in args[0]) + len(owner) * len(args[0]) > MAX_ITEMS:
+                raise ValueError(f"a join of more than {MAX_ITEMS} characters")
+        return _size_checked(getattr(owner, func.attr)(*args))
+
+    def _BinOp(self, node: ast.BinOp) -> Any:
+        if type(node.op) not in _BINARY:
+            raise _Refused(f"the operator {type(node.op).__name__}")
+        return _binary(type(node.op), self.run(node.left), self.run(node.right))
+
+    def _UnaryOp(self, node: ast.UnaryOp) -> Any:
+        return _UNARY[type(node.op)](self.run(node.operand))
+
+    def _BoolOp(self, node: ast.BoolOp) -> Any:
+        value: Any = None
+        for operand in node.values:  # short-circuit, as Python does
+            value = self.run(operand)
+            if isinstance(node.op, ast.And) and not value:
+                return value
+            if isinstance(node.op, ast.Or) and value:
+                return value
+        return value
+
+    def _Compare(self, node: ast.Compare) -> Any:
+        left = self.run(node.left)
+        for op, comparator in zip(node.ops, node.comparators, strict=True):
+            right = self.run(comparator)
+            if not _COMPARE[type(op)](left, right):
+                return False
+            left = right
+        return True
+
+    def _IfExp(self, node: ast.IfExp) -> Any:
+        return self.run(node.body) if self.run(node.test) else self.run(node.orelse)
+
+    def _List(self, node: ast.List) -> Any:
+        return [self.run(item) for item in node.elts]
+
+    def _Tuple(self, node: ast.Tuple) -> Any:
+        return tuple(self.run(item) for item in node.elts)
+
+    def _Dict(self, node: ast.Dict) -> Any:
+        if any(key is None for key in node.keys):
+            raise _Refused("**dict unpacking")
+        return {
+            self.run(k): self.run(v) for k, v in zip(node.keys, node.values, strict=True) if k is not None
+        }
+
+    def _Subscript(self, node: ast.Subscript) -> Any:
+        owner = self.run(node.value)
+        if type(owner) not in (str, list, tuple, dict):
+            raise _Refused(f"a subscript of a {type(owner).__name__} (only of strings, lists, tuples, dicts)")
+        index = self.run(node.slice)
+        return owner[index]
+
+    def _Slice(self, node: ast.Slice) -> Any:
+        parts = [None if part is None else self.run(part) for part in (node.lower, node.upper, node.step)]
+        return slice(*parts)
+
+
+def _xacro_arg(name: str) -> Any:
+    import xacro
+
+    return xacro.substitution_args_context["arg"][name]
+
+
+_CALLABLE = (*_MATH.values(), *_BUILTINS.values(), _xacro_arg)
+
+
+def _is_namespace(value: Any) -> bool:
+    import xacro
+
+    return isinstance(value, xacro.NameSpace)
+
+
+def _lookup(table: Any, name: str) -> Any:
+    """A property or macro parameter of xacro's scoped tables, never one of xacro's global symbols.
+
+    xacro's tables chain up to its global symbols (which hold ``load_yaml`` and the builtins): the
+    walk stops before them, and the fixed tables of this module stand in for them.
+    """
+    import xacro
+
+    while isinstance(table, xacro.Table):
+        if dict.__contains__(table, name):
+            return table._resolve_(name)  # xacro's lazy evaluation of a property
+        table = table.parent
+    for fixed in (_CONSTANTS, _MATH, _BUILTINS):
+        if name in fixed:
+            return fixed[name]
+    raise NameError(f"name '{name}' is not defined")
+
+
+def evaluate(expression: str, symbols: Any, source: str) -> Any:
+    """The value of one ``${expression}`` of an untrusted xacro; UnsafeDescriptionError for a refused construct."""
+    try:
+        tree = ast.parse(expression.strip(), mode="eval")
+    except SyntaxError as err:
+        raise URDFError(
+            source, f"expression ${{{expression}}}", f"is not a valid expression: {err.msg}"
+        ) from None
+    try:
+        return _Evaluator(symbols, _lookup).run(tree)
+    except _Refused as refused:
+        raise UnsafeDescriptionError(
+            source,
+            f"expression ${{{expression}}}",
+            f"uses {refused}, which an untrusted xacro may not: its expressions are evaluated as data "
+            f"(numbers, strings, arithmetic, properties, math); {_TRUSTED_HINT}",
+        ) from None
+    except RecursionError:
+        raise URDFError(source, f"expression ${{{expression}}}", "nests too deeply") from None
+
+
+# ---------------------------------------------------------------------------------------- the hooks
+def inside(path: str, folder: str) -> bool:
+    """Whether the real path ``path`` is ``folder`` or lies below it."""
+    return path == folder or path.startswith(folder.rstrip(os.sep) + os.sep)
+
+
+_PACKAGE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
+
+
+@contextlib.contextmanager
+def untrusted_xacro(source: str, package_dirs: Sequence[str], allowed: Sequence[str]) -> Iterator[None]:
+    """Xacro's evaluation, substitutions, includes and parser replaced for the block (see the module docstring).
+
+    Args:
+        source: what messages call the top-level file.
+        package_dirs: where ``$(find pkg)`` looks for ``<d>/pkg``, in order.
+        allowed: real paths of the folders included files and found packages must lie in.
+    """
+    import xacro
+
+    state = {"calls": 0}
+
+    def current() -> str:
+        stack = xacro.filestack or []
+        return os.path.normpath(stack[-1]) if stack and stack[-1] else source
+
+    def safe_eval(expression: str, symbols: Any, locals: Any = None) -> Any:
+        return evaluate(expression, symbols, current())
+
+    def refuse(element: str, problem: str) -> UnsafeDescriptionError:
+        return UnsafeDescriptionError(current(), element, f"{problem}; {_TRUSTED_HINT}")
+
+    def eval_extension(text: str) -> Any:
+        words = text[2:-1].split()
+        command, arguments = (words[0], words[1:]) if words else ("", [])
+        if command == "arg" and len(arguments) == 1:
+            if arguments[0] not in xacro.substitution_args_context["arg"]:
+                raise URDFError(current(), text, f"argument '{arguments[0]}' is not set and has no default")
+            return xacro.substitution_args_context["arg"][arguments[0]]
+        if command == "dirname" and not arguments:
+            stack = xacro.filestack or []
+            if not stack or not stack[-1]:
+                raise URDFError(current(), text, "a xacro given as text has no folder; load it from its file")
+            return os.path.dirname(os.path.abspath(stack[-1]))
+        if command == "find" and len(arguments) == 1:
+            return find(text, arguments[0])
+        reasons = {
+            "env": "reads an environment variable",
+            "optenv": "reads an environment variable",
+            "eval": "evaluates Python (write the expression as ${...} instead)",
+            "cwd": "reads the working folder",
+        }
+        if command in reasons:
+            raise refuse(text, f"$({command} ...) {reasons[command]}, which an untrusted xacro may not")
+        raise URDFError(
+            current(),
+            text,
+            "unknown or malformed substitution; expected $(arg name), $(find pkg) or $(dirname)",
+        )
+
+    def find(text: str, package: str) -> str:
+        if not _PACKAGE_NAME.fullmatch(package) or package in (".", ".."):
+            raise refuse(text, f"'{package}' is not a package name")
+        for folder in package_dirs:
+            candidate = os.path.join(folder, package)
+            if os.path.isdir(candidate):
+                real = os.path.realpath(candidate)
+                if not any(inside(real, root) for root in allowed):
+                    raise refuse(
+                        text,
+                        f"package '{package}' resolves to {real}, outside the allowed folders {list(allowed)} "
+                        "(the xacro's folder, its ROS package and package_dirs=[...]); pass package_dirs=[...] "
+                        "with the folder that holds it",
+                    )
+                return real
+        raise URDFError(
+            current(),
+            text,
+            f"no package '{package}' under {list(package_dirs)}; pass package_dirs=[...] with the folder that "
+            "holds it (an untrusted xacro does not consult ROS's package index)",
+        )
+
+    original_includes = xacro.get_include_files
+
+    def get_include_files(filename_spec: str, symbols: Any) -> Iterator[str]:
+        if len(xacro.filestack or []) > MAX_INCLUDE_DEPTH:
+            raise URDFError(current(), "<xacro:include>", f"includes nest deeper than {MAX_INCLUDE_DEPTH}")
+        for filename in original_includes(filename_spec, symbols):
+            real = os.path.realpath(filename)
+            element = f"<xacro:include filename={filename_spec!r}>"
+            if not any(inside(real, root) for root in allowed):
+                raise refuse(
+                    element,
+                    f"includes {real}, outside the folders an untrusted xacro may read {list(allowed)} (its own "
+                    "folder, its ROS package and package_dirs=[...])",
+                )
+            if any(entry and os.path.realpath(entry) == real for entry in xacro.filestack or []):
+                raise URDFError(
+                    current(), element, f"includes {real}, which is already being included (a cycle)"
+                )
+            yield filename
+
+    original_parse = xacro.parse
+
+    def parse(inp: Any, filename: str | None = None) -> Any:
+        if inp is None and filename is not None:
+            text = read_description(filename, "xacro")
+            parse_xml(text.text, text.name)  # refuses DTDs and malformed XML, names the file
+            return original_parse(text.text)
+        return original_parse(inp, filename)
+
+    original_call = xacro.handle_macro_call
+
+    def handle_macro_call(node: Any, macros: Any, symbols: Any) -> Any:
+        state["calls"] += 1
+        if state["calls"] > MAX_MACRO_CALLS:
+            raise URDFError(current(), f"<{node.tagName}>", f"more than {MAX_MACRO_CALLS} macro calls")
+        if len(xacro.macrostack or []) > MAX_MACRO_DEPTH:
+            raise URDFError(current(), f"<{node.tagName}>", f"macro calls nest deeper than {MAX_MACRO_DEPTH}")
+        return original_call(node, macros, symbols)
+
+    replacements = {
+        "safe_eval": safe_eval,
+        "eval_extension": eval_extension,
+        "get_include_files": get_include_files,
+        "parse": parse,
+        "handle_macro_call": handle_macro_call,
+    }
+    saved = {name: getattr(xacro, name) for name in replacements}
+    with XACRO_LOCK:
+        try:
+            for name, function in replacements.items():
+                setattr(xacro, name, function)
+            yield
+        finally:
+            for name, function in saved.items():
+                setattr(xacro, name, function)
+            xacro.all_includes.clear()
