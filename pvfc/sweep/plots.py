@@ -56,11 +56,15 @@ def sweep_figure(
             "the sweep has no [grid] setting with more than one value to plot against"
         )
     metric = metric or sweep.plot_metric or "rms_contour_error"
-    ok = table[table["status"] == "ok"]
+    ok = table[table["status"] == "ok"] if "status" in table else table.iloc[0:0]
+    if ok.empty:
+        raise InvalidParameterError(f"no case of the sweep succeeded: there is no {metric!r} to plot")
     panels = _panels(ok, metric)
     fig, grid = subplots(1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False)
     columns = [SETTING_PREFIX + name for name in axes]
     values = [ok[column] for column in panels.values()]
+    if all(v.isna().all() for v in values):
+        raise InvalidParameterError(f"the sweep's cases have no value of {metric!r} to plot")
     low, high = float(min(v.min() for v in values)), float(max(v.max() for v in values))
     for ax, (title, column) in zip(grid[0], panels.items(), strict=True):
         if len(axes) == 1:

@@ -1,0 +1,230 @@
+"""The results table as a store: marked, refused when foreign or damaged, locked, never losing a row."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
+import pytest
+from conftest import pvfc_command
+
+import pvfc
+import pvfc.errors
+import pvfc.sweep
+
+#: 2 cases of about 0.1 s: PVFC and DCCL on the exact plant for 0.5 s
+SWEEP = """
+scenario = "contour-speed"
+
+[settings]
+"simulation.duration" = 0.5
+"simulation.settle" = 0.2
+"plant.kind" = "exact"
+
+[grid]
+desired_speed = [1.0, 2.0]
+"""
+
+
+def write(tmp_path: Path, text: str = SWEEP, name: str = "sweep.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def sweep(tmp_path: Path, out: Path, text: str = SWEEP, **options) -> pd.DataFrame:
+    return pvfc.sweep.run(write(tmp_path, text), out=out, workers=0, progress=False, **options)
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_a_sweep_marks_its_table_and_reads_it_back(tmp_path, suffix):
+    out = tmp_path / f"t{suffix}"
+    table = sweep(tmp_path, out)
+    assert len(table) == 2 and set(table["status"]) == {"ok"}
+    if suffix == ".parquet":
+        assert b"pvfc.sweep" in pq.read_schema(out).metadata
+    else:
+        assert out.read_text().startswith('# pvfc.sweep {"format": 1, "scenario": "contour-speed"}\n')
+    back = pvfc.sweep.read_table(out)
+    pd.testing.assert_frame_equal(
+        back.drop(columns="wall_time"), table.drop(columns="wall_time"), check_dtype=False
+    )
+
+
+def test_a_parquet_file_the_sweep_did_not_write_is_refused_and_left_alone(tmp_path):
+    out = tmp_path / "mine.parquet"
+    pq.write_table(pa.table({"key": ["a"], "status": ["ok"], "error": [""], "precious": [1.0]}), out)
+    before = out.read_bytes()
+    with pytest.raises(
+        pvfc.errors.ResultsTableError,
+        match=r"mine.parquet' was not written by a pvfc sweep.*choose another --out",
+    ):
+        sweep(tmp_path, out)
+    assert out.read_bytes() == before
+
+
+def test_a_foreign_csv_is_refused_not_a_key_error(tmp_path):
+    out = tmp_path / "data.csv"
+    out.write_text("a,b\n1,2\n")
+    with pytest.raises(pvfc.errors.ResultsTableError, match=r"data.csv' was not written by a pvfc sweep"):
+        sweep(tmp_path, out)
+    assert out.read_text() == "a,b\n1,2\n"
+    with pytest.raises(pvfc.errors.ResultsTableError, match="not written by a pvfc sweep"):
+        pvfc.sweep.read_table(out)
+
+
+@pytest.mark.parametrize("suffix", [".parquet", ".csv"])
+def test_a_damaged_table_is_named_with_what_to_do(tmp_path, suffix):
+    out = tmp_path / f"t{suffix}"
+    sweep(tmp_path, out)
+    data = out.read_bytes()
+    if suffix == ".parquet":
+        out.write_bytes(data[: len(data) // 2])  # truncated: a full disk, a copy cut short
+        match = r"t.parquet' is not a readable Parquet table .*delete the file"
+    else:
+        lines = out.read_text().splitlines()
+        out.write_text("\n".join([lines[0], "x,y", "1,2"]) + "\n")  # marked, but not a sweep's columns
+        match = r"t.csv' is damaged: it lacks the column\(s\) key, status, error"
+    with pytest.raises(pvfc.errors.ResultsTableError, match=match):
+        pvfc.sweep.read_table(out)
+    with pytest.raises(pvfc.errors.ResultsTableError, match=match):
+        sweep(tmp_path, out)
+
+
+def test_an_empty_or_garbage_parquet_is_refused(tmp_path):
+    for content in (b"", b"PAR1" + b"\0" * 40, os.urandom(300)):
+        out = tmp_path / "g.parquet"
+        out.write_bytes(content)
+        with pytest.raises(pvfc.errors.ResultsTableError, match="g.parquet' is not a readable Parquet table"):
+            sweep(tmp_path, out)
+
+
+def test_a_table_of_another_scenario_is_refused(tmp_path):
+    out = tmp_path / "t.parquet"
+    sweep(tmp_path, out)
+    other = 'scenario = "two-task"\n[settings]\n"simulation.duration" = 0.5\n'
+    with pytest.raises(
+        pvfc.errors.ResultsTableError, match=r"holds a sweep of scenario 'contour-speed', not 'two-task'"
+    ):
+        sweep(tmp_path, out, other)
+
+
+def test_a_grown_grid_keeps_the_old_rows_and_runs_only_the_new_cases(tmp_path):
+    out = tmp_path / "t.parquet"
+    first = sweep(tmp_path, out)
+    grown = sweep(tmp_path, out, SWEEP.replace("[1.0, 2.0]", "[1, 2, 3]"))  # 1 == 1.0: the same cases
+    assert len(grown) == 3 and grown["key"].is_unique and grown["run"].nunique() == 2
+    kept = grown.set_index("key").loc[first["key"]]
+    assert (kept["run"] == first["run"].iloc[0]).all()
+    shrunk = sweep(tmp_path, out, SWEEP.replace("[1.0, 2.0]", "[3.0]"))
+    assert len(shrunk) == 3  # rows of cases no longer in the file are kept, never dropped
+    assert len(pvfc.sweep.read_table(out)) == 3
+
+
+def test_failed_cases_rerun_only_when_asked(tmp_path):
+    out = tmp_path / "t.csv"
+    text = SWEEP.replace('"simulation.duration" = 0.5\n', "").replace(
+        "[grid]\n", '[grid]\n"simulation.duration" = [0.5, -1.0]\n'
+    )
+    first = sweep(tmp_path, out, text)
+    assert list(first["status"]).count("failed") == 2
+    again = sweep(tmp_path, out, text)
+    assert list(again["run"]) == list(first["run"])  # nothing reran
+    retried = sweep(tmp_path, out, text, retry_failed=True)
+    assert len(retried) == 4 and retried["key"].is_unique
+    rerun = retried.set_index("key")["run"] != first.set_index("key")["run"]
+    assert set(retried.set_index("key").loc[rerun, "status"]) == {"failed"} and rerun.sum() == 2
+    from_file = sweep(tmp_path, out, text + "\n[sweep]\nretry_failed = true\n")
+    assert set(from_file["run"]) & set(retried["run"]) == {first["run"].iloc[0]}
+
+
+def test_a_table_in_use_is_refused_naming_the_holder(tmp_path):
+    out = tmp_path / "t.parquet"
+    with pvfc.sweep.lock_table(out):
+        started = time.perf_counter()
+        result = pvfc_command(
+            "sweep", str(write(tmp_path)), "--out", str(out), "--workers", "0", "--no-progress"
+        )
+        assert result.returncode == 2
+        assert f"is in use by another sweep (pid {os.getpid()})" in result.stderr
+        assert result.stderr.count("\n") == 1 and time.perf_counter() - started < 60
+    assert not out.exists()
+    assert len(sweep(tmp_path, out)) == 2  # the lock is released with the block
+
+
+def test_two_sweeps_started_at_once_on_one_table_lose_no_row(tmp_path):
+    text = SWEEP.replace("[1.0, 2.0]", "[1.0, 1.5, 2.0, 2.5]")
+    config, out = write(tmp_path, text), tmp_path / "shared.parquet"
+    argv = [
+        str(Path(sys.executable).with_name("pvfc")),
+        "sweep",
+        str(config),
+        "--out",
+        str(out),
+        "--workers",
+        "0",
+        "--no-progress",
+    ]
+    processes = [
+        subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)
+    ]
+    results = [(p.wait(timeout=300), *p.communicate()) for p in processes]
+    for code, _, stderr in results:
+        assert code == 0 or (code == 2 and "is in use by another sweep (pid" in stderr), stderr
+    assert any(code == 0 for code, _, _ in results)
+    table = pvfc.sweep.read_table(out)
+    assert len(table) == 4 and table["key"].is_unique and set(table["status"]) == {"ok"}
+    assert table["run"].nunique() == 1  # no case ran twice
+
+
+def test_out_paths_that_cannot_be_a_table(tmp_path):
+    (tmp_path / "folder.parquet").mkdir()
+    with pytest.raises(pvfc.errors.ResultsTableError, match="folder.parquet' is a folder"):
+        sweep(tmp_path, tmp_path / "folder.parquet")
+    with pytest.raises(pvfc.InvalidParameterError, match=r"expected a .parquet or .csv file name"):
+        sweep(tmp_path, tmp_path / "t.txt")
+    nested = tmp_path / "new" / "folder" / "t.PARQUET"
+    assert len(sweep(tmp_path, nested)) == 2 and len(pvfc.sweep.read_table(nested)) == 2
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_a_read_only_folder_is_refused_before_any_case_runs(tmp_path):
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    folder.chmod(0o500)
+    try:
+        started = time.perf_counter()
+        with pytest.raises(pvfc.errors.OutputError, match=r"cannot write the results table .*ro/t.parquet"):
+            sweep(tmp_path, folder / "t.parquet")
+        assert time.perf_counter() - started < 1
+    finally:
+        folder.chmod(0o700)
+
+
+def test_an_unwritable_table_is_refused_before_any_case_runs(tmp_path, monkeypatch):
+    def no_case(*args, **kwargs):
+        raise AssertionError("a case ran")
+
+    monkeypatch.setattr(pvfc.sweep.runner, "run_case", no_case)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(pvfc.errors.OutputError, match=r"cannot write the results table .*file/t.parquet"):
+        sweep(tmp_path, tmp_path / "file" / "t.parquet")
+
+
+def test_the_plot_of_a_metric_that_does_not_exist(tmp_path):
+    from pvfc.sweep.plots import sweep_figure
+
+    out = tmp_path / "t.parquet"
+    table = sweep(tmp_path, out, SWEEP.replace("[1.0, 2.0]", '[1.0, 2.0]\n"field.normal_gain" = [2.0, 3.0]'))
+    config = pvfc.sweep.read_sweep_config(tmp_path / "sweep.toml")
+    with pytest.raises(pvfc.InvalidParameterError, match="the sweep has no metric 'speed' \\(did you mean"):
+        sweep_figure(table, config, tmp_path / "figs", "speed")
+    failed = table.assign(status="failed")
+    with pytest.raises(pvfc.InvalidParameterError, match="no case of the sweep succeeded"):
+        sweep_figure(failed, config, tmp_path / "figs", "rms_contour_error")
