@@ -205,7 +205,7 @@ def _rows(
     cluster = None
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="20s")
+            client = Client(scheduler, timeout="10s")
         except Exception as err:  # noqa: BLE001 - OSError, TimeoutError, ValueError for a bad address
             raise SweepError(f"cannot reach the Dask scheduler at {scheduler!r}: {err}") from None
     else:
@@ -264,7 +264,12 @@ def _gather(
             elif future.status == "error":
                 error = future.exception()
                 if isinstance(error, KilledWorker):
-                    yield _failed(case, f"worker died: {error}")
+                    last = getattr(error.last_worker, "address", error.last_worker)
+                    yield _failed(
+                        case,
+                        f"worker died: {error.allowed_failures + 1} worker(s) died running this case, "
+                        f"the last {last} (out of memory? see its log)",
+                    )
                 else:  # the task itself could not run (it does not raise): a worker-side fault
                     yield _failed(case, f"{type(error).__name__}: {error}")
             else:  # cancelled or lost: the scheduler has gone
