@@ -134,6 +134,16 @@ def read_table(path: str | os.PathLike[str], scenario: str | None = None) -> pd.
         raise ResultsTableError(
             f"{str(path)!r} is damaged: it lacks the column(s) {', '.join(missing)}; {_REMEDY}"
         )
+    if len(table):
+        bad_status = ~table["status"].isin(("ok", "failed"))
+        bad_key = ~table["key"].map(lambda key: isinstance(key, str) and len(key) == 16)
+        damaged = bad_status | bad_key
+        if damaged.any():
+            row = int(damaged.to_numpy().argmax())
+            raise ResultsTableError(
+                f"{str(path)!r} is damaged: row {row + 1} has key {table['key'].iloc[row]!r} and status "
+                f"{table['status'].iloc[row]!r} (expected a 16-digit key, ok or failed); {_REMEDY}"
+            )
     if len(table) and not table["key"].is_unique:
         twice = table.loc[table["key"].duplicated(), "key"].iloc[0]
         raise ResultsTableError(f"{str(path)!r} is damaged: it holds case {twice!r} twice; {_REMEDY}")

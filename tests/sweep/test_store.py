@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import time
@@ -94,6 +95,15 @@ def test_a_damaged_table_is_named_with_what_to_do(tmp_path, suffix):
     with pytest.raises(pvfc.errors.ResultsTableError, match=match):
         pvfc.sweep.read_table(out)
     with pytest.raises(pvfc.errors.ResultsTableError, match=match):
+        sweep(tmp_path, out)
+
+
+def test_a_csv_cut_mid_row_is_refused(tmp_path):
+    out = tmp_path / "t.csv"
+    sweep(tmp_path, out)
+    text = out.read_text()
+    out.write_text(text[: text.rindex("\n", 0, len(text) - 1) + 20])  # the last row cut after 20 characters
+    with pytest.raises(pvfc.errors.ResultsTableError, match=r"t.csv' is damaged: row 2 has key"):
         sweep(tmp_path, out)
 
 
@@ -228,3 +238,33 @@ def test_the_plot_of_a_metric_that_does_not_exist(tmp_path):
     failed = table.assign(status="failed")
     with pytest.raises(pvfc.InvalidParameterError, match="no case of the sweep succeeded"):
         sweep_figure(failed, config, tmp_path / "figs", "rms_contour_error")
+
+
+@pytest.mark.parametrize(
+    ("text", "options", "match"),
+    [
+        (SWEEP, ["--workers", "1000"], r"workers = 1000; expected 0 \(here, serially\) to \d+"),
+        (SWEEP, ["--workers", "-3"], r"workers = -3"),
+        ("scenario = [", [], r"is not valid TOML"),
+        (
+            SWEEP.replace("[1.0, 2.0]", '[1.0, "2"]'),
+            [],
+            r"\[grid\] desired_speed = '2'; expected a finite number",
+        ),
+        (SWEEP, ["--metric", "nonesuch", "--plot", "FIGS"], r"the sweep has no metric 'nonesuch'"),
+    ],
+)
+def test_the_cli_gives_one_line_for_bad_input(tmp_path, text, options, match):
+    options = [str(tmp_path / "figs") if o == "FIGS" else o for o in options]
+    out = tmp_path / "t.parquet"
+    result = pvfc_command(
+        "sweep",
+        str(write(tmp_path, text)),
+        "--out",
+        str(out),
+        "--no-progress",
+        *options,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+    )
+    assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
+    assert re.search(match, result.stderr), result.stderr
