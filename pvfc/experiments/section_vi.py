@@ -58,6 +58,7 @@ __all__ = [
     "outage_metrics",
     "make_plant",
     "pvfc_controller",
+    "servo_metrics",
     "speed_table",
 ]
 
@@ -238,6 +239,68 @@ def contour_metrics(result: SimulationResult, since: float, until: float = math.
     }
 
 
+#: the oscillation band's lower edge [Hz]: ten laps' frequency at the fastest speed of the maps (3 rad/s,
+#: a lap in 2.1 s: 0.48 Hz), so that the error's variation along the contour (the lap's low harmonics,
+#: 2–3 Hz at most in every run of ``sweeps/hardware_map.toml``) stays below it while a servo loop's
+#: limit cycle (tens of Hz, set by its delay and filter) lies above it. Faster laps move it up.
+OSCILLATION_BAND = 5.0
+#: oscillating: the band holds more than this share of the contour error's variance, i.e. the
+#: oscillation, not the path, is most of the error (≤ 3 % in every steady run of the hardware map,
+#: 67–87 % in the ones that oscillate) …
+OSCILLATION_SHARE = 0.5
+#: … and its RMS exceeds this [rad]: about two counts of a 2¹⁷ encoder, a thirtieth of the smallest RMS
+#: contour error of the maps, so that a near-perfect run's rounding is never called an oscillation
+OSCILLATION_FLOOR = 1e-4
+#: a joint is at its limit when |τᵢ| ≥ (1 − this) · limitᵢ: clipping and PVFC's scaling put it there
+#: to rounding
+LIMIT_TOLERANCE = 1e-9
+
+
+def servo_metrics(
+    result: SimulationResult,
+    since: float,
+    torque_limit: tuple[float, ...] | None,
+    speed: float = 0.0,
+    until: float = math.inf,
+) -> dict[str, float]:
+    """Whether a contour run saturates or oscillates on since < t ≤ until, so its error is read as what it is.
+
+    - ``torque_limit_fraction``: the share of the recorded samples at which any joint's recorded
+      torque (the command after the plant's saturation) is at its limit, |τᵢ| ≥ (1 − 10⁻⁹) limitᵢ
+      [N·m] (0 without a limit).
+    - ``oscillation_rms``: the RMS [rad] of the contour error's part above the band edge
+      f_b = max(:data:`OSCILLATION_BAND`, 10 ω_d / 2π) Hz (ω_d = ``speed``), from the discrete
+      Fourier transform of the error less its mean under a Hann window (Parseval, the window's
+      power divided out).
+    - ``oscillation_hz``: where that part holds more than :data:`OSCILLATION_SHARE` of the error's
+      variance and its RMS exceeds :data:`OSCILLATION_FLOOR`, the frequency [Hz] of its largest
+      peak; else 0. Frequencies above half the recording rate (``output_rate``, 100 Hz by
+      default: 50 Hz) alias below it, still flagged, at the wrong frequency.
+    """
+    window = (result.t > since) & (result.t <= until)
+    error = contour_arrays(result)[0][window]
+    tau = result.tau[window]
+    at_limit = 0.0
+    if torque_limit is not None and len(tau):
+        limit = (1.0 - LIMIT_TOLERANCE) * np.asarray(torque_limit, dtype=float)
+        at_limit = float(np.mean(np.any(np.abs(tau) >= limit, axis=1)))
+    metrics = {"torque_limit_fraction": at_limit, "oscillation_hz": 0.0, "oscillation_rms": 0.0}
+    if len(error) < 4:
+        return metrics
+    dt = float(np.mean(np.diff(result.t[window])))
+    n = len(error)
+    hann = np.hanning(n)  # its side lobes fall as 1/f³: a slow error does not leak into the band
+    frequency = np.fft.rfftfreq(n, dt)
+    power = np.abs(np.fft.rfft((error - error.mean()) * hann)) ** 2
+    power[1 : (n + 1) // 2] *= 2.0  # one-sided spectrum: every bin but DC and Nyquist twice
+    band = frequency > max(OSCILLATION_BAND, 10.0 * abs(speed) / (2 * math.pi))
+    total, in_band = float(np.sum(power)), float(np.sum(power[band]))
+    metrics["oscillation_rms"] = math.sqrt(in_band / np.sum(hann**2) / n)  # Parseval, window's power out
+    if total > 0 and in_band > OSCILLATION_SHARE * total and metrics["oscillation_rms"] > OSCILLATION_FLOOR:
+        metrics["oscillation_hz"] = float(frequency[band][np.argmax(power[band])])
+    return metrics
+
+
 @dataclass(frozen=True)
 class ContourRig:
     """One Section VI set-up shared by its runs: the model, the plant kind, the mode, the length, the setting."""
@@ -247,6 +310,18 @@ class ContourRig:
     mode: str
     duration: float
     setting: SectionVISetting
+
+    @property
+    def torque_limit(self) -> tuple[float, ...] | None:
+        """The plant's torque limits [N·m], as :func:`make_plant` sets them: the URDF's on the arm."""
+        return tuple(float(x) for x in self.model.effort_limit) if self.plant == "arm" else None
+
+    def metrics(self, result: SimulationResult, speed: float, since: float) -> dict[str, float]:
+        """:func:`contour_metrics` and :func:`servo_metrics` of a run at ``speed`` on t > since."""
+        return {
+            **contour_metrics(result, since),
+            **servo_metrics(result, since, self.torque_limit, speed),
+        }
 
     def regulated_run(self, name: str, speed: float, **options: Any) -> SimulationResult:
         """PVFC regulated at ``speed`` (its flywheel on ``speed · V̄`` at the start), or DCCL at ``speed``."""
@@ -384,7 +459,7 @@ def contour_speed(
             meta = {"scenario": "contour-speed", "run": label, "plant": plant}
             runs[label] = rig.regulated_run(name, speed, progress=False, meta=meta)
             bar.update()
-            numbers = contour_metrics(runs[label], since)
+            numbers = rig.metrics(runs[label], speed, since)
             metrics.update({f"{label}_{key}": value for key, value in numbers.items()})
             rows.append((name.upper(), speed, numbers))
     bar.close()
@@ -414,10 +489,18 @@ def contour_speed(
 
 
 def speed_table(rows, since: float) -> str:
-    """The table of Figs. 11–13 in numbers: radial error and speed per controller and ω_d."""
-    head = f"  {'controller':10s} {'ω_d':>5s} {'RMS |q|−1':>10s} {'max ||q|−1|':>12s} {'mean ω':>8s}  (t > {since:g} s)"
+    """The table of Figs. 11–13 in numbers: radial error, speed, time at the torque limit, oscillation.
+
+    A run that oscillates (``oscillation_hz`` > 0, :func:`servo_metrics`) or sits at its torque
+    limit has a contour error that is not a tracking error: the last two columns say so.
+    """
+    head = (
+        f"  {'controller':10s} {'ω_d':>5s} {'RMS |q|−1':>10s} {'max ||q|−1|':>12s} {'mean ω':>8s}"
+        f" {'at limit':>9s} {'osc. Hz':>8s}  (t > {since:g} s)"
+    )
     body = [
         f"  {name:10s} {speed:5.1f} {m['rms_contour_error']:10.4f} {m['max_contour_error']:12.4f} {m['mean_speed']:8.3f}"
+        f" {100 * m.get('torque_limit_fraction', 0.0):8.1f}% {m.get('oscillation_hz', 0.0):8.1f}"
         for name, speed, m in rows
     ]
     return "\n".join([head, *body])

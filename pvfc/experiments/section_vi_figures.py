@@ -82,13 +82,22 @@ def speed_figures(runs: dict, speeds, folder: str | Path, table: str | None = No
     return paths
 
 
-TABLE_COLUMNS = ("controller", "ω_d [rad/s]", "RMS(|q| − 1) [rad]", "max ||q| − 1| [rad]", "mean ω [rad/s]")
+TABLE_COLUMNS = (
+    "controller",
+    "ω_d [rad/s]",
+    "RMS(|q| − 1) [rad]",
+    "max ||q| − 1| [rad]",
+    "mean ω [rad/s]",
+    "at torque limit",
+    "oscillation [Hz]",
+)
 
 
 def _table_figure(table: str) -> Figure:
     """The speed table (``section_vi.speed_table``'s text) as a titled table with units, cropped tight.
 
-    Its rows are ``controller ω_d rms max mean``; text it cannot read so is shown as it is.
+    Its rows are ``controller ω_d rms max mean at-limit oscillation``; text it cannot read so is shown
+    as it is.
     """
     lines = [line.split() for line in table.strip().splitlines()[1:]]
     window = re.search(r"\((t\s*>\s*[^)]*)\)", table.splitlines()[0] if table else "")
@@ -99,7 +108,7 @@ def _table_figure(table: str) -> Figure:
         fig.suptitle(title, fontsize=10)
         return fig
     # the table fills its axes (bbox), and the figure is as tall as its rows: no margins to crop
-    fig = Figure(figsize=(7.2, 0.26 * (len(lines) + 1)))
+    fig = Figure(figsize=(9.6, 0.26 * (len(lines) + 1)))
     ax = fig.add_axes((0.0, 0.0, 1.0, 1.0))
     ax.axis("off")
     cells = ax.table(

@@ -119,10 +119,13 @@ def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
     """PVFC and DCCL at ω_d, and DCCL again at PVFC's achieved speed (``dccl_matched_*``).
 
     Under friction PVFC falls short of ω_d, so comparing at the commanded speed alone favours it.
+    Beside each contour error, ``{controller}_torque_limit_fraction``, ``_oscillation_hz`` and
+    ``_oscillation_rms`` (:func:`~pvfc.experiments.section_vi.servo_metrics`) say whether the run
+    sat at its torque limit or oscillated: then its contour error is not a tracking error.
     """
     from pvfc.robots import scara
 
-    from .section_vi import ContourRig, contour_metrics, contour_speed
+    from .section_vi import ContourRig, contour_speed
 
     speed = float(settings["desired_speed"])
     setting = _section_vi_setting(settings)
@@ -148,7 +151,7 @@ def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
         matched = rig.regulated_run("dccl", achieved, progress=False)
         since = min(setting.settle, 0.5 * setting.duration)
         metrics.update(
-            {f"dccl_matched_{key}": value for key, value in contour_metrics(matched, since).items()}
+            {f"dccl_matched_{key}": value for key, value in rig.metrics(matched, achieved, since).items()}
         )
     return metrics
 
