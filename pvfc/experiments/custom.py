@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -12,12 +13,19 @@ import numpy as np
 from pvfc.fields import JointCircleField, RegulationField, VelocityField
 
 from ..control import PVFC, suggest_energy
-from ..errors import DimensionError, InvalidParameterError, NonFiniteError
+from ..errors import (
+    DimensionError,
+    InvalidParameterError,
+    MissingDependencyError,
+    NonFiniteError,
+    ResourceNotFoundError,
+    URDFError,
+)
 from ..model.robot import Robot
 from ..simulation import ForceWindow, Outage, format_energy_report, push, simulate
 from ..viz.plotting import run_figures
 from .output import ScenarioOutput, run_scene
-from .scenario_file import check_scenario, read_scenario_file
+from .scenario_file import ARRAY_TABLES, SIMULATION_DEFAULTS, TABLES, check_scenario, read_scenario_file
 
 __all__ = ["custom", "custom_name"]
 
@@ -36,16 +44,38 @@ def custom(
     around the middle of their range, the other joints held there, with gravity compensation, Ē
     from :func:`~pvfc.suggest_energy` and a small push at t = 2 s.
     """
+    unknown = sorted(set(overrides) - set(SIMULATION_DEFAULTS))
+    if unknown:
+        raise InvalidParameterError(
+            f"custom takes no option {', '.join(repr(name) for name in unknown)}; its options are "
+            f"{', '.join(SIMULATION_DEFAULTS)} (the rest is the scenario file's)"
+        )
     spec = read_scenario_file(config) if config else {}
     for name, value in (settings or {}).items():  # "table.key" = value, as a sweep sets them
-        table, _, key = name.partition(".")
-        spec.setdefault(table, {})[key] = value
-    check_scenario(spec, str(config) if config else "settings")
+        table, dot, key = name.partition(".")
+        if not dot or table in ARRAY_TABLES:
+            raise InvalidParameterError(
+                f"custom setting {name!r}; expected 'table.key' of the tables {', '.join(t for t in TABLES if t not in ARRAY_TABLES)}"
+            )
+        entry = spec.setdefault(table, {})
+        if not isinstance(entry, dict):
+            raise InvalidParameterError(f"{config}: {table} must be a table, [{table}]")
+        entry[key] = value
+    given = {
+        key: value for key, value in overrides.items() if value is not None
+    }  # --duration, --mode, --rate
+    if given:
+        spec["simulation"] = {**spec.get("simulation", {}), **given}
+    check_scenario(spec, str(config) if config else "custom")
     try:
-        return _run_spec(spec, config, urdf, progress, overrides)
+        return _run_spec(spec, config, urdf, progress)
     except (InvalidParameterError, NonFiniteError, DimensionError) as err:
-        if config is None or type(err) not in (InvalidParameterError, NonFiniteError, DimensionError):
-            raise  # URDF and energy errors name their own source
+        if (
+            config is None
+            or type(err) not in (InvalidParameterError, NonFiniteError, DimensionError)
+            or str(err).startswith(f"{config}:")
+        ):
+            raise  # URDF and energy errors name their own source, the robot's its key
         raise type(err)(f"{config}: {err}") from None
 
 
@@ -54,19 +84,20 @@ def _run_spec(
     config: str | Path | None,
     urdf: str | None,
     progress: bool | None,
-    overrides: dict[str, Any],
 ) -> ScenarioOutput:
     robot_spec = spec.get("robot", {})
     if urdf:
-        robot_spec = {**robot_spec, "urdf": urdf}
-    robot = _robot_from_spec(robot_spec, config)
+        robot_spec = {key: value for key, value in robot_spec.items() if key != "example_robot_data"}
+        robot_spec["urdf"] = urdf
+    robot = _robot_from_spec(robot_spec, config, "--urdf" if urdf else "[robot] urdf")
+    _check_lengths(spec, robot)
     middle = _middle(robot)
     field_ = _field_from_spec(spec.get("field", {}), robot, middle)
     ctrl = spec.get("controller", {})
     initial = spec.get("initial", {})
     q0 = np.array(initial.get("q", middle + _circle_offset(field_, robot)), dtype=float)
     v0 = np.array(initial.get("v", np.zeros(robot.nv)), dtype=float)
-    sim = {**spec.get("simulation", {}), **{k: v for k, v in overrides.items() if v is not None}}
+    sim = {**SIMULATION_DEFAULTS, **spec.get("simulation", {})}
     energy = ctrl.get("energy", "auto")
     if energy == "auto":
         span = np.where(np.isfinite(robot.upper - robot.lower), robot.upper - robot.lower, 2 * math.pi)
@@ -92,12 +123,12 @@ def _run_spec(
         controller,
         q0,
         v0,
-        float(sim.get("duration", 10.0)),
+        float(sim["duration"]),
         flywheel_velocity=flywheel0,
         forces=forces,
         outages=outages,
-        mode=sim.get("mode", "adaptive"),
-        control_rate=float(sim.get("control_rate", 1000.0)),
+        mode=sim["mode"],
+        control_rate=float(sim["control_rate"]),
         progress=progress,
         meta={"scenario": "custom", "robot": robot.name, "energy": float(energy)},
     )
@@ -133,18 +164,58 @@ def _run_spec(
     )
 
 
-def _robot_from_spec(spec: dict[str, Any], config: str | Path | None) -> Robot:
+def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: str) -> Robot:
+    """The robot of ``[robot]``; a loading error is re-raised naming the key (``origin``) and its value."""
     locked = spec.get("locked_joints")
     if "urdf" in spec:
         path = Path(spec["urdf"])
-        if config and not path.is_absolute():
+        if config and not path.is_absolute() and origin != "--urdf":
             path = Path(config).parent / path
-        return Robot.from_urdf(path, locked_joints=locked)
-    if "example_robot_data" in spec:
-        return Robot.from_example_robot_data(spec["example_robot_data"], locked_joints=locked)
-    raise InvalidParameterError(
-        "the scenario needs [robot] urdf = PATH or example_robot_data = NAME (or --urdf PATH)"
-    )
+        where = f"{config}: {origin} = {str(path)!r}" if config and origin != "--urdf" else f"{origin} {path}"
+        load: Callable[[], Robot] = partial(Robot.from_urdf, path, locked_joints=locked)
+    elif "example_robot_data" in spec:
+        where = f"{config or 'custom'}: [robot] example_robot_data = {spec['example_robot_data']!r}"
+        load = partial(Robot.from_example_robot_data, spec["example_robot_data"], locked_joints=locked)
+    else:
+        raise InvalidParameterError(
+            "the scenario needs [robot] urdf = PATH or example_robot_data = NAME (or --urdf PATH)"
+        )
+    try:
+        return load()
+    except URDFError as err:  # the loader's own message names the file and the element
+        raise type(err)(f"{where}: {err.source}", err.element, err.problem) from None
+    except (InvalidParameterError, ResourceNotFoundError, MissingDependencyError) as err:
+        raise type(err)(f"{where}: {err}") from None
+    except OSError as err:  # a file the loader could open but not read (a FIFO, a vanished mount)
+        raise InvalidParameterError(f"{where}: cannot be read: {err}") from None
+
+
+def _check_lengths(spec: dict[str, Any], robot: Robot) -> None:
+    """The arrays whose length is the robot's: one number per joint (``rest``: per joint off the circle)."""
+    n = robot.nv
+    wanted = {
+        ("initial", "q"): (n, "one per joint"),
+        ("initial", "v"): (n, "one per joint"),
+        ("field", "target"): (n, "one per joint"),
+        ("field", "rest"): (n - 2, "one per joint off the circle"),
+    }
+    for (table, key), (length, each) in wanted.items():
+        value = spec.get(table, {}).get(key)
+        if value is not None and len(value) != length and length == 0:
+            raise InvalidParameterError(
+                f"[{table}] {key} = {value!r}; expected none: every joint of '{robot.name}' is on the circle"
+            )
+        if value is not None and len(value) != length:
+            raise InvalidParameterError(
+                f"[{table}] {key} = {value!r}; expected {length} numbers, {each} of '{robot.name}' "
+                f"({n} joints: {', '.join(robot.joint_names)})"
+            )
+    for index, window in enumerate(spec.get("force", []), start=1):
+        if len(window["torque"]) != n:
+            raise InvalidParameterError(
+                f"[[force]] #{index} torque = {window['torque']!r}; expected {n} numbers [N·m], one per "
+                f"joint of '{robot.name}'"
+            )
 
 
 def _middle(robot: Robot) -> np.ndarray:

@@ -1,0 +1,218 @@
+"""Scenario files (``pvfc run custom --config``) that a careless or hostile user writes.
+
+Each bad value ends in an InvalidParameterError (one line at the CLI) that names the file, the
+``[table] key``, the value and what was expected, before anything runs.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from conftest import pvfc_command
+
+import pvfc.robots
+from pvfc.errors import InvalidParameterError, PVFCError, URDFError
+from pvfc.experiments.custom import custom
+from pvfc.experiments.scenario_file import read_scenario_file
+
+SCARA = str(pvfc.robots.urdf_path("scara"))
+ROBOT = f'[robot]\nurdf = "{SCARA}"\n'
+SHORT = '[simulation]\nduration = 0.1\nmode = "sampled"\n'
+
+
+def _write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+#: (probe, the file's text after [robot], words the message must hold): checked from the file alone
+FILE_PROBES = [
+    ("duration string", '[simulation]\nduration = "ten"\n', ["[simulation] duration", "'ten'", "number"]),
+    ("duration boolean", "[simulation]\nduration = true\n", ["[simulation] duration", "True"]),
+    ("duration nan", "[simulation]\nduration = nan\n", ["duration", "nan", "finite"]),
+    ("duration inf", "[simulation]\nduration = inf\n", ["duration", "inf"]),
+    ("duration negative", "[simulation]\nduration = -1.0\n", ["duration", "-1.0", "> 0"]),
+    ("duration absurd", "[simulation]\nduration = 1e300\n", ["duration", "3600"]),
+    ("duration date", "[simulation]\nduration = 1979-05-27\n", ["duration", "datetime"]),
+    ("duration array", "[simulation]\nduration = [1.0]\n", ["duration", "[1.0]"]),
+    ("mode case", '[simulation]\nmode = "Sampled"\n', ["mode", "'Sampled'", "did you mean 'sampled'"]),
+    ("mode number", "[simulation]\nmode = 3\n", ["mode", "'adaptive', 'sampled'"]),
+    ("rate string", '[simulation]\nmode = "sampled"\ncontrol_rate = "fast"\n', ["control_rate", "'fast'"]),
+    ("rate zero", '[simulation]\nmode = "sampled"\ncontrol_rate = 0\n', ["control_rate", "> 0"]),
+    ("rate absurd", '[simulation]\nmode = "sampled"\ncontrol_rate = 1e15\n', ["control_rate", "100000"]),
+    (
+        "rate in adaptive mode",
+        "[simulation]\ncontrol_rate = 500\n",
+        ["control_rate", "sampled", "'adaptive'"],
+    ),
+    ("steps", '[simulation]\nmode = "sampled"\nduration = 3600\ncontrol_rate = 1e5\n', ["controller steps"]),
+    ("q strings", '[initial]\nq = ["a", 0]\n', ["[initial] q", "['a', 0]", "finite numbers"]),
+    ("q nan", "[initial]\nq = [nan, 0]\n", ["[initial] q", "nan"]),
+    ("q number", "[initial]\nq = 0.5\n", ["[initial] q", "array"]),
+    ("q nested", "[initial]\nq = [[0.5], [0]]\n", ["[initial] q"]),
+    ("q boolean", "[initial]\nq = [true, 0]\n", ["[initial] q", "True"]),
+    ("flywheel string", '[initial]\nflywheel_velocity = "x"\n', ["flywheel_velocity", "'x'"]),
+    ("energy AUTO", '[controller]\nenergy = "AUTO"\n', ["energy", "'AUTO'", "did you mean 'auto'"]),
+    ("energy negative", "[controller]\nenergy = -5\n", ["energy", "-5", "> 0"]),
+    ("energy boolean", "[controller]\nenergy = true\n", ["energy", "True"]),
+    ("energy array", "[controller]\nenergy = [5]\n", ["energy", "[5]"]),
+    ("gamma string", '[controller]\ngamma = "1"\n', ["gamma", "'1'"]),
+    ("gamma boolean", "[controller]\ngamma = false\n", ["gamma", "False"]),
+    ("flywheel inertia zero", "[controller]\nflywheel_inertia = 0\n", ["flywheel_inertia", "> 0"]),
+    ("speed gain negative", "[controller]\nspeed_gain = -1\n", ["speed_gain", "≥ 0"]),
+    (
+        "gravity integer",
+        "[controller]\ngravity_compensation = 1\n",
+        ["gravity_compensation", "true or false"],
+    ),
+    ("gravity string", '[controller]\ngravity_compensation = "yes"\n', ["gravity_compensation"]),
+    ("kind typo", '[field]\nkind = "circl"\n', ["kind", "did you mean 'circle'"]),
+    ("joints floats", "[field]\njoints = [0.0, 1.0]\n", ["joints", "whole numbers"]),
+    ("joints same", "[field]\njoints = [1, 1]\n", ["joints", "different"]),
+    ("joints booleans", "[field]\njoints = [false, true]\n", ["joints"]),
+    ("center strings", '[field]\ncenter = ["a", 0]\n', ["[field] center"]),
+    ("center short", "[field]\ncenter = [0]\n", ["[field] center", "2 finite numbers"]),
+    ("center and centre", "[field]\ncenter = [0, 0]\ncentre = [1, 1]\n", ["center and centre"]),
+    ("radius negative", "[field]\nradius = -0.5\n", ["radius", "> 0"]),
+    ("radius string", '[field]\nradius = "big"\n', ["radius", "'big'"]),
+    ("speed nan", "[field]\nspeed = nan\n", ["[field] speed", "nan"]),
+    ("normal gain negative", "[field]\nnormal_gain = -1\n", ["normal_gain", "≥ 0"]),
+    ("regulation gain negative", '[field]\nkind = "regulation"\ngain = -1\n', ["gain", "> 0"]),
+    ("target string", '[field]\nkind = "regulation"\ntarget = "home"\n', ["target", "'home'"]),
+    ("circle key on regulation", '[field]\nkind = "regulation"\nradius = 0.3\n', ["radius", "'circle' only"]),
+    ("regulation key on circle", "[field]\ntarget = [0, 0]\n", ["target", "'regulation' only"]),
+    (
+        "force start string",
+        '[[force]]\nstart = "a"\nend = 1\ntorque = [1, 0]\n',
+        ["[[force]] #1 start", "'a'"],
+    ),
+    (
+        "force reversed",
+        "[[force]]\nstart = 1\nend = 0.5\ntorque = [1, 0]\n",
+        ["[[force]] #1 end", "after start"],
+    ),
+    ("force negative start", "[[force]]\nstart = -1\nend = 0.05\ntorque = [1, 0]\n", ["start", "≥ 0"]),
+    ("force torque strings", '[[force]]\nstart = 0\nend = 1\ntorque = ["x", 0]\n', ["torque", "['x', 0]"]),
+    ("force missing key", "[[force]]\nstart = 0\nend = 1\n", ["[[force]] #1 lacks 'torque'"]),
+    ("force as a table", "[force]\nstart = 0\nend = 1\ntorque = [1, 0]\n", ["[[force]]"]),
+    ("outage infinite", "[[outage]]\nstart = 0\nend = inf\n", ["[[outage]] #1 end", "inf"]),
+    ("outage string", '[[outage]]\nstart = "x"\nend = 1\n', ["[[outage]] #1 start"]),
+    ("unknown key", "[controller]\ngama = 1\n", ["unknown key 'gama'", "did you mean 'gamma'"]),
+    ("unknown table", "[controler]\ngamma = 1\n", ["unknown table [controler]", "did you mean 'controller'"]),
+    ("initial as array", "[[initial]]\nq = [0, 0]\n", ["[initial]"]),
+]
+
+
+@pytest.mark.parametrize(("probe", "text", "words"), FILE_PROBES, ids=[p[0] for p in FILE_PROBES])
+def test_a_bad_value_is_refused_naming_the_table_key_value_and_expectation(tmp_path, probe, text, words):
+    path = _write(tmp_path, ROBOT + text)
+    with pytest.raises(InvalidParameterError) as caught:
+        read_scenario_file(path)
+    message = str(caught.value)
+    assert message.startswith(str(path)), message
+    for word in words:
+        assert word in message, message
+
+
+@pytest.mark.parametrize("top", ["force = [1, 2]", "outage = 3", "field = 5", "simulation = [1]"])
+def test_a_table_written_as_a_value_is_refused(tmp_path, top):
+    with pytest.raises(InvalidParameterError, match=top.split()[0]):
+        read_scenario_file(_write(tmp_path, top + "\n" + ROBOT))
+
+
+ROBOT_PROBES = [
+    ("q too short", "[initial]\nq = [0.1]\n", ["[initial] q", "2 numbers", "joint1, joint2"]),
+    ("q empty", "[initial]\nq = []\n", ["[initial] q", "2 numbers"]),
+    ("v too long", "[initial]\nv = [0, 0, 0]\n", ["[initial] v", "2 numbers"]),
+    ("target too short", '[field]\nkind = "regulation"\ntarget = [0]\n', ["[field] target", "2 numbers"]),
+    ("rest on a two-joint arm", "[field]\nrest = [1, 2, 3]\n", ["[field] rest", "on the circle"]),
+    (
+        "force torque short",
+        "[[force]]\nstart = 0\nend = 0.05\ntorque = [1]\n",
+        ["[[force]] #1 torque", "2 numbers"],
+    ),
+    ("joint out of range", "[field]\njoints = [0, 5]\n", ["joints", "[0, 5]"]),
+]
+
+
+@pytest.mark.parametrize(("probe", "text", "words"), ROBOT_PROBES, ids=[p[0] for p in ROBOT_PROBES])
+def test_a_length_the_robot_fixes_is_checked_once_it_is_loaded(tmp_path, probe, text, words):
+    path = _write(tmp_path, ROBOT + SHORT + text)
+    with pytest.raises(InvalidParameterError) as caught:
+        custom(path, progress=False)
+    message = str(caught.value)
+    assert message.startswith(str(path)), message
+    for word in words:
+        assert word in message, message
+
+
+@pytest.mark.parametrize(
+    ("robot", "words"),
+    [
+        ('urdf = "/dev/zero"', ["[robot] urdf = '/dev/zero'", "regular file"]),
+        ('urdf = "/tmp"', ["[robot] urdf = '/tmp'", "directory"]),
+        ('urdf = "missing.urdf"', ["[robot] urdf", "missing.urdf", "does not exist"]),
+        ("urdf = 5", ["[robot] urdf = 5", "string"]),
+        ('urdf = ""', ["[robot] urdf = ''", "non-empty"]),
+        ('urdf = "x.urdf"\nexample_robot_data = "panda"', ["both urdf and example_robot_data"]),
+        ("example_robot_data = 3", ["example_robot_data = 3"]),
+        (f'urdf = "{SCARA}"\nlocked_joints = "joint1"', ["locked_joints = 'joint1'"]),
+        (f'urdf = "{SCARA}"\nlocked_joints = [1.5]', ["locked_joints = [1.5]"]),
+        (f'urdf = "{SCARA}"\nlocked_joints = ["joint1", "joint1"]', ["locked_joints", "once"]),
+        (f'urdf = "{SCARA}"\nlocked_joints = {{joint1 = nan}}', ["locked_joints", "finite"]),
+        (f'urdf = "{SCARA}"\nlocked_joints = ["nope"]', ["[robot] urdf", "'nope'"]),
+    ],
+)
+def test_a_robot_that_cannot_be_loaded_is_reported_with_its_key(tmp_path, robot, words):
+    path = _write(tmp_path, f"[robot]\n{robot}\n" + SHORT)
+    with pytest.raises(PVFCError) as caught:
+        custom(path, progress=False)
+    message = str(caught.value)
+    assert message.startswith(str(path)), message
+    for word in words:
+        assert word in message, message
+
+
+def test_a_fifo_as_the_urdf_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "robot.urdf"
+    os.mkfifo(fifo)
+    path = _write(tmp_path, f'[robot]\nurdf = "{fifo}"\n' + SHORT)
+    with pytest.raises(URDFError, match=r"\[robot\] urdf"):
+        custom(path, progress=False)
+
+
+def test_energy_auto_in_lower_case_is_the_suggested_energy(tmp_path):
+    path = _write(tmp_path, ROBOT + SHORT + '[controller]\nenergy = "auto"\n')
+    assert custom(path, progress=False).metrics["energy"] > 0
+
+
+def test_a_sweep_setting_of_the_wrong_type_is_refused_like_the_files(tmp_path):
+    path = _write(tmp_path, ROBOT + SHORT)
+    with pytest.raises(InvalidParameterError, match=r"\[controller\] gamma = 'x'"):
+        custom(path, settings={"controller.gamma": "x"}, progress=False)
+    with pytest.raises(InvalidParameterError, match="'table.key'"):
+        custom(path, settings={"gamma": 1.0}, progress=False)
+    with pytest.raises(InvalidParameterError, match="'table.key'"):
+        custom(path, settings={"force.start": 1.0}, progress=False)
+
+
+def test_an_option_custom_does_not_take_is_refused_not_ignored(tmp_path):
+    path = _write(tmp_path, ROBOT + SHORT)
+    with pytest.raises(InvalidParameterError, match="'gamma'"):
+        custom(path, gamma=2.0, progress=False)
+    with pytest.raises(InvalidParameterError, match=r"duration = -1"):
+        custom(path, duration=-1.0, progress=False)
+
+
+def test_the_cli_prints_one_line_for_a_string_where_a_number_belongs(tmp_path):
+    path = _write(tmp_path, ROBOT + '[simulation]\nduration = "ten"\n')
+    result = pvfc_command("run", "custom", "--config", str(path), "--no-plot", cwd=tmp_path, timeout=120)
+    assert result.returncode == 2, result.stderr
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert lines == [
+        f"pvfc: error: {path}: [simulation] duration = 'ten'; expected a finite number > 0 and ≤ 3600 [s]"
+    ]
