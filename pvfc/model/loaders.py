@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from os.path import join
 from typing import Any
 
+import numpy as np
 import pinocchio as pin
 from lxml import etree
 
@@ -24,6 +25,7 @@ from ..errors import InvalidParameterError, MissingDependencyError, URDFError
 from .description_text import DescriptionText, check_size, parse_xml, read_description
 from .mesh_paths import default_mesh_dirs
 from .mjcf_checks import check_mjcf, expand_includes
+from .mjcf_physics import check_physics
 from .urdf_validation import URDFSource, finite_numbers, urdf_tree
 from .xacro_sandbox import XACRO_LOCK, untrusted_xacro
 
@@ -238,7 +240,8 @@ def mjcf_model(
 
     The text is checked as any description is (a regular file under the size cap, encoding,
     DTDs, malformed XML, a root other than ``<mujoco>``), its ``<include>`` files expanded and
-    what Pinocchio's parser would drop or misread refused (see :mod:`~pvfc.model.mjcf_checks`);
+    what Pinocchio's parser would drop or misread refused (see :mod:`~pvfc.model.mjcf_checks`
+    and, for gravity, orientations and the forces MuJoCo applies, :mod:`~pvfc.model.mjcf_physics`);
     Pinocchio then reads the checked document, never the file again. A ``<freejoint>``
     becomes a free-flyer joint, which ``fixed_base=True`` welds. Slide-joint ranges are metres
     whatever ``<compiler angle>`` says; Pinocchio's parser (up to 4.1 at least) converts them as
@@ -252,6 +255,7 @@ def mjcf_model(
     check_size(text.name, root, ("body",), ("joint", "freejoint"))
     _check_mjcf_numbers(text.name, root)
     reported = check_mjcf(root, text, validation)
+    gravity = check_physics(root, text, validation)
     with tempfile.TemporaryDirectory(prefix="pvfc-mjcf-") as folder:  # Pinocchio's parser reads files only
         path = join(folder, "model.xml")
         with open(path, "w", encoding="utf-8") as stream:
@@ -262,6 +266,7 @@ def mjcf_model(
             raise URDFError(text.name, "mujoco", f"Pinocchio could not build a model: {err}") from None
     if _angle_unit(root) == "degree" and _pinocchio_converts_slide_ranges():
         _undo_degree_conversion_of_slides(model)
+    model.gravity = pin.Motion(gravity, np.zeros(3))  # Pinocchio keeps -9.81 z whatever <option> says
     return model, text, reported
 
 
