@@ -4,15 +4,20 @@ The same sweep (32 two-task cases of 10 s, sampled at 1 kHz, PVFC's lossless fix
 runs serially in this process, then on a LocalCluster of 1 and of 2 worker processes started once
 beforehand (so the cluster's start-up, about 2 s, is not counted); each figure is the best of
 three, with the spread. With two free cores the 2-worker throughput should be about 1.8× the
-1-worker one; on a shared machine it is less.
+1-worker one; on a shared machine it is less. Last, the cost of one rewrite of a results table of
+1 000 and 10 000 rows (marked, atomic), the reason the table is rewritten at most once a second.
 
     python benchmarks/bench_sweep.py
 """
 
 from __future__ import annotations
 
+import tempfile
 import time
+from pathlib import Path
 
+import numpy as np
+import pandas as pd
 from dask.distributed import LocalCluster
 
 import pvfc.sweep
@@ -39,6 +44,28 @@ def throughput(repeats: int = 3, **where: object) -> tuple[float, float]:
     return max(rates), max(rates) - min(rates)
 
 
+def table_rewrite(rows: int, suffix: str) -> float:
+    """Seconds for one atomic, marked rewrite of a results table of ``rows`` rows (best of three)."""
+    rng = np.random.default_rng(0)
+    table = pd.DataFrame(
+        {
+            "key": [f"{i:016x}" for i in range(rows)],
+            "status": "ok",
+            "error": "",
+            **{f"setting.s{j}": rng.uniform(size=rows) for j in range(4)},
+            **{f"metric_{j}": rng.uniform(size=rows) for j in range(20)},
+        }
+    )
+    with tempfile.TemporaryDirectory() as folder:
+        path = Path(folder) / f"t{suffix}"
+        times = []
+        for _ in range(3):
+            started = time.perf_counter()
+            pvfc.sweep.write_table(table, path, "contour-speed")
+            times.append(time.perf_counter() - started)
+    return min(times)
+
+
 def main() -> None:
     rows = {"serial, in-process": throughput(workers=0)}
     for workers in (1, 2):
@@ -54,6 +81,9 @@ def main() -> None:
     for label, (rate, spread) in rows.items():
         print(f"{label:40s} {rate:8.2f} {spread:7.2f} {1000 / rate / 60:8.1f} min")
     print(f"2 workers / 1 worker: {rows['2 workers'][0] / rows['1 worker'][0]:.2f}×")
+    for size in (1000, 10000):
+        for suffix in (".parquet", ".csv"):
+            print(f"one rewrite of a {size}-row {suffix} table: {1e3 * table_rewrite(size, suffix):.1f} ms")
 
 
 if __name__ == "__main__":
