@@ -31,6 +31,7 @@ accounted in :class:`EnergyLedger` on its own, so a run's report shows where ene
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
 from dataclasses import dataclass
 
@@ -39,19 +40,54 @@ from numpy.typing import ArrayLike
 
 from pvfc.fields.field import compiled
 
+from ..arguments import finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from .law import PVFCLaw, TorqueParts, _Sample
 
-__all__ = ["UPDATES", "EnergyLedger", "FixedRateFlywheel"]
+__all__ = ["MAX_DELAY_SAMPLES", "UPDATES", "EnergyLedger", "FixedRateFlywheel", "lag_response"]
 
 UPDATES = ("energy-consistent", "explicit")
 PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
-_REAL = (int, float)
+#: the longest computation delay taken, in samples (100 s at 1 kHz): a plant holds that many commands
+MAX_DELAY_SAMPLES = 100_000
 
 
 def _check_period(dt: float) -> None:
-    if not (isinstance(dt, _REAL) and 0.0 < dt < math.inf):
+    period: object = dt  # typeshed's float is no numbers.Real: mypy would take the check as always failing
+    if isinstance(period, bool) or not (isinstance(period, numbers.Real) and 0.0 < float(period) < math.inf):
         raise InvalidParameterError(f"dt = {dt!r}; expected a sample period > 0 and finite [s]")
+
+
+def _number(name: str, value: object, unit: str, nonnegative: bool = False) -> float:
+    """:func:`~pvfc.arguments.finite_number`, with an integer beyond float range refused as such."""
+    try:
+        return finite_number(name, value, nonnegative=nonnegative, unit=unit)
+    except OverflowError:  # float() of an int beyond ±1.8e308
+        raise NonFiniteError(
+            f"{name} is a whole number beyond float range; expected a finite number [{unit}]"
+        ) from None
+
+
+def lag_response(lag: float, interval: float) -> tuple[float, float]:
+    """The first-order lag over an interval of a held command: (decay, mean weight).
+
+    With the command c held, dτ/dt = (c − τ)/T from τ(0) = τ₀ has the zero-order-hold solution
+    τ(t) = c + (τ₀ − c)e^{−t/T}. Over an interval h its state becomes
+
+        τ(h) = c + (τ₀ − c)·decay,              decay = e^{−h/T},
+
+    and its exact mean is (1/h)∫₀ʰ τ dt = c + (τ₀ − c)(T/h)[−e^{−t/T}]₀ʰ, i.e.
+
+        τ̄ = c + (τ₀ − c)·mean,                  mean = (T/h)(1 − e^{−h/T}) = (1 − decay)/(h/T),
+
+    computed with expm1 so that it keeps its digits when h ≪ T (mean → 1 − h/2T) and its limit
+    T/h when h ≫ T. A torque held at τ̄ over the interval does the work the continuous response
+    does, τ̄ᵀΔq, whenever the velocity is constant over it. ``lag`` T > 0 and ``interval`` h > 0 [s].
+    """
+    x = interval / lag
+    decay = math.exp(-x)
+    mean = -math.expm1(-x) / x if x > 0.0 else 1.0  # x underflows to 0 only where h/T is below 1e-308
+    return decay, mean
 
 
 @dataclass
@@ -107,16 +143,20 @@ class FixedRateFlywheel:
         delay_samples: int = 0,
         lag: float = 0.0,
     ):
-        if update not in UPDATES:
+        if not isinstance(update, str) or update not in UPDATES:
             raise InvalidParameterError(f"flywheel_update = {update!r}; expected one of {UPDATES}")
-        if not (isinstance(delay_samples, int) and delay_samples >= 0):
+        delay: object = delay_samples  # as in _check_period: checked as any object
+        if (
+            isinstance(delay, bool)
+            or not isinstance(delay, numbers.Integral)
+            or not 0 <= int(delay) <= MAX_DELAY_SAMPLES
+        ):
             raise InvalidParameterError(
-                f"actuation_delay = {delay_samples!r}; expected a whole number of samples >= 0"
+                f"actuation_delay = {delay_samples!r}; expected a whole number of samples from 0 to "
+                f"{MAX_DELAY_SAMPLES}"
             )
-        self.delay_samples = delay_samples
-        if not (isinstance(lag, int | float) and math.isfinite(lag) and lag >= 0.0):
-            raise InvalidParameterError(f"actuation_lag = {lag!r}; expected a time constant >= 0 [s]")
-        self.lag = float(lag)
+        self.delay_samples = int(delay)
+        self.lag = _number("actuation_lag", lag, "s", nonnegative=True)
         self.law = law
         self.update = update
         self._consistent = update == "energy-consistent"
@@ -135,8 +175,12 @@ class FixedRateFlywheel:
 
     def reset(self, flywheel_velocity: float = 0.0) -> None:
         """Start afresh from ``flywheel_velocity`` [rad/s], with an empty ledger."""
-        if not math.isfinite(flywheel_velocity):
-            raise NonFiniteError(f"flywheel_velocity = {flywheel_velocity}; expected a finite number [rad/s]")
+        flywheel_velocity = _number("flywheel_velocity", flywheel_velocity, "rad/s")
+        if not math.isfinite(0.5 * self.law.flywheel_inertia * flywheel_velocity * flywheel_velocity):
+            raise NonFiniteError(
+                f"flywheel_velocity = {flywheel_velocity:g}: its energy ½M_Fẋ_F² is beyond float range "
+                f"(M_F = {self.law.flywheel_inertia:g}); expected a smaller velocity [rad/s]"
+            )
         # the flywheel's state and its account in one array the kernels update (slots: _VELOCITY …)
         account = np.zeros(_SLOTS)
         account[_VELOCITY] = float(flywheel_velocity)
@@ -148,7 +192,8 @@ class FixedRateFlywheel:
         self._initial_flywheel_energy = self._flywheel_energy()
         self._holding = False  # whether a held torque waits to be settled
         self._pending: deque[tuple[np.ndarray, np.ndarray | None]] = deque()  # commands not applied yet
-        self._lagged: tuple[np.ndarray, np.ndarray | None] | None = None  # the actuators' lagged torque
+        # the lag's state, its output at the end of the last sample (the rows, the friction part)
+        self._lagged: tuple[np.ndarray, np.ndarray | None] | None = None
 
     @property
     def flywheel_velocity(self) -> float:
@@ -275,14 +320,20 @@ class FixedRateFlywheel:
                     None if sample.friction is None else np.zeros_like(sample.friction),
                 )
             tau_F = float(paid[3, -1])
-        if self.lag:  # the drives' first-order lag, held over the sample: pay what they apply
-            decay = math.exp(-dt / self.lag)
+        if self.lag:  # the drives' first-order lag: pay its exact mean over the sample (lag_response)
+            decay, mean = lag_response(self.lag, dt)
             before, before_friction = self._lagged or (np.zeros_like(paid), None)
-            paid = paid + (before - paid) * decay
+            state = paid + (before - paid) * decay
+            paid = paid + (before - paid) * mean
             if friction is not None:
                 previous = np.zeros_like(friction) if before_friction is None else before_friction
-                friction = friction + (previous - friction) * decay
-            self._lagged = (paid, friction)
+                friction, state_friction = (
+                    friction + (previous - friction) * mean,
+                    friction + (previous - friction) * decay,
+                )
+                self._lagged = (state, state_friction)
+            else:
+                self._lagged = (state, None)
             tau_F = float(paid[3, -1])
         self._held_q[:] = q
         self._held_torques = paid

@@ -47,7 +47,10 @@ class PVFC(Controller):
             computation delay). The flywheel then pays for the torque actually applied, the
             command of d samples ago, so the delay creates no energy (a delay-aware payment).
         actuation_lag: the actuators' first-order time constant T ≥ 0 [s]; the flywheel then pays
-            for the lagged torque, modelled as the drives apply it (held over each sample).
+            for the lagged torque, the exact mean of the lag's response over each sample
+            (:func:`~pvfc.control.fixed_rate.lag_response`), which is what a drive whose output is
+            held over the sample applies. A continuous drive's torque also varies within the
+            sample; that part of its work (second order in the period) no sampled payment sees.
     """
 
     state_names = ("flywheel",)
@@ -206,9 +209,19 @@ class PVFC(Controller):
         return self.flywheel.ledger
 
     def reset(self, state: np.ndarray | float | None = None) -> None:
-        """Set the flywheel's velocity for :meth:`step` (default 0) and clear its energy ledger."""
-        velocity = 0.0 if state is None else float(np.asarray(state, dtype=float).reshape(-1)[0])
-        self.flywheel.reset(velocity)
+        """Set the flywheel's velocity for :meth:`step` (default 0) and clear its energy ledger.
+
+        ``state``: ẋ_F [rad/s], or [ẋ_F] as :attr:`state` gives it.
+        """
+        velocity: object = 0.0 if state is None else state
+        if isinstance(velocity, np.ndarray | list | tuple):
+            entries = np.asarray(velocity, dtype=object).reshape(-1)
+            if entries.size != 1:
+                raise InvalidParameterError(
+                    f"PVFC.reset: state = {state!r}; expected the flywheel's velocity, one number [rad/s]"
+                )
+            velocity = entries[0]
+        self.flywheel.reset(velocity)  # type: ignore[arg-type]  # checked there, by name
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """One sample of a fixed-rate loop: the robot torque τ ∈ Rⁿ to hold for dt [N·m].

@@ -23,6 +23,7 @@ same to the bit.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -30,8 +31,9 @@ import numpy as np
 
 from pvfc.fields.field import compiled
 
-from ..arguments import finite_number
-from ..errors import InvalidParameterError
+from ..arguments import finite_number, positive_integer
+from ..control.fixed_rate import MAX_DELAY_SAMPLES, lag_response
+from ..errors import InvalidParameterError, NonFiniteError
 from .plant import Plant, PlantStep, _step_inputs
 
 __all__ = ["EFFECTS", "Actuation", "HardwarePlant", "Sensing"]
@@ -59,18 +61,28 @@ class Sensing:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        if self.counts_per_revolution is not None and not (
-            isinstance(self.counts_per_revolution, int) and self.counts_per_revolution >= 1
-        ):
-            raise InvalidParameterError(
-                f"counts_per_revolution = {self.counts_per_revolution!r}; expected a whole number >= 1, or None"
+        if self.counts_per_revolution is not None:
+            counts = _whole_number(
+                "counts_per_revolution", self.counts_per_revolution, 1, _MAX_WHOLE, " (or None)"
             )
-        if self.velocity_cutoff is not None and not self.velocity_cutoff > 0:
-            raise InvalidParameterError(
-                f"velocity_cutoff = {self.velocity_cutoff!r}; expected > 0 [Hz] (or None)"
-            )
-        finite_number("position_noise", self.position_noise, nonnegative=True, unit="rad")
-        finite_number("velocity_noise", self.velocity_noise, nonnegative=True, unit="rad/s")
+            object.__setattr__(self, "counts_per_revolution", counts)
+        if self.velocity_cutoff is not None:
+            cutoff: object = self.velocity_cutoff  # checked as any object
+            value = math.nan
+            if not isinstance(cutoff, bool) and isinstance(cutoff, numbers.Real):
+                # inf is allowed, the raw difference; so is a whole number beyond float range, as inf
+                if isinstance(cutoff, numbers.Integral) and abs(int(cutoff)) > 10**308:
+                    value = math.inf if int(cutoff) > 0 else -math.inf
+                else:
+                    value = float(cutoff)
+            if not value > 0.0:
+                raise InvalidParameterError(
+                    f"velocity_cutoff = {cutoff!r}; expected a number > 0 [Hz] (inf: the raw difference), or None"
+                )
+            object.__setattr__(self, "velocity_cutoff", value)
+        for name, unit in (("position_noise", "rad"), ("velocity_noise", "rad/s")):
+            object.__setattr__(self, name, _number(name, getattr(self, name), unit))
+        object.__setattr__(self, "seed", _whole_number("seed", self.seed, 0, None))
 
 
 @dataclass(frozen=True)
@@ -94,15 +106,45 @@ class Actuation:
     ripple_periods: int = 16
 
     def __post_init__(self) -> None:
-        if not (isinstance(self.delay_samples, int) and self.delay_samples >= 0):
+        delay = _whole_number("delay_samples", self.delay_samples, 0, MAX_DELAY_SAMPLES)
+        object.__setattr__(self, "delay_samples", delay)
+        object.__setattr__(self, "lag", _number("lag", self.lag, "s"))
+        step = _number("torque_step", self.torque_step, "N·m")
+        if 0.0 < step < _FINEST_TORQUE_STEP:  # τ/step would overflow for ordinary torques
             raise InvalidParameterError(
-                f"delay_samples = {self.delay_samples!r}; expected a whole number >= 0"
+                f"torque_step = {step:g}; expected 0 (no quantization) or a step >= "
+                f"{_FINEST_TORQUE_STEP:g} [N·m]"
             )
-        finite_number("lag", self.lag, nonnegative=True, unit="s")
-        finite_number("torque_step", self.torque_step, nonnegative=True, unit="N·m")
-        finite_number("ripple", self.ripple, nonnegative=True, unit="N·m")
+        object.__setattr__(self, "torque_step", step)
+        object.__setattr__(self, "ripple", _number("ripple", self.ripple, "N·m"))
+        periods = _whole_number("ripple_periods", self.ripple_periods, 1, _MAX_WHOLE)
+        object.__setattr__(self, "ripple_periods", periods)
 
 
+def _number(name: str, value: object, unit: str) -> float:
+    """:func:`~pvfc.arguments.finite_number` ≥ 0, with an integer beyond float range refused as such."""
+    try:
+        return finite_number(name, value, nonnegative=True, unit=unit)
+    except OverflowError:  # float() of an int beyond 1.8e308
+        raise NonFiniteError(
+            f"{name} is a whole number beyond float range; expected a finite number [{unit}]"
+        ) from None
+
+
+def _whole_number(name: str, value: object, minimum: int, maximum: int | None, alternative: str = "") -> int:
+    """``value`` as a Python int in [minimum, maximum] (numpy integers too; bools and floats refused)."""
+    bound = f"from {minimum} to {maximum}" if maximum is not None else f">= {minimum}"
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InvalidParameterError(f"{name} = {value!r}; expected a whole number {bound}{alternative}")
+    number = int(value)
+    if number < minimum or (maximum is not None and number > maximum):
+        raise InvalidParameterError(f"{name} = {number}; expected a whole number {bound}{alternative}")
+    return number
+
+
+# the largest counts and ripple periods per revolution taken: every whole number up to it is a float
+_MAX_WHOLE = 2**53
+_FINEST_TORQUE_STEP = 1e-12  # [N·m]; far below any DAC, and τ/step stays finite for any torque < 1e296 N·m
 #: the effects whose energy :meth:`HardwarePlant.effect_work` reports, in the order they act on the loop
 EFFECTS = ("encoder", "position_noise", "delay", "lag", "ripple", "torque_quantization")
 # samples of noise drawn per generator call: one call per sample cost more than the whole filter
@@ -178,10 +220,22 @@ def _sense_kernel(
             work[1] += encoded_work - measured_work
 
 
-# the actuation stages of a substep, rows of HardwarePlant's stages buffer (n wide)
-_COMMANDED, _DELAYED, _LAGGED, _RIPPLE, _APPLIED = range(5)
-# the actuation constants, entries of a plan's parameter array
-_DECAY, _AMPLITUDE, _TORQUE_STEP, _LAG_ON, _QUANTIZATION_ON = range(5)
+# the actuation stages of a substep, rows of HardwarePlant's stages buffer (n wide): _LAGGED is the
+# lag's torque held over the substep (its exact mean there), _LAG_STATE the lag's output at its end
+_COMMANDED, _DELAYED, _LAGGED, _RIPPLE, _APPLIED, _LAG_STATE = range(6)
+# the actuation constants, entries of a plan's parameter arrays
+_DECAY, _MEAN, _AMPLITUDE, _TORQUE_STEP, _LAG_ON, _QUANTIZATION_ON, _ADVANCE = range(7)
+
+#: what the drive's lagged torque is held over, the lag model's one choice (read when a plant plans a
+#: period, :meth:`HardwarePlant.step`):
+#:
+#: - ``"substep"``: the lag's continuous response, each substep holding its exact mean over that
+#:   substep; it converges to the continuous drive as the substeps grow. A sampled payment sees
+#:   only the mean over the whole sample, and misses the within-sample covariance of torque and
+#:   velocity (second order in the period; docs/hardware.md gives the figures);
+#: - ``"sample"``: a drive whose output is constant over each control sample, the exact mean of
+#:   the lag's response over the sample, whatever the substeps: exactly what the aware payment pays.
+LAG_HOLD = "substep"
 
 
 def _actuate_kernel(
@@ -194,20 +248,30 @@ def _actuate_kernel(
 ) -> None:
     """One substep of :class:`Actuation` after the delay: each stage's torque into ``stages``.
 
-    Rows: τ_cmd = ``tau``; τ_delayed = ``command``; τ_lagged = command + (τ_lagged − command)·decay,
-    the lag's state, updated in place (command where the lag is off); the ripple's torque,
-    amplitude · sin(periods·q) (``periods`` empty without ripple); and the applied torque,
-    quantize(τ_lagged + ripple). ``parameters``: [decay, amplitude, torque step, lag on,
-    quantization on]. A kernel (:func:`pvfc.fields.field.compiled`): the arithmetic of the numpy
-    expressions it replaced, operation for operation (the ripple's sine is libm's).
+    Rows: τ_cmd = ``tau``; τ_delayed = c = ``command``; τ_lagged, the first-order lag's exact
+    mean over the substep, c + (τ₀ − c)·mean, with τ₀ the lag's state (row _LAG_STATE), which
+    becomes c + (τ₀ − c)·decay (:func:`pvfc.control.fixed_rate.lag_response`: decay = e^{−h/T},
+    mean = (T/h)(1 − e^{−h/T})); without ``advance`` the lagged row is held as it is (the lag's
+    mean over the whole sample, set at its first substep); c itself where the lag is off. Then
+    the ripple's torque, amplitude · sin(periods·q) (``periods`` empty without ripple), and the
+    applied torque, quantize(τ_lagged + ripple). ``parameters``: [decay, mean, amplitude, torque
+    step, lag on, quantization on, advance]. A kernel (:func:`pvfc.fields.field.compiled`; the
+    ripple's sine is libm's).
     """
-    decay, amplitude, torque_step = parameters[_DECAY], parameters[_AMPLITUDE], parameters[_TORQUE_STEP]
+    decay, mean = parameters[_DECAY], parameters[_MEAN]
+    amplitude, torque_step = parameters[_AMPLITUDE], parameters[_TORQUE_STEP]
     lagged, quantized = parameters[_LAG_ON] != 0.0, parameters[_QUANTIZATION_ON] != 0.0
+    advance = parameters[_ADVANCE] != 0.0
     rippled = periods.shape[0] != 0
     for i in range(tau.shape[0]):
         value = command[i]
         if lagged:
-            value = command[i] + (stages[_LAGGED, i] - command[i]) * decay  # exact first-order lag, held
+            if advance:  # the zero-order-hold solution of dτ/dt = (c − τ)/T over the substep
+                gap = stages[_LAG_STATE, i] - command[i]
+                value = command[i] + gap * mean
+                stages[_LAG_STATE, i] = command[i] + gap * decay
+            else:
+                value = stages[_LAGGED, i]
         stages[_COMMANDED, i] = tau[i]
         stages[_DELAYED, i] = command[i]
         stages[_LAGGED, i] = value
@@ -263,12 +327,38 @@ class HardwarePlant(Plant):
     _state: dict[str, Any] = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.plant is None:
+        plant = self.plant
+        if plant is None:
             raise InvalidParameterError(
-                "HardwarePlant needs the plant it wraps: HardwarePlant(robot, plant=...)"
+                "HardwarePlant needs the plant it wraps: HardwarePlant.around(plant, sensing, actuation)"
             )
-        object.__setattr__(self, "friction", self.plant.friction)
-        object.__setattr__(self, "torque_limit", self.plant.torque_limit)
+        if not isinstance(plant, Plant):
+            raise InvalidParameterError(
+                f"HardwarePlant: plant = {plant!r}; expected a pvfc.simulation.Plant (PinocchioPlant, MuJoCoPlant)"
+            )
+        if isinstance(plant, HardwarePlant):  # its sensing would never be asked, its effects never split
+            raise InvalidParameterError(
+                "HardwarePlant: plant is a HardwarePlant already; expected the bare plant, with all the "
+                "effects in one Sensing and one Actuation"
+            )
+        if self.robot is not plant.robot:
+            raise InvalidParameterError(
+                f"HardwarePlant: robot '{getattr(self.robot, 'name', self.robot)}' is not the wrapped plant's "
+                f"robot '{plant.robot.name}'; expected the plant's own: HardwarePlant.around(plant, ...)"
+            )
+        for name, kind in (("sensing", Sensing), ("actuation", Actuation)):
+            if not isinstance(getattr(self, name), kind):
+                raise InvalidParameterError(
+                    f"HardwarePlant: {name} = {getattr(self, name)!r}; expected a pvfc.simulation.{kind.__name__}"
+                )
+        for name in ("friction", "torque_limit"):  # the wrapped plant's: set there, not here
+            given, own = getattr(self, name), getattr(plant, name)
+            if given is not None and given is not own and not (type(given) is type(own) and given == own):
+                raise InvalidParameterError(
+                    f"HardwarePlant: {name} = {given!r}, but it is the wrapped plant's "
+                    f"({own!r}); expected it set on the wrapped plant"
+                )
+            object.__setattr__(self, name, own)
         super().__post_init__()
         self.reset()
 
@@ -296,7 +386,7 @@ class HardwarePlant(Plant):
         noisy = bool(sensing.position_noise or sensing.velocity_noise)
         measures = bool(resolution.size) or noisy or estimate != _EXACT
         work = np.zeros(len(EFFECTS))
-        stages = np.zeros((5, n))
+        stages = np.zeros((6, n))
         state.clear()
         state.update(
             # what measure() needs, in one lookup: the kernel (None: nothing sensed), the encoder's
@@ -321,7 +411,7 @@ class HardwarePlant(Plant):
             ring=[np.zeros(n) for _ in range(actuation.delay_samples)],  # in flight; the drives hold 0 first
             slot=0,
             stages=stages,  # a substep's torque, stage by stage (_actuate_kernel)
-            applied=stages[_LAGGED],  # the lag's state
+            applied=stages[_LAG_STATE],  # the lag's state: its output at the last substep's end
             actuators=None,  # what step() needs at a (dt, substeps), in one lookup: _plan
             work=work,
         )
@@ -375,16 +465,19 @@ class HardwarePlant(Plant):
         """
         state = self._state
         sense, resolution, estimate, noisy, parameters, memory, work = state["sensing"]
-        if sense is None:  # nothing sensed: the true state
-            return q, v
         if dt != state["period"]:  # a Python float: comparing with the array's entry costs more
+            period = finite_number("dt", dt, positive=True, unit="s")  # the difference divides by it
             state["period"] = dt
             cutoff = self.sensing.velocity_cutoff
-            parameters[_DT] = dt
+            parameters[_DT] = period
             if estimate == _FILTERED and cutoff is not None:
-                parameters[_ALPHA] = 1.0 - math.exp(-2.0 * math.pi * cutoff * dt)
+                parameters[_ALPHA] = 1.0 - math.exp(-2.0 * math.pi * cutoff * period)
+        # the kernel indexes the estimator's memory by the robot's size: checked first
+        robot = self.robot
+        q, v = robot.check_vector(q, "measure: q"), robot.check_vector(v, "measure: v")
+        if sense is None:  # nothing sensed: the true state
+            return q, v
         position_noise, velocity_noise = self._noise() if noisy else (_NONE, _NONE)
-        q = np.asarray(q, dtype=float)
         q_encoded = np.empty_like(q) if resolution.size else q
         q_measured = np.empty_like(q) if position_noise.size else q_encoded
         v_measured = v if estimate == _EXACT and not velocity_noise.size else np.empty_like(q)
@@ -392,7 +485,7 @@ class HardwarePlant(Plant):
         tau, commanded_work = (_NONE, 0.0) if pending is None else pending
         sense(
             q,
-            np.asarray(v, dtype=float),
+            v,
             resolution,
             position_noise,
             velocity_noise,
@@ -412,17 +505,18 @@ class HardwarePlant(Plant):
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
         """Apply the commanded ``tau`` through the actuators for ``dt``; the work they did is reported.
 
-        Each substep holds the actuators' torque (lagged, quantized, with ripple at the substep's
-        start) and steps the wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq. Without
-        lag and ripple the torque is the same over the sample, and the wrapped plant takes all
-        the substeps in one call. Each stage's work is added to :meth:`effect_work`.
+        Each substep holds the actuators' torque (the lag's exact mean over the substep, or over
+        the sample: :data:`LAG_HOLD`; quantized; with ripple at the substep's start) and steps the
+        wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq. Without lag and ripple the
+        torque is the same over the sample, and the wrapped plant takes all the substeps in one
+        call. Each stage's work is added to :meth:`effect_work`.
         """
         state, plant = self._state, self.plant
         assert plant is not None  # __post_init__ refuses a HardwarePlant without one
         plan = state["actuators"]
         if plan is None or plan[0] != dt or plan[1] != substeps:
             plan = self._plan(dt, substeps)
-        _, _, rippled, quantized, delay, h, periods, torque_step, parameters, kernels = plan
+        _, _, rippled, quantized, delay, h, periods, torque_step, first, rest, kernels = plan
         q, v, tau = _step_inputs(self.robot, q, v, tau)
         work = state["work"]
         if delay:
@@ -450,8 +544,10 @@ class HardwarePlant(Plant):
         actuate, account = kernels
         stages = state["stages"]
         friction_work = actuator_work = commanded_work = 0.0
+        parameters = first
         for _ in range(substeps):
             actuate(tau, command, q, periods if rippled else _NONE, parameters, stages)
+            parameters = rest
             torque = stages[_APPLIED].copy()  # the wrapped plant's own
             q_next, v, piece, _ = plant.step(q, v, torque, h, 1)
             friction_work += piece
@@ -464,12 +560,27 @@ class HardwarePlant(Plant):
         return PlantStep(q, v, friction_work, actuator_work)
 
     def _plan(self, dt: float, substeps: int) -> tuple[Any, ...]:
-        """What :meth:`step` needs at this period and substeps, found once: the effects on, the lag's decay."""
+        """What :meth:`step` needs at this period and substeps, found once: the effects on, the lag's coefficients.
+
+        The lag's first substep advances it over h = dt/substeps (:data:`LAG_HOLD` ``"substep"``)
+        or over the whole sample (``"sample"``), and the later ones by h again or not at all.
+        """
         actuation, state = self.actuation, self._state
+        period = finite_number("dt", dt, positive=True, unit="s")
+        substeps = positive_integer("substeps", substeps)
         n = self.robot.nv
-        h = dt / substeps
+        h = period / substeps
         lagged, rippled, quantized = bool(actuation.lag), bool(actuation.ripple), bool(actuation.torque_step)
-        decay = math.exp(-h / actuation.lag) if lagged else 0.0
+        if LAG_HOLD not in ("substep", "sample"):
+            raise InvalidParameterError(f"LAG_HOLD = {LAG_HOLD!r}; expected 'substep' or 'sample'")
+        per_sample = LAG_HOLD == "sample"
+        decay, mean = lag_response(actuation.lag, period if per_sample else h) if lagged else (0.0, 1.0)
+        first = np.array(
+            [decay, mean, actuation.ripple, actuation.torque_step, lagged, quantized, 1.0], dtype=float
+        )
+        rest = first.copy()
+        if per_sample:
+            rest[_ADVANCE] = 0.0  # the sample's mean, held
         # without lag and ripple the torque is held over the sample, and numpy does it in a few calls
         kernels = (compiled(_actuate_kernel), compiled(_account_kernel)) if lagged or rippled else None
         plan = (
@@ -481,7 +592,8 @@ class HardwarePlant(Plant):
             h,
             np.full(n, float(actuation.ripple_periods)),
             np.full(n, actuation.torque_step),  # array ∘ array costs less than array ∘ float, same bits
-            np.array([decay, actuation.ripple, actuation.torque_step, lagged, quantized], dtype=float),
+            first,
+            rest,
             kernels,
         )
         state["actuators"] = plan
