@@ -420,6 +420,8 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
         raise InvalidParameterError(
             f"{source}: [plot] axes = {axes!r}; expected a list of one or two [grid] settings"
         )
+    if len(set(axes)) < len(axes):
+        raise InvalidParameterError(f"{source}: [plot] axes = {axes!r} names one setting twice")
     for name in axes:
         if not grid:
             raise InvalidParameterError(

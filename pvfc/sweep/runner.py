@@ -39,7 +39,8 @@ __all__ = ["SETTING_PREFIX", "SUFFIXES", "max_workers", "read_table", "run", "ru
 
 #: setting columns are named ``setting.<dotted name>``, so a setting never collides with a metric
 SETTING_PREFIX = "setting."
-#: the longest the table goes unwritten while rows come in [s]
+#: the shortest time between two rewrites of the table while rows come in [s]; a table slow to write
+#: (a 10 000-row CSV takes about 0.6 s) waits ten times its last write, so writing stays under 10 %
 WRITE_INTERVAL = 1.0
 #: how often the Dask loop looks at the scheduler and its workers [s]
 POLL = 0.5
@@ -170,16 +171,18 @@ def run(
             unit="case",
             disable=None if progress is None else not progress,
         )
-        unwritten, written_at = 0, time.monotonic()
+        unwritten, written_at, interval = 0, time.monotonic(), WRITE_INTERVAL
         try:
             for row in _rows(sweep, pending, workers, scheduler, timeout):
                 row["run"] = invocation
                 rows[row["key"]] = row
                 unwritten += 1
                 bar.update()
-                if path is not None and time.monotonic() - written_at >= WRITE_INTERVAL:
+                if path is not None and time.monotonic() - written_at >= interval:
+                    started = time.monotonic()
                     write_table(_table(list(rows.values()), order), path, sweep.scenario)
                     unwritten, written_at = 0, time.monotonic()
+                    interval = max(WRITE_INTERVAL, 10 * (written_at - started))
         finally:
             bar.close()
             if path is not None and unwritten:  # what finished is kept, whatever stopped the sweep

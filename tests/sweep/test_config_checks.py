@@ -311,6 +311,8 @@ def test_the_worker_bound_is_this_machine_s_cpus():
         ('scenario = "two-task"\n[plot]\nmetric = 3\n', r"\[plot\] metric = 3"),
         ('scenario = "two-task"\n[plot]\naxes = "x"\n', r"\[plot\] axes = 'x'"),
         ('scenario = "two-task"\n[plot]\naxes = ["x"]\n', r"the sweep has no \[grid\]"),
+        ('scenario = "two-task"\n[plot]\naxes = ["x", "x"]\n', r"names one setting twice"),
+        ('scenario = "two-task"\n[plot]\naxes = ["x", "y", "z"]\n', r"expected a list of one or two"),
         (
             'scenario = "two-task"\n[grid]\n"simulation.duration" = 1979-05-27\n',
             r"a date is no setting's value",
