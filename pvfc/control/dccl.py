@@ -10,7 +10,8 @@ from pvfc.fields import ContourField, Trajectory
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .friction import FrictionCompensation
-from .static import StaticController
+from .law import check_time
+from .static import StaticController, real_array
 
 __all__ = ["DCCL"]
 
@@ -50,6 +51,18 @@ class DCCL(StaticController):
         contour: ContourField | None = None,
     ):
         n = robot.nv
+        if not isinstance(trajectory, Trajectory):
+            raise InvalidParameterError(
+                f"trajectory = {trajectory!r}; expected a pvfc.fields.Trajectory (q_d(t) with its velocity "
+                "and acceleration)"
+            )
+        if getattr(trajectory, "dimension", n) != n:
+            raise InvalidParameterError(
+                f"trajectory {type(trajectory).__name__} is written for {trajectory.dimension} coordinates; "
+                f"robot '{robot.name}' has {n}"
+            )
+        if contour is not None and not isinstance(contour, ContourField):
+            raise InvalidParameterError(f"contour = {contour!r}; expected a pvfc.fields.ContourField or None")
         self.robot = robot
         self.trajectory = trajectory
         self.position_gain = _gain(position_gain, n, "position_gain")
@@ -64,6 +77,7 @@ class DCCL(StaticController):
         robot = self.robot
         q = robot.check_vector(q, "q")
         v = robot.check_vector(v, "v")
+        check_time(t)
         q_d = self.trajectory.position(t)
         v_d = self.trajectory.velocity(t)
         a_d = self.trajectory.acceleration(t)
@@ -78,9 +92,8 @@ class DCCL(StaticController):
 
 def _gain(value: ArrayLike, n: int, name: str) -> np.ndarray:
     """A gain ≥ 0, scalar or one per joint, as n values."""
-    gain = np.asarray(value, dtype=float)
+    expected = f"a finite gain >= 0, one number or {n} (one per joint)"
+    gain = real_array(value, name, expected)
     if gain.ndim > 1 or gain.size not in (1, n) or not np.all(np.isfinite(gain)) or np.any(gain < 0):
-        raise InvalidParameterError(
-            f"{name} = {gain.tolist()}; expected a finite gain >= 0, one number or {n} (one per joint)"
-        )
+        raise InvalidParameterError(f"{name} = {gain.tolist()}; expected {expected}")
     return np.broadcast_to(gain, (n,)).copy()

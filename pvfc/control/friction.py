@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -33,12 +34,32 @@ class FrictionCompensation:
     def for_robot(
         cls, robot: Robot, coulomb: ArrayLike | None, smoothing: float = 0.0
     ) -> FrictionCompensation | None:
-        """Checked against the robot (one estimate per joint), or None when ``coulomb`` is None."""
-        if not (isinstance(smoothing, int | float) and math.isfinite(smoothing) and smoothing >= 0.0):
-            raise InvalidParameterError(f"friction_smoothing = {smoothing}; expected a finite ε >= 0 [rad/s]")
+        """Checked against the robot, or None when ``coulomb`` is None.
+
+        One finite estimate cᵢ ≥ 0 per joint: eq. (44)'s cᵢ are Coulomb friction magnitudes, and a
+        negative one would push each joint along its motion's opposite, adding friction instead of
+        compensating it. A refused value is named with its joint.
+        """
+        if (
+            isinstance(smoothing, bool)
+            or not isinstance(smoothing, numbers.Real)
+            or not math.isfinite(smoothing)
+            or not smoothing >= 0.0
+        ):
+            raise InvalidParameterError(
+                f"friction_smoothing = {smoothing!r}; expected a finite ε >= 0 [rad/s]"
+            )
         if coulomb is None:
             return None
-        return cls(robot.check_vector(coulomb, "friction_compensation"), float(smoothing))
+        c = robot.check_vector(coulomb, "friction_compensation")  # shape and finiteness, named
+        negative = np.flatnonzero(c < 0.0)
+        if negative.size:
+            joints = ", ".join(f"{robot.joint_names[i]!r} = {c[i]:g}" for i in negative)
+            raise InvalidParameterError(
+                f"friction_compensation: {joints}; expected Coulomb friction estimates c >= 0 [N·m] "
+                "(eq. 44), one per joint"
+            )
+        return cls(c, float(smoothing))
 
     def torque(self, v: np.ndarray) -> np.ndarray:
         """C sgn(q̇) (or c tanh(q̇/ε)) ∈ Rⁿ [N·m]."""

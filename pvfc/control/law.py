@@ -53,6 +53,7 @@ __all__ = [
     "SaturatedTorque",
     "TorqueParts",
     "TorqueTerms",
+    "check_time",
     "saturation_scale",
 ]
 
@@ -283,6 +284,7 @@ class PVFCLaw:
 
     def _evaluate(self, q: np.ndarray, v: np.ndarray, vF: float, t: float) -> _Sample:
         """The law at a checked state (:meth:`_state`): the field, three Pinocchio calls, one kernel."""
+        check_time(t)
         robot = self.robot
         model, data = robot.model, robot.data
         q_pin = robot.to_pinocchio(q)
@@ -410,6 +412,7 @@ class PVFCLaw:
         """
         robot, field = self.robot, self.field
         q, v, vF = self._state(q, v, flywheel_velocity)
+        check_time(t)
         V, V_dot = field.value(q, t), field.rate(q, v, t)
         M, C = robot.mass_matrix(q), robot.coriolis_matrix(q, v)
         field_energy = 0.5 * float(V @ M @ V)
@@ -443,11 +446,26 @@ class PVFCLaw:
     def flywheel_velocity_on_field(self, q: ArrayLike, t: float = 0.0) -> float:
         """V_F(q), eq. (11): the flywheel's share of the augmented field [rad/s]."""
         q = self.robot.check_vector(q, "q")
+        check_time(t)
         V = self.field.value(q, t)
         field_energy = 0.5 * float(V @ self.robot.mass_matrix(q) @ V)
         if not field_energy < self.energy:
             raise EnergyTooLowError(q, field_energy, self.energy, t)
         return math.sqrt(2.0 * (self.energy - field_energy) / self.flywheel_inertia)
+
+
+def check_time(t: float) -> None:
+    """Refuse a time ``t`` [s] that is not a finite number, naming it.
+
+    A NaN would pass every comparison of a gain schedule or a timed field silently. One
+    ``math.isfinite`` on the hot path (about 70 ns).
+    """
+    try:
+        if math.isfinite(t):
+            return
+    except TypeError:  # a string, None, an array of several
+        raise InvalidParameterError(f"t = {t!r}; expected a finite time [s]") from None
+    raise NonFiniteError(f"t = {t}; expected a finite time [s]")
 
 
 def _law_kernel(

@@ -10,7 +10,8 @@ from pvfc.fields import VelocityField
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .friction import FrictionCompensation
-from .static import StaticController
+from .law import check_time
+from .static import StaticController, real_array
 
 __all__ = ["ReferenceVelocityControl"]
 
@@ -41,16 +42,22 @@ class ReferenceVelocityControl(StaticController):
         friction_smoothing: float = 0.0,
     ):
         n = robot.nv
-        K = np.asarray(gain, dtype=float)
+        expected = f"a positive definite ({n}, {n}) matrix, a positive number or one per joint"
+        K = real_array(gain, "gain K", expected)
+        if K.ndim > 2 or (K.ndim == 1 and K.shape != (n,)) or not np.all(np.isfinite(K)):
+            raise InvalidParameterError(f"gain K = {K.tolist()}; expected {expected}")
         self.gain = K * np.eye(n) if K.ndim < 2 else K
-        if (
-            self.gain.shape != (n, n)
-            or not np.all(np.isfinite(self.gain))
-            or np.linalg.eigvalsh(0.5 * (self.gain + self.gain.T)).min() <= 0
-        ):
+        if self.gain.shape != (n, n) or np.linalg.eigvalsh(0.5 * (self.gain + self.gain.T)).min() <= 0:
+            raise InvalidParameterError(f"gain K = {K.tolist()}; expected {expected}")
+        if not isinstance(field, VelocityField):
             raise InvalidParameterError(
-                f"gain K = {np.asarray(gain).tolist()}; expected a positive definite ({n}, {n}) matrix, "
-                "a positive number or one per joint"
+                f"field = {field!r}; expected a pvfc.fields.VelocityField "
+                "(wrap a plain function as pvfc.fields.FunctionField(fn))"
+            )
+        if field.dimension is not None and field.dimension != n:
+            raise InvalidParameterError(
+                f"field {type(field).__name__} is written for {field.dimension} coordinates; robot "
+                f"'{robot.name}' has {n}"
             )
         self.robot = robot
         self.field = field
@@ -64,6 +71,7 @@ class ReferenceVelocityControl(StaticController):
         robot = self.robot
         q = robot.check_vector(q, "q")
         v = robot.check_vector(v, "v")
+        check_time(t)
         V = self.field.value(q, t)
         tau: np.ndarray = robot.mass_matrix(q) @ self.field.rate(q, v, t) + robot.coriolis_matrix(q, v) @ V
         tau += self.gain @ (V - v)

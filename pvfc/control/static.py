@@ -7,9 +7,10 @@ import abc
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import InvalidParameterError
 from .controller import ControlAction, Controller
 
-__all__ = ["StaticController"]
+__all__ = ["StaticController", "real_array"]
 
 _NO_STATE = np.zeros(0)
 _NO_STATE.setflags(write=False)
@@ -36,3 +37,18 @@ class StaticController(Controller):
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """τ at the sample, held for dt [N·m]."""
         return self.torque(q, v, t)
+
+
+def real_array(value: ArrayLike, name: str, expected: str) -> np.ndarray:
+    """``value`` as a float array, refused (naming ``name`` and ``expected``) unless made of real numbers.
+
+    Booleans, strings, complex numbers, None and ragged lists are refused rather than turned into
+    1.0, a raw ``ValueError`` or an object array.
+    """
+    try:
+        array = np.asarray(value)
+    except ValueError:  # ragged nesting
+        array = np.asarray(None)
+    if array.dtype.kind not in "iuf":
+        raise InvalidParameterError(f"{name} = {value!r}; expected {expected}")
+    return array.astype(float)

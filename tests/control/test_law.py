@@ -249,3 +249,119 @@ def test_non_finite_construction_arguments_raise(argument):
     options = {"energy": 5.0, argument: float("inf")}
     with pytest.raises(ValueError, match=f"{argument} = inf; expected a finite number"):
         pvfc.PVFC(robot, TwoTaskField(), **options)
+
+
+@pytest.mark.parametrize(
+    ("t", "error"),
+    [
+        (float("nan"), pvfc.errors.NonFiniteError),
+        (float("inf"), pvfc.errors.NonFiniteError),
+        (np.float64("-inf"), pvfc.errors.NonFiniteError),
+        ("abc", pvfc.errors.InvalidParameterError),
+        (None, pvfc.errors.InvalidParameterError),
+        (np.array([0.0, 1.0]), pvfc.errors.InvalidParameterError),
+    ],
+)
+def test_a_time_that_is_not_finite_is_refused_by_every_entry_of_the_law(t, error):
+    """A NaN t passes every comparison of a gain schedule silently; refused, naming t."""
+    robot = load_robot("scara")
+    gamma = pvfc.PiecewiseConstant(values=(1.0, -1.0), switch_times=(5.0,))
+    controller = pvfc.PVFC(robot, JointCircleField(), energy=5.0, gamma=gamma)
+    state = ([1.0, 0.0], [0.0, 1.0], 1.0)
+    for call in (
+        lambda: controller.torque(*state, t),
+        lambda: controller.split_torque(*state, t),
+        lambda: controller.terms(*state, t),
+        lambda: controller.augmented(*state, t),
+        lambda: controller.flywheel_velocity_on_field(state[0], t),
+        lambda: controller.step(state[0], state[1], 1e-3, t),
+    ):
+        with pytest.raises(error, match=r"^t = "):
+            call()
+
+
+def test_a_finite_time_of_any_real_type_is_taken():
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, JointCircleField(), energy=5.0)
+    reference = controller.torque([1.0, 0.0], [0.0, 1.0], 1.0, 2.0)
+    for t in (2, np.float32(2.0), np.int64(2), np.array(2.0)):
+        np.testing.assert_array_equal(controller.torque([1.0, 0.0], [0.0, 1.0], 1.0, t), reference)
+
+
+@pytest.mark.parametrize(
+    ("compensation", "smoothing", "error", "match"),
+    [
+        ([-1.0, 0.5], 0.0, pvfc.errors.InvalidParameterError, r"'joint1' = -1; expected Coulomb friction"),
+        ([1.0, -0.2], 0.0, pvfc.errors.InvalidParameterError, r"'joint2' = -0.2"),
+        ([np.nan, 0.5], 0.0, pvfc.errors.NonFiniteError, r"friction_compensation .*nan"),
+        ([np.inf, 0.5], 0.0, pvfc.errors.NonFiniteError, r"friction_compensation .*inf"),
+        ([1.0, 0.5, 0.1], 0.0, pvfc.errors.DimensionError, r"friction_compensation"),
+        ("ab", 0.0, pvfc.errors.InvalidParameterError, r"friction_compensation"),
+        ([1.0, 0.5], -0.01, pvfc.errors.InvalidParameterError, r"friction_smoothing = -0.01"),
+        ([1.0, 0.5], float("nan"), pvfc.errors.InvalidParameterError, r"friction_smoothing = nan"),
+        ([1.0, 0.5], float("inf"), pvfc.errors.InvalidParameterError, r"friction_smoothing = inf"),
+        ([1.0, 0.5], True, pvfc.errors.InvalidParameterError, r"friction_smoothing = True"),
+        ([1.0, 0.5], "0.1", pvfc.errors.InvalidParameterError, r"friction_smoothing = '0.1'"),
+    ],
+)
+def test_friction_compensation_of_eq_44_is_a_finite_coulomb_estimate_per_joint(
+    compensation, smoothing, error, match
+):
+    """Eq. (44)'s cᵢ ≥ 0: a negative one would add friction; refused naming the joint and the value."""
+    robot = load_robot("scara")
+    with pytest.raises(error, match=match):
+        pvfc.PVFC(
+            robot,
+            JointCircleField(),
+            energy=5.0,
+            friction_compensation=compensation,
+            friction_smoothing=smoothing,
+        )
+
+
+def test_a_zero_or_numpy_typed_friction_estimate_is_taken():
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(
+        robot,
+        JointCircleField(),
+        energy=5.0,
+        friction_compensation=np.array([0.0, 1.5], dtype=np.float32),
+        friction_smoothing=np.float32(0.02),
+    )
+    np.testing.assert_allclose(controller.law.friction.coulomb, [0.0, 1.5])
+
+
+@pytest.mark.parametrize(
+    ("values", "switch_times", "match"),
+    [
+        ((1.0, -1.0, 1.0), (5.0, 2.0), "increasing"),
+        ((1.0, -1.0), (float("nan"),), "switch time = nan"),
+        ((1.0, -1.0), (float("inf"),), "switch time = inf"),
+        ((1.0, -1.0), (), "one more value than switch times"),
+        ((1.0,), (1.0, 2.0), "one more value than switch times"),
+        ((float("nan"), 1.0), (1.0,), "schedule value = nan"),
+        (("a", 1.0), (1.0,), "schedule value = 'a'"),
+    ],
+)
+def test_a_gain_schedule_that_cannot_mean_one_value_at_each_time_is_refused(values, switch_times, match):
+    with pytest.raises(pvfc.errors.InvalidParameterError, match=match):
+        pvfc.PiecewiseConstant(values=values, switch_times=switch_times)
+
+
+def test_suspended_pvfc_refuses_a_time_that_is_not_finite_and_a_negative_compensation():
+    """SuspendedPVFC runs the same law on (q, s): the same checks hold there, before s moves."""
+    from pvfc.fields import SuspendedCurveField, figure_eight
+
+    robot = load_robot("scara")
+    field = SuspendedCurveField(figure_eight([0.0, 1.2], 0.8, 0.4), speed=1.0, gain=4.0, robot=robot)
+    controller = pvfc.SuspendedPVFC(robot, field, energy=8.0)
+    q = [0.0, 1.6]  # near the curve (centre (0, 1.2), half-widths 0.8 and 0.4)
+    with pytest.raises(pvfc.errors.NonFiniteError, match=r"^t = nan"):
+        controller.torque(q, [0.0, 0.0], 0.0, 0.0, 1.0, float("nan"))
+    controller.reset()
+    state_before = controller.state.copy()
+    with pytest.raises(pvfc.errors.NonFiniteError, match=r"^t = nan"):
+        controller.step(q, [0.0, 0.0], 1e-3, float("nan"))
+    np.testing.assert_array_equal(controller.state, state_before)
+    with pytest.raises(pvfc.errors.InvalidParameterError, match=r"'joint1' = -1"):
+        pvfc.SuspendedPVFC(robot, field, energy=8.0, friction_compensation=[-1.0, 0.0])
