@@ -9,9 +9,16 @@
    actuators delivered beyond what the controller's ledger (on measured positions) accounted for —
    energy created that only the true states show — against the same run without the effect; and,
    with every effect on, that energy split by effect (the report's ``effect_*`` entries).
+3. The actuator lag against the plant's substeps: a 3 ms lag in the same run at 1, 5 and 20
+   substeps, the lag's energy and the energy beyond the ledger with the lag-aware payment, for each
+   lag model (``pvfc.simulation.hardware.LAG_HOLD``: the continuous drive, each substep holding the
+   lag's exact mean there; or the drive's output held over each sample), and the continuous
+   drive's residual at 1, 2 and 4 kHz (second order in the period).
 
-    python benchmarks/bench_hardware.py           # both
+    python benchmarks/bench_hardware.py           # all three
     python benchmarks/bench_hardware.py --timing  # the first only
+    python benchmarks/bench_hardware.py --energy  # the second and third
+    python benchmarks/bench_hardware.py --lag     # the third only
 """
 
 from __future__ import annotations
@@ -27,6 +34,7 @@ import pvfc
 from pvfc.experiments.section_vi import HARDWARE, SECTION_VI, ContourRig
 from pvfc.fields import TwoTaskField
 from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Plant, Sensing, simulate
+from pvfc.simulation import hardware as hardware_module
 from pvfc.simulation.energy_report import EFFECT_LINES
 
 
@@ -56,10 +64,18 @@ def wall(plants: dict[str, Plant], repeats: int = 3, rounds: int = 5) -> dict[st
     return times
 
 
-def report(sensing: Sensing, actuation: Actuation, delay_aware: bool = False) -> dict[str, float]:
-    setting = replace(SECTION_VI, sensing=sensing, actuation=actuation, delay_aware=delay_aware)
+def report(
+    sensing: Sensing,
+    actuation: Actuation,
+    delay_aware: bool = False,
+    substeps: int = 1,
+    control_rate: float = SECTION_VI.control_rate,
+) -> dict[str, float]:
+    setting = replace(
+        SECTION_VI, sensing=sensing, actuation=actuation, delay_aware=delay_aware, control_rate=control_rate
+    )
     run = ContourRig(pvfc.robots.scara(), "arm", "sampled", setting.duration, setting).regulated_run(
-        "pvfc", 3.0
+        "pvfc", 3.0, plant_substeps=substeps
     )
     energy: dict[str, float] = run.meta["energy_report"]
     return energy
@@ -83,9 +99,40 @@ def timing() -> None:
     )
 
 
+def lag_substeps(lag: float = 3e-3) -> None:
+    """Part 3: the lag's energy and the aware payment's residual against the substeps, for each lag model."""
+    print(f"PVFC at ω_d = 3 rad/s, 12 s on Section VI's arm, actuator lag {lag * 1e3:g} ms [J]")
+    actuation = Actuation(lag=lag)
+    held = hardware_module.LAG_HOLD
+    try:
+        for model in ("substep", "sample"):
+            hardware_module.LAG_HOLD = model
+            print(f"  LAG_HOLD = {model!r}")
+            for substeps in (1, 5, 20):
+                plain = report(Sensing(), actuation, substeps=substeps)
+                aware = report(Sensing(), actuation, delay_aware=True, substeps=substeps)
+                print(
+                    f"    {substeps:2d} substeps: lag's energy {plain['effect_lag']:+.6e}, "
+                    f"beyond the ledger {plain['plant_clipping']:+.4e}; aware payment: "
+                    f"beyond the ledger {aware['plant_clipping']:+.4e}"
+                )
+        hardware_module.LAG_HOLD = "substep"
+        print("  LAG_HOLD = 'substep', aware payment, 20 substeps, against the period:")
+        for rate in (1000.0, 2000.0, 4000.0):
+            aware = report(Sensing(), actuation, delay_aware=True, substeps=20, control_rate=rate)
+            print(f"    {rate:6.0f} Hz: beyond the ledger {aware['plant_clipping']:+.4e}")
+    finally:
+        hardware_module.LAG_HOLD = held
+
+
 def main() -> None:
-    timing()
-    if "--timing" in sys.argv[1:]:
+    arguments = sys.argv[1:]
+    if "--lag" in arguments:
+        lag_substeps()
+        return
+    if "--energy" not in arguments:
+        timing()
+    if "--timing" in arguments:
         return
     effects = {
         "none": (Sensing(), Actuation()),
@@ -120,6 +167,7 @@ def main() -> None:
         for key, name in EFFECT_LINES.items():
             if energy[key] != 0.0 or key == "effect_payment":
                 print(f"    {name:38s} {energy[key]:+.4e}")
+    lag_substeps()
 
 
 if __name__ == "__main__":
