@@ -17,7 +17,8 @@ What the controller's ledger cannot see, ``Σ τ_appliedᵀΔq − Σ τ_paidᵀ
 in :meth:`HardwarePlant.effect_work` (the energy report's ``effect_*`` entries). Per sample the
 wrapper runs a few compiled kernels with the arithmetic of the numpy expressions they replaced,
 and draws its noise a block of samples at a time (the same stream), so a run's trajectory is the
-same to the bit.
+same to the bit. The actuator lag is the zero-order-hold solution of its first-order response,
+each substep holding its exact mean there (:func:`pvfc.control.fixed_rate.lag_response`).
 """
 
 from __future__ import annotations
@@ -51,7 +52,7 @@ class Sensing:
             keeps the raw difference. None: the true velocity is measured.
         position_noise: standard deviation of white noise added to each position [rad or m].
         velocity_noise: standard deviation of white noise added to each velocity [rad/s or m/s].
-        seed: the noise generator's seed.
+        seed: the noise generator's seed, a whole number >= 0.
     """
 
     counts_per_revolution: int | None = None
@@ -93,10 +94,12 @@ class Actuation:
         delay_samples: the torque computed at sample k is applied from sample k + d (a
             computation delay of d whole periods); until then the previous one is held.
         lag: time constant T of a first-order actuator lag, dτ/dt = (τ_cmd − τ)/T [s]; 0: none.
+            Integrated exactly: each substep holds the exact mean of the lag's response over it
+            (or over the sample: :data:`LAG_HOLD`).
         torque_step: torque quantization [N·m]; 0: none.
         ripple: amplitude of a position-dependent torque ripple, τ += ripple · sin(periods · q)
             [N·m]; 0: none.
-        ripple_periods: ripple periods per revolution.
+        ripple_periods: ripple periods per revolution, a whole number >= 1.
     """
 
     delay_samples: int = 0
