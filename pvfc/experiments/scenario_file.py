@@ -29,8 +29,15 @@ __all__ = [
     "SIMULATION_DEFAULTS",
     "TABLES",
     "check_scenario",
+    "check_value",
+    "choice",
+    "flag",
     "nearest",
+    "number",
+    "numbers",
+    "per_joint",
     "read_scenario_file",
+    "text",
 ]
 
 #: table → the keys it may hold
@@ -89,7 +96,7 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool)  # bool is an int in Python
 
 
-def _number(
+def number(
     low: float | None = None, *, above: bool = False, high: float | None = None, unit: str = ""
 ) -> Callable[[Any], None]:
     """A finite number (an int or a float, not a boolean), ≥ low (> low with ``above``), ≤ high."""
@@ -109,13 +116,13 @@ def _number(
     return check
 
 
-def _numbers(length: int | None = None, unit: str = "") -> Callable[[Any], None]:
+def numbers(length: int | None = None, unit: str = "") -> Callable[[Any], None]:
     """An array of finite numbers (``length`` of them where the file alone fixes it)."""
     count = f"{length} " if length is not None else ""
     expected = f"an array of {count}finite numbers{f' [{unit}]' if unit else ''}"
 
     def check(value: Any) -> None:
-        if not isinstance(value, list) or not all(_is_number(x) and math.isfinite(x) for x in value):
+        if not isinstance(value, list | tuple) or not all(_is_number(x) and math.isfinite(x) for x in value):
             raise _Bad(expected)
         if length is not None and len(value) != length:
             raise _Bad(expected)
@@ -123,7 +130,7 @@ def _numbers(length: int | None = None, unit: str = "") -> Callable[[Any], None]
     return check
 
 
-def _choice(*options: str) -> Callable[[Any], None]:
+def choice(*options: str) -> Callable[[Any], None]:
     """One of ``options``, spelt exactly (TOML strings are case-sensitive, and so are these)."""
 
     def check(value: Any) -> None:
@@ -144,14 +151,40 @@ def _hint(value: Any, options: Iterable[str]) -> str:
     return f" (did you mean {close[0]!r}?)" if close else ""
 
 
-def _text(value: Any) -> None:
+def text(value: Any) -> None:
+    """A string with something in it."""
     if not isinstance(value, str) or not value.strip():
         raise _Bad("a non-empty string")
 
 
-def _flag(value: Any) -> None:
+def flag(value: Any) -> None:
+    """``true`` or ``false`` (not 0 or 1, not a string)."""
     if not isinstance(value, bool):
         raise _Bad("true or false")
+
+
+def per_joint(n: int, low: float, *, above: bool = False) -> Callable[[Any], None]:
+    """One finite number ≥ low (> low with ``above``) for every joint, or ``n`` of them."""
+    one, each = number(low, above=above), numbers(n)
+    bound = f"> {low:g}" if above else f"≥ {low:g}"
+
+    def check(value: Any) -> None:
+        try:
+            (each if isinstance(value, list | tuple) else one)(value)
+            if isinstance(value, list | tuple) and not all(x > low if above else x >= low for x in value):
+                raise _Bad("")
+        except _Bad:
+            raise _Bad(f"a finite number {bound} for every joint, or {n} of them") from None
+
+    return check
+
+
+def check_value(name: str, value: Any, check: Callable[[Any], None], source: str) -> None:
+    """Run ``check`` on ``value``; refuse it as ``{source}: {name} = value; expected ...``."""
+    try:
+        check(value)
+    except _Bad as bad:
+        raise InvalidParameterError(f"{source}: {name} = {_shown(value)}; expected {bad}") from None
 
 
 def _energy(value: Any) -> None:
@@ -186,40 +219,40 @@ def _locked(value: Any) -> None:
 
 
 def _time(value: Any) -> None:
-    _number(0.0, high=MAX_DURATION, unit="s")(value)
+    number(0.0, high=MAX_DURATION, unit="s")(value)
 
 
 #: (table, key) → its check; each raises with what the key takes
 EXPECTED: dict[tuple[str, str], Callable[[Any], None]] = {
-    ("robot", "urdf"): _text,
-    ("robot", "example_robot_data"): _text,
+    ("robot", "urdf"): text,
+    ("robot", "example_robot_data"): text,
     ("robot", "locked_joints"): _locked,
-    ("field", "kind"): _choice("circle", "regulation"),
+    ("field", "kind"): choice("circle", "regulation"),
     ("field", "joints"): _joint_pair,
-    ("field", "center"): _numbers(2, "rad"),
-    ("field", "centre"): _numbers(2, "rad"),
-    ("field", "radius"): _number(0.0, above=True, unit="rad"),
-    ("field", "speed"): _number(unit="rad/s"),
-    ("field", "normal_gain"): _number(0.0),
-    ("field", "rest"): _numbers(unit="rad"),
-    ("field", "target"): _numbers(unit="rad"),
-    ("field", "gain"): _number(0.0, above=True, unit="1/s"),
-    ("field", "max_speed"): _number(0.0, above=True, unit="rad/s"),
+    ("field", "center"): numbers(2, "rad"),
+    ("field", "centre"): numbers(2, "rad"),
+    ("field", "radius"): number(0.0, above=True, unit="rad"),
+    ("field", "speed"): number(unit="rad/s"),
+    ("field", "normal_gain"): number(0.0),
+    ("field", "rest"): numbers(unit="rad"),
+    ("field", "target"): numbers(unit="rad"),
+    ("field", "gain"): number(0.0, above=True, unit="1/s"),
+    ("field", "max_speed"): number(0.0, above=True, unit="rad/s"),
     ("controller", "energy"): _energy,
-    ("controller", "gamma"): _number(),
-    ("controller", "speed_gain"): _number(0.0),
-    ("controller", "desired_speed"): _number(),
-    ("controller", "flywheel_inertia"): _number(0.0, above=True, unit="kg·m²"),
-    ("controller", "gravity_compensation"): _flag,
-    ("initial", "q"): _numbers(unit="rad"),
-    ("initial", "v"): _numbers(unit="rad/s"),
-    ("initial", "flywheel_velocity"): _number(unit="rad/s"),
-    ("simulation", "duration"): _number(0.0, above=True, high=MAX_DURATION, unit="s"),
-    ("simulation", "mode"): _choice("adaptive", "sampled"),
-    ("simulation", "control_rate"): _number(0.0, above=True, high=MAX_CONTROL_RATE, unit="Hz"),
+    ("controller", "gamma"): number(),
+    ("controller", "speed_gain"): number(0.0),
+    ("controller", "desired_speed"): number(),
+    ("controller", "flywheel_inertia"): number(0.0, above=True, unit="kg·m²"),
+    ("controller", "gravity_compensation"): flag,
+    ("initial", "q"): numbers(unit="rad"),
+    ("initial", "v"): numbers(unit="rad/s"),
+    ("initial", "flywheel_velocity"): number(unit="rad/s"),
+    ("simulation", "duration"): number(0.0, above=True, high=MAX_DURATION, unit="s"),
+    ("simulation", "mode"): choice("adaptive", "sampled"),
+    ("simulation", "control_rate"): number(0.0, above=True, high=MAX_CONTROL_RATE, unit="Hz"),
     ("force", "start"): _time,
     ("force", "end"): _time,
-    ("force", "torque"): _numbers(unit="N·m"),
+    ("force", "torque"): numbers(unit="N·m"),
     ("outage", "start"): _time,
     ("outage", "end"): _time,
 }

@@ -232,6 +232,11 @@ def contour_metrics(result: SimulationResult, since: float, until: float = math.
     """RMS and maximum radial (contour) error [rad] and mean contouring speed [rad/s] on since < t ≤ until."""
     window = (result.t > since) & (result.t <= until)
     error, speed = contour_arrays(result)
+    if not window.any():
+        raise InvalidParameterError(
+            f"the run recorded no sample on {since:g} < t <= {until:g} s (it lasts {result.t[-1]:g} s); "
+            "expected a longer duration"
+        )
     return {
         "rms_contour_error": float(np.sqrt(np.mean(error[window] ** 2))),
         "max_contour_error": float(np.abs(error[window]).max()),

@@ -10,32 +10,59 @@ numbers ``pvfc run`` prints for it). Per-joint settings (``plant.coulomb``,
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
 from ..control import PiecewiseConstant
 from ..errors import InvalidParameterError
-from .scenario_file import ARRAY_TABLES, TABLES, nearest
+from .scenario_file import (
+    ARRAY_TABLES,
+    MAX_CONTROL_RATE,
+    MAX_DURATION,
+    TABLES,
+    check_scenario,
+    check_value,
+    choice,
+    flag,
+    nearest,
+    number,
+    numbers,
+    per_joint,
+)
 
 __all__ = ["SWEEPABLE", "Sweepable", "sweepable"]
 
 
 @dataclass(frozen=True)
 class Sweepable:
-    """A scenario's settings (name → default) and how to run it at a complete set of them."""
+    """A scenario's settings (name → default) and how to run it at a complete set of them.
+
+    ``checks`` gives, per setting, what its value must be (a finite number ≥ 0, one of some
+    names…; :mod:`pvfc.experiments.scenario_file`'s checks); ``validate`` checks a complete set
+    as a whole (two settings that must agree). Both run in :meth:`complete`, so a sweep refuses a
+    bad value by name before any case runs.
+    """
 
     defaults: Mapping[str, Any]
     run: Callable[[Mapping[str, Any]], dict[str, float]]
+    checks: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
+    validate: Callable[[Mapping[str, Any], str], None] | None = None
 
     def complete(self, settings: Mapping[str, Any], scenario: str) -> dict[str, Any]:
-        """The defaults overridden by ``settings``; an unknown name is refused with the nearest valid one."""
+        """The defaults overridden by ``settings``, checked; an unknown name gets the nearest valid one."""
         for name in settings:
             if name not in self.defaults:
                 raise InvalidParameterError(
                     f"scenario {scenario!r} has no setting {name!r}{nearest(name, self.defaults)}"
                 )
-        return {**self.defaults, **settings}
+        complete = {**self.defaults, **settings}
+        for name, value in complete.items():
+            if name in self.checks and not (value is None and self.defaults[name] is None):
+                check_value(name, value, self.checks[name], f"scenario {scenario!r}")
+        if self.validate is not None:
+            self.validate(complete, scenario)
+        return complete
 
 
 # ---------------------------------------------------------------------------- Section VI
@@ -85,6 +112,40 @@ def _section_vi_defaults(desired_speed: float | None) -> dict[str, Any]:
     if desired_speed is not None:
         defaults["desired_speed"] = desired_speed
     return defaults
+
+
+_DURATION = number(0.0, above=True, high=MAX_DURATION, unit="s")
+_RATE = number(0.0, above=True, high=MAX_CONTROL_RATE, unit="Hz")
+_SECTION_VI_CHECKS: dict[str, Callable[[Any], None]] = {
+    "desired_speed": number(0.0, above=True, unit="rad/s"),  # the circle run counter-clockwise
+    "controller.energy": number(0.0, above=True, unit="J"),
+    "controller.flywheel_inertia": number(0.0, above=True, unit="kg·m²"),
+    "controller.gamma": number(),
+    "controller.speed_gain": number(0.0),
+    "controller.compensation_fraction": number(0.0),
+    "controller.delay_aware": flag,
+    "field.normal_gain": number(0.0),
+    "plant.coulomb": per_joint(2, 0.0),
+    "plant.viscous": per_joint(2, 0.0),
+    "plant.friction_smoothing": number(0.0, unit="rad/s"),
+    "plant.inertia_scale": per_joint(2, 0.0, above=True),
+    "plant.kind": choice("arm", "exact"),
+    "simulation.control_rate": _RATE,
+    "simulation.duration": _DURATION,
+    "simulation.settle": number(0.0, high=MAX_DURATION, unit="s"),
+    "simulation.mode": choice("adaptive", "sampled"),
+    "dccl.position_gain": number(0.0),
+    "dccl.velocity_gain": number(0.0),
+    "dccl.sliding_gain": number(0.0),
+    "dccl.nonlinear_gain": number(0.0),
+    "dccl.match_speed": flag,
+}
+
+
+def _section_vi_checks() -> dict[str, Callable[[Any], None]]:
+    from .section_vi import SETTINGS
+
+    return {**_SECTION_VI_CHECKS, "setting": choice(*SETTINGS)}
 
 
 def _section_vi_setting(settings: Mapping[str, Any]) -> Any:
@@ -182,6 +243,20 @@ def _contour_push(settings: Mapping[str, Any]) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------- Section V
+_TWO_TASK_CHECKS: dict[str, Callable[[Any], None]] = {
+    "initial.q": numbers(2, "rad"),
+    "initial.v": numbers(2, "rad/s"),
+    "controller.energy": number(0.0, above=True, unit="J"),
+    "controller.gamma": number(),
+    "controller.flywheel_inertia": number(0.0, above=True, unit="kg·m²"),
+    "controller.flywheel_update": choice("energy-consistent", "explicit"),
+    "simulation.duration": _DURATION,
+    "simulation.mode": choice("adaptive", "sampled"),
+    "simulation.control_rate": _RATE,
+    "plant.kind": choice("pinocchio", "mujoco"),
+}
+
+
 def _two_task_defaults() -> dict[str, Any]:
     from .two_task import TWO_TASK
 
@@ -224,6 +299,13 @@ def _two_task(settings: Mapping[str, Any]) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------- task space
+_TASK_CHECKS: dict[str, Callable[[Any], None]] = {
+    "desired_speed": number(0.0, above=True, unit="rad/s"),
+    "controller.energy": number(0.0, above=True, unit="J"),  # or None: suggest_energy
+    "simulation.duration": _DURATION,
+    "simulation.mode": choice("adaptive", "sampled"),
+    "simulation.control_rate": _RATE,
+}
 _TASK_DEFAULTS = {
     "desired_speed": 2.0,
     "controller.energy": None,  # None: suggest_energy over the working region
@@ -270,17 +352,26 @@ def _custom(config: str | Path) -> Sweepable:
         given = {name: value for name, value in settings.items() if value is not None}
         return dict(custom(config, settings=given, progress=False).metrics)
 
-    return Sweepable(defaults, run)
+    def validate(settings: Mapping[str, Any], scenario: str) -> None:
+        """The file with the settings in, checked as the run will check it (types, ranges, pairs)."""
+        merged = {table: dict(content) for table, content in spec.items() if table not in ARRAY_TABLES}
+        for name, value in settings.items():
+            if value is not None:
+                table, _, key = name.partition(".")
+                merged.setdefault(table, {})[key] = value
+        check_scenario({**spec, **merged}, str(config))
+
+    return Sweepable(defaults, run, validate=validate)
 
 
 #: scenario name → its settings and runner (``custom`` needs its file: :func:`sweepable`)
 SWEEPABLE: dict[str, Sweepable] = {
-    "two-task": Sweepable(_two_task_defaults(), _two_task),
-    "contour-push": Sweepable(_section_vi_defaults(None), _contour_push),
-    "contour-speed": Sweepable(_section_vi_defaults(2.0), _contour_speed),
-    "outage": Sweepable(_section_vi_defaults(1.0), _outage),
-    "panda-circle": Sweepable(_TASK_DEFAULTS, _task_circle("panda")),
-    "ur5-circle": Sweepable(_TASK_DEFAULTS, _task_circle("ur5")),
+    "two-task": Sweepable(_two_task_defaults(), _two_task, _TWO_TASK_CHECKS),
+    "contour-push": Sweepable(_section_vi_defaults(None), _contour_push, _section_vi_checks()),
+    "contour-speed": Sweepable(_section_vi_defaults(2.0), _contour_speed, _section_vi_checks()),
+    "outage": Sweepable(_section_vi_defaults(1.0), _outage, _section_vi_checks()),
+    "panda-circle": Sweepable(_TASK_DEFAULTS, _task_circle("panda"), _TASK_CHECKS),
+    "ur5-circle": Sweepable(_TASK_DEFAULTS, _task_circle("ur5"), _TASK_CHECKS),
 }
 
 
