@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
@@ -50,7 +51,11 @@ def custom(
             f"custom takes no option {', '.join(repr(name) for name in unknown)}; its options are "
             f"{', '.join(SIMULATION_DEFAULTS)} (the rest is the scenario file's)"
         )
-    spec = read_scenario_file(config) if config else {}
+    if urdf is not None and (
+        not isinstance(urdf, str | os.PathLike) or isinstance(urdf, bytes) or not str(urdf)
+    ):
+        raise InvalidParameterError(f"urdf = {urdf!r}; expected a path to a URDF file")
+    spec = read_scenario_file(config) if config is not None else {}
     for name, value in (settings or {}).items():  # "table.key" = value, as a sweep sets them
         table, dot, key = name.partition(".")
         if not dot or table in ARRAY_TABLES:

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import difflib
 import math
+import os
+import stat
 import tomllib
 from collections.abc import Callable, Iterable, Mapping
 from pathlib import Path
@@ -24,6 +26,7 @@ __all__ = [
     "EXPECTED",
     "MAX_CONTROL_RATE",
     "MAX_DURATION",
+    "MAX_FILE_BYTES",
     "MAX_STEPS",
     "REQUIRED",
     "SIMULATION_DEFAULTS",
@@ -84,6 +87,8 @@ FIELD_KINDS = {
 MAX_DURATION = 3600.0
 MAX_CONTROL_RATE = 1e5
 MAX_STEPS = 3.6e7
+#: the largest scenario file read [bytes]: a scenario is a few dozen lines
+MAX_FILE_BYTES = 1 << 20
 #: ``[simulation]``'s keys when the file leaves them out
 SIMULATION_DEFAULTS: dict[str, Any] = {"duration": 10.0, "mode": "adaptive", "control_rate": 1000.0}
 
@@ -271,18 +276,39 @@ def nearest(name: str, valid: Iterable[str]) -> str:
 
 
 def read_scenario_file(path: str | Path) -> dict[str, Any]:
-    """The scenario file at ``path``, parsed and checked (:func:`check_scenario`)."""
+    """The scenario file at ``path``, parsed and checked (:func:`check_scenario`).
+
+    Only a regular file of at most :data:`MAX_FILE_BYTES` is read: a device (``/dev/zero``), a
+    FIFO or a folder is refused before it is opened, so a read never hangs or fills memory.
+    """
+    if not isinstance(path, str | os.PathLike) or isinstance(path, bytes):
+        raise InvalidParameterError(f"scenario file = {path!r}; expected a path to a .toml file")
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        info = path.stat()
     except FileNotFoundError:
         raise ResourceNotFoundError(f"scenario file {str(path)!r} does not exist") from None
-    except IsADirectoryError:
+    except OSError as err:
+        raise InvalidParameterError(f"scenario file {str(path)!r} cannot be read: {err}") from None
+    if stat.S_ISDIR(info.st_mode):
+        raise InvalidParameterError(f"scenario file {str(path)!r} is a folder; expected a .toml file")
+    if not stat.S_ISREG(info.st_mode):
         raise InvalidParameterError(
-            f"scenario file {str(path)!r} is a folder; expected a .toml file"
-        ) from None
+            f"scenario file {str(path)!r} is not a regular file (a device, FIFO or socket); expected a .toml file"
+        )
+    if info.st_size > MAX_FILE_BYTES:
+        raise InvalidParameterError(
+            f"scenario file {str(path)!r} has {info.st_size} bytes; expected at most {MAX_FILE_BYTES} "
+            "(a scenario is a few dozen lines)"
+        )
+    try:
+        with path.open("rb") as stream:
+            data = stream.read(MAX_FILE_BYTES + 1)  # the file may have grown since stat
+        text = data.decode("utf-8")
     except (OSError, UnicodeDecodeError) as err:
         raise InvalidParameterError(f"scenario file {str(path)!r} cannot be read: {err}") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise InvalidParameterError(f"scenario file {str(path)!r} has more than {MAX_FILE_BYTES} bytes")
     try:
         spec = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -216,3 +216,32 @@ def test_the_cli_prints_one_line_for_a_string_where_a_number_belongs(tmp_path):
     assert lines == [
         f"pvfc: error: {path}: [simulation] duration = 'ten'; expected a finite number > 0 and ≤ 3600 [s]"
     ]
+
+
+@pytest.mark.parametrize("kind", ["device", "fifo", "folder", "too large"])
+def test_a_scenario_file_that_is_not_a_small_regular_file_is_refused_before_it_is_read(tmp_path, kind):
+    """/dev/zero would fill memory and a FIFO would block forever: both refused from stat alone."""
+    if kind == "device":
+        path = Path("/dev/zero")
+    elif kind == "fifo":
+        path = tmp_path / "scenario.toml"
+        os.mkfifo(path)
+    elif kind == "folder":
+        path = tmp_path
+    else:
+        path = _write(tmp_path, "#" * (2 << 20))
+    with pytest.raises(InvalidParameterError, match=r"scenario file .*(regular file|folder|bytes)"):
+        read_scenario_file(path)
+
+
+@pytest.mark.parametrize("config", [5, b"scenario.toml", ["a.toml"]])
+def test_a_scenario_file_argument_that_is_not_a_path_is_refused(config):
+    with pytest.raises(InvalidParameterError, match="expected a path"):
+        custom(config, progress=False)
+    with pytest.raises(InvalidParameterError, match="expected a path"):
+        custom(urdf=config, progress=False)
+
+
+def test_the_cli_refuses_dev_zero_as_a_scenario_file_at_once():
+    result = pvfc_command("run", "custom", "--config", "/dev/zero", "--no-plot", timeout=60)
+    assert result.returncode == 2 and "not a regular file" in result.stderr, result.stderr
