@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 import numbers
 
+import numpy as np
+
 from .errors import InvalidParameterError, NonFiniteError
 
-__all__ = ["at_least_one_period", "finite_number", "positive_integer"]
+__all__ = ["at_least_one_period", "brief", "finite_number", "positive_integer", "whole_number"]
 
 
 def finite_number(
@@ -24,8 +26,11 @@ def finite_number(
     """
     where = f" [{unit}]" if unit else ""
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidParameterError(f"{name} = {value!r}; expected a real number{where}")
-    number = float(value)
+        raise InvalidParameterError(f"{name} = {brief(value)}; expected a real number{where}")
+    try:
+        number = float(value)
+    except OverflowError:  # an int past 1e308
+        raise NonFiniteError(f"{name} = {brief(value)}; expected a finite number{where}") from None
     if not math.isfinite(number):
         raise NonFiniteError(f"{name} = {number}; expected a finite number{where}")
     if positive and not number > 0.0:
@@ -35,14 +40,36 @@ def finite_number(
     return number
 
 
-def positive_integer(name: str, value: object) -> int:
-    """``value`` as an int ≥ 1, refused otherwise (a float with an integer value is accepted)."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidParameterError(f"{name} = {value!r}; expected a whole number >= 1")
-    number = float(value)
-    if not (math.isfinite(number) and number == math.floor(number) and number >= 1):
-        raise InvalidParameterError(f"{name} = {value!r}; expected a whole number >= 1")
-    return int(number)
+def whole_number(name: str, value: object, *, minimum: int = 0, maximum: int | None = None) -> int:
+    """``value`` as a Python int in [minimum, maximum], refused otherwise, by name.
+
+    Accepted: Python and numpy integers, and floats with a whole value (``3.0``; not ``3.5``,
+    NaN or inf). Refused: ``True``/``False`` (and numpy's bools), strings, anything else.
+    """
+    bound = f"from {minimum} to {maximum}" if maximum is not None else f">= {minimum}"
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise InvalidParameterError(f"{name} = {brief(value)}; expected a whole number {bound}")
+    if isinstance(value, numbers.Integral):
+        number = int(value)  # exact, however large: float() would overflow past 1e308
+    else:
+        real = float(value)
+        if not (math.isfinite(real) and real == math.floor(real)):
+            raise InvalidParameterError(f"{name} = {brief(value)}; expected a whole number {bound}")
+        number = int(real)
+    if number < minimum or (maximum is not None and number > maximum):
+        raise InvalidParameterError(f"{name} = {brief(value)}; expected a whole number {bound}")
+    return number
+
+
+def positive_integer(name: str, value: object, *, maximum: int | None = None) -> int:
+    """``value`` as an int ≥ 1 (and ≤ ``maximum``): :func:`whole_number` from 1."""
+    return whole_number(name, value, minimum=1, maximum=maximum)
+
+
+def brief(value: object) -> str:
+    """``repr(value)`` on one line and at most 80 characters: a message stays readable whatever was passed."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def at_least_one_period(duration: float, control_rate: float) -> None:

@@ -17,6 +17,7 @@ evaluated by :func:`pvfc.fields.batch.value_and_rate_batch`. The results equal t
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from collections.abc import Sequence
 from typing import Any, NamedTuple
@@ -28,31 +29,58 @@ from numpy.typing import ArrayLike
 from pvfc.fields.batch import value_and_rate_batch
 from pvfc.fields.field import compiled
 
+from ..arguments import brief, finite_number
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
 from .friction import FrictionCompensation
 from .law import PVFCLaw, TorqueParts
 from .schedule import PiecewiseConstant
 
-__all__ = ["THREADS", "LawParameters", "common_law", "split_torque_batch", "torque_batch"]
+__all__ = ["LawParameters", "common_law", "split_torque_batch", "threads", "torque_batch"]
 
 
-def _threads(setting: str) -> int:
-    """PVFC_THREADS as a positive integer, or an error that names it."""
-    try:
-        threads = int(setting)
-    except ValueError:
-        threads = 0
-    if threads < 1:
+def threads() -> int:
+    """Threads of Pinocchio's batch algorithms: the environment variable ``PVFC_THREADS``, 1 when unset.
+
+    Read at the first batch call, not at ``import pvfc``, and kept for the process (the model
+    pools are built for it). On a shared machine more threads were slower here: 1.1 µs per Panda
+    RNEA on one, 4.3 µs on two.
+
+    Raises:
+        InvalidParameterError: a value that is not a whole number from 1 to the machine's
+            processors (refused each time it is asked for, until it is fixed).
+    """
+    if _THREADS:
+        return _THREADS[0]
+    setting = os.environ.get("PVFC_THREADS")
+    count = 1 if setting is None else _thread_count(setting)
+    _THREADS.append(count)
+    return count
+
+
+_THREADS: list[int] = []  # PVFC_THREADS once read: the pools of _pools are built for it
+
+
+def _thread_count(setting: str) -> int:
+    """PVFC_THREADS's value as an int from 1 to the machine's processors, or an error naming it.
+
+    More threads than processors cannot be faster, and each costs a copy of the model in a pool.
+    """
+    processors = os.cpu_count() or 1
+    count = int(setting) if setting.isascii() and setting.isdigit() and len(setting) <= 6 else 0
+    if not 1 <= count <= processors:
         raise InvalidParameterError(
-            f"environment variable PVFC_THREADS = {setting!r}; expected a positive integer "
-            "(the threads of Pinocchio's batch algorithms)"
+            f"environment variable PVFC_THREADS = {setting!r}; expected a whole number from 1 to "
+            f"{processors} (this machine's processors): the threads of Pinocchio's batch algorithms"
         )
-    return threads
+    return count
 
 
-#: threads of Pinocchio's batch algorithms; one unless PVFC_THREADS says more (on a shared machine more threads
-#: were slower here: 1.1 µs per Panda RNEA on one, 4.3 µs on two)
-THREADS = _threads(os.environ.get("PVFC_THREADS", "1"))
+def __getattr__(name: str) -> int:
+    """``THREADS``, the count of :func:`threads`, read when first asked for (kept for older imports)."""
+    if name == "THREADS":
+        return threads()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 # id(model) → (model, its pool, its gravity-free copy's pool), built once per model
 _POOLS: dict[int, Any] = {}
@@ -64,32 +92,97 @@ def _pools(model: pin.Model) -> tuple[Any, Any]:
     if entry is None or entry[0] is not model:
         weightless = pin.Model(model)
         weightless.gravity = pin.Motion.Zero()
-        entry = _POOLS[id(model)] = (model, pin.ModelPool(model, THREADS), pin.ModelPool(weightless, THREADS))
+        count = threads()
+        entry = _POOLS[id(model)] = (model, pin.ModelPool(model, count), pin.ModelPool(weightless, count))
     return entry[1], entry[2]
 
 
 def _states(
-    law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, laws: int = 1
+    law: PVFCLaw, Q: ArrayLike, V: ArrayLike, F: ArrayLike, laws: int = 1, where: str = "torque_batch"
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Q, V, F as checked float arrays, for ``laws`` laws (1: the same law for every row)."""
+    """Q, V, F as checked C-ordered float arrays, for ``laws`` laws (1: the same law for every row).
+
+    Refused, by name: what is not an array of real numbers (strings, objects, booleans, complex
+    numbers, ragged lists), the wrong shapes, and non-finite entries (the first row that has one).
+    """
     n = law.robot.nv
-    Q, V, F = (np.asarray(x, dtype=float) for x in (Q, V, F))
+    Q, V, F = (real_array(where, name, x) for name, x in (("Q", Q), ("V", V), ("flywheel_velocities", F)))
     if Q.ndim != 2 or Q.shape[1] != n or V.shape != Q.shape or F.shape != (Q.shape[0],):
         raise DimensionError(
-            f"torque_batch: Q {Q.shape}, V {V.shape}, flywheel_velocities {F.shape}; expected (N, {n}), "
+            f"{where}: Q {Q.shape}, V {V.shape}, flywheel_velocities {F.shape}; expected (N, {n}), "
             f"(N, {n}) and (N,) for robot '{law.robot.name}'"
         )
     if laws != 1 and laws != Q.shape[0]:
-        raise DimensionError(
-            f"torque_batch: {laws} laws for {Q.shape[0]} rows; expected one law, or one per row"
-        )
-    for name, values in (("Q", Q), ("V", V), ("flywheel_velocities", F)):
-        if not np.all(np.isfinite(values)):
-            row = int(np.flatnonzero((~np.isfinite(values.reshape(values.shape[0], -1))).any(axis=1))[0])
-            raise NonFiniteError(
-                f"torque_batch: {name} has non-finite entries in row {row}: {values[row].tolist()}"
-            )
+        raise DimensionError(f"{where}: {laws} laws for {Q.shape[0]} rows; expected one law, or one per row")
+    first_nonfinite_row(where, {"Q": Q, "V": V, "flywheel_velocities": F})
     return Q, V, F
+
+
+def real_array(where: str, name: str, value: object) -> np.ndarray:
+    """``value`` as a C-ordered float array (Fortran order, lists and integer arrays too), or an error naming it.
+
+    numpy would turn ``True`` into 1.0 and drop a complex part with only a warning, and Pinocchio's
+    batch calls refuse another memory order; here each is refused or converted by name.
+    """
+    if type(value) is np.ndarray and value.dtype == np.float64 and value.flags.c_contiguous:
+        return value  # what the loops pass: nothing to check or copy
+    try:
+        array = np.asarray(value)
+    except (ValueError, TypeError) as error:  # a ragged list, an object numpy cannot hold
+        raise DimensionError(f"{where}: {name} is not an array of numbers ({_one_line(error)})") from None
+    kind = array.dtype.kind
+    if kind in "iuf":
+        return np.asarray(array, dtype=float, order="C")
+    if kind == "O":  # a list of numbers and other things: each entry must be a real number
+        for entry in array.flat:
+            if isinstance(entry, bool | np.bool_) or not isinstance(entry, numbers.Real):
+                raise InvalidParameterError(f"{where}: {name} holds {brief(entry)}; expected real numbers")
+        try:
+            return np.asarray(array, dtype=float, order="C")
+        except (ValueError, TypeError, OverflowError) as error:
+            raise InvalidParameterError(
+                f"{where}: {name}: {_one_line(error)}; expected real numbers"
+            ) from None
+    what = {"b": "booleans", "c": "complex numbers", "U": "strings", "S": "bytes"}.get(
+        kind, f"{array.dtype} values"
+    )
+    first = (_first_non_number(array) if kind in "US" else array.flat[0].item()) if array.size else None
+    example = "" if first is None else f" such as {brief(first)}"
+    raise InvalidParameterError(f"{where}: {name} holds {what}{example}; expected real numbers")
+
+
+def _first_non_number(array: np.ndarray) -> object:
+    """The first string of ``array`` that does not read as a number (numpy turns [0, 'a'] into strings), or its first."""
+    for entry in array.flat:
+        try:
+            float(entry)
+        except (TypeError, ValueError):
+            return entry.item()
+    return array.flat[0].item()
+
+
+def first_nonfinite_row(where: str, arrays: dict[str, np.ndarray]) -> None:
+    """Refuse arrays of N rows if any entry is NaN or infinite, naming the first such row and what it holds.
+
+    The first row over all the arrays (a bad V in row 1 is named before a bad Q in row 3).
+    """
+    if all(np.isfinite(values).all() for values in arrays.values()):
+        return
+    bad = {
+        name: ~np.isfinite(values.reshape(values.shape[0], -1)).all(axis=1) for name, values in arrays.items()
+    }
+    row = min(int(np.argmax(rows)) for rows in bad.values() if rows.any())  # argmax: the first True
+    names = [name for name, rows in bad.items() if rows[row]]
+    values = "; ".join(f"{name} = {arrays[name][row].tolist()}" for name in names)
+    has = "has" if len(names) == 1 else "have"
+    raise NonFiniteError(
+        f"{where}: {' and '.join(names)} {has} non-finite entries in row {row} (the first such row): {values}"
+    )
+
+
+def _one_line(error: BaseException) -> str:
+    text = " ".join(str(error).split())
+    return text if len(text) <= 160 else text[:157] + "..."
 
 
 class LawParameters(NamedTuple):
@@ -109,8 +202,17 @@ def common_law(laws: PVFCLaw | Sequence[PVFCLaw]) -> tuple[PVFCLaw, LawParameter
         return law, LawParameters(
             law.energy, law.flywheel_inertia, law.speed_gain, law.desired_speed, (law.gamma,)
         )
-    if not laws:
+    if not isinstance(laws, Sequence | np.ndarray) or isinstance(laws, str | bytes):
+        raise InvalidParameterError(
+            f"laws = {brief(laws)}; expected a PVFCLaw (a PVFC's .law), or a sequence of them, one per row"
+        )
+    if not len(laws):
         raise InvalidParameterError("a batch of laws is empty; expected one law, or one per row")
+    for index, other in enumerate(laws):
+        if not isinstance(other, PVFCLaw):
+            raise InvalidParameterError(
+                f"laws[{index}] is a {type(other).__name__}; expected a PVFCLaw (a PVFC's .law)"
+            )
     law = laws[0]
     for index, other in enumerate(laws):
         same = (
@@ -161,7 +263,8 @@ def split_torque_batch(
     compensation (:func:`common_law`).
     """
     law, parameters = common_law(laws)
-    return _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
+    t = finite_number("t", t, unit="s")
+    return _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws), "split_torque_batch"), t)
 
 
 def per_row(parameters: LawParameters, N: int) -> tuple[np.ndarray, ...]:
@@ -200,9 +303,11 @@ def _split_torque_batch(
             f"Q {Q.shape}; expected {Q.shape} each"
         )
 
+    count = threads()
+
     def rnea(velocity: np.ndarray, acceleration: np.ndarray, pool: Any = weightless) -> np.ndarray:
         # (nv, N), or (nv,) for a batch of one: Pinocchio returns a vector then
-        out: np.ndarray = pin.rneaInParallel(THREADS, pool, Q_pin, velocity.T, acceleration.T).reshape(n, N).T
+        out: np.ndarray = pin.rneaInParallel(count, pool, Q_pin, velocity.T, acceleration.T).reshape(n, N).T
         return out
 
     zero = np.zeros((N, n))
@@ -233,8 +338,14 @@ def _split_torque_batch(
     if row >= 0:  # Ē ≤ ½VᵀMV there: eq. (11) has no V_F
         raise EnergyTooLowError(Q[row], field_energy, float(energy[row]), t, row=row)
     if row < -1:
+        row = -row - 2
+        if not (np.isfinite(W[row]).all() and np.isfinite(W_dot[row]).all()):
+            raise NonFiniteError(
+                f"torque_batch: field {type(law.field).__name__} gave V = {W[row].tolist()}, V̇ = "
+                f"{W_dot[row].tolist()} in row {row} (q = {Q[row].tolist()}); expected finite values"
+            )
         raise NonFiniteError(
-            f"torque_batch: the coupling torque is not finite in row {-row - 2} (q = {Q[-row - 2].tolist()})"
+            f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
         )
     regulation = regulation_rows if regulated else None
     friction = None if law.friction is None else law.friction.torque(V)
@@ -247,9 +358,19 @@ def torque_batch(
 ) -> np.ndarray:
     """:meth:`PVFCLaw.torque` at each row of Q, V (N, n) and flywheel velocities F (N,): τ̄ as (N, n + 1).
 
-    ``laws``: one law for every row, or one per row (:func:`common_law`).
+    ``laws``: one law for every row, or one per row (:func:`common_law`). Q, V and F are any
+    arrays of real numbers (lists, integer arrays, Fortran order: copied to C-ordered floats);
+    N = 0 gives an empty (0, n + 1) result.
+
+    Raises:
+        DimensionError: shapes other than (N, n), (N, n), (N,), or a ragged list.
+        InvalidParameterError: entries that are not real numbers (strings, booleans, complex),
+            a ``t`` that is not a finite number, ``laws`` that are not PVFC laws.
+        NonFiniteError: a NaN or infinite entry, naming the first row that has one.
+        EnergyTooLowError: Ē ≤ ½VᵀMV at a row (the first such row; its ``row`` attribute).
     """
     law, parameters = common_law(laws)
+    t = finite_number("t", t, unit="s")
     parts = _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
     coupling, regulation, friction, gravity = parts
     tau_bar = coupling if regulation is None else coupling + regulation
@@ -288,8 +409,8 @@ def _law_rows(
 
     The single-state kernel's scalars (:func:`pvfc.control.law._law_kernel`) row by row: fills
     ``coupling`` (N, n + 1) and, when it has rows, ``regulation``. Returns (−1, 0) when every row is
-    done, (row, ½VᵀMV) at the first row where Ē ≤ ½VᵀMV, (−2 − row, 0) at the first whose torque
-    is not finite. A kernel (:func:`pvfc.fields.field.compiled`).
+    done, (row, ½VᵀMV) at the first row where Ē ≤ ½VᵀMV, (−2 − row, 0) at the first whose field
+    value or torque is not finite (the rows are taken in order: the first bad one is named). A kernel (:func:`pvfc.fields.field.compiled`).
     """
     N, n = W.shape
     regulated = regulation.shape[0] > 0
@@ -301,6 +422,8 @@ def _law_rows(
             vMV += V[r, i] * MW[r, i]
             vw += V[r, i] * w[r, i]
             vMv += V[r, i] * Mv[r, i]
+        if not math.isfinite(VMV + Vw):  # the field's V or V̇ is not finite here: no Ē to compare with
+            return -2 - r, 0.0
         slack = energy[r] - 0.5 * VMV
         if not slack > 0.0:
             return r, 0.5 * VMV

@@ -18,7 +18,7 @@ import numpy as np
 from pvfc.fields.field import compiled
 
 from ..errors import DimensionError, NonFiniteError
-from .batch import _split_torque_batch, _states, common_law, per_row
+from .batch import _split_torque_batch, _states, common_law, per_row, real_array
 from .fixed_rate import PAYMENT_SHARE, EnergyLedger
 from .law import PVFCLaw, saturation_scale
 
@@ -46,10 +46,16 @@ class FixedRateFlywheels:
     def __init__(self, laws: PVFCLaw | Sequence[PVFCLaw], flywheel_velocities: np.ndarray):
         self.laws = laws
         self.law, self.parameters = common_law(laws)
-        velocities = np.array(flywheel_velocities, dtype=float)
+        velocities = real_array("FixedRateFlywheels", "flywheel_velocities", flywheel_velocities)
+        if velocities.ndim != 1:
+            raise DimensionError(
+                f"FixedRateFlywheels: flywheel_velocities has shape {velocities.shape}; expected (N,), one per run"
+            )
         if not np.all(np.isfinite(velocities)):
+            row = int(np.argmax(~np.isfinite(velocities)))
             raise NonFiniteError(
-                f"flywheel_velocities = {velocities.tolist()}; expected finite values [rad/s]"
+                f"flywheel_velocities[{row}] = {velocities[row]}; expected finite values [rad/s] "
+                "(the first non-finite one)"
             )
         N = velocities.size
         # what settle() updates, as rows of three arrays its kernel writes in place; the attributes are views
@@ -85,7 +91,7 @@ class FixedRateFlywheels:
         """Pay each held torque's work up to the measured Q (N, n), as :meth:`FixedRateFlywheel.settle`."""
         if self._held is None:
             return
-        Q = np.asarray(Q, dtype=float)
+        Q = real_array("settle", "Q", Q)
         if Q.shape != self._held.q.shape:  # checked before the kernel that indexes both reads them
             raise DimensionError(f"settle: Q has shape {Q.shape}; the held sample's is {self._held.q.shape}")
         held, self._held = self._held, None
@@ -108,13 +114,13 @@ class FixedRateFlywheels:
 
     def step(self, Q: np.ndarray, V: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle, then each run's robot torque to hold for dt: (N, n) [N·m]."""
-        Q, V = np.asarray(Q, dtype=float), np.asarray(V, dtype=float)
+        Q, V = real_array("step", "Q", Q), real_array("step", "V", V)
         velocity = self._flywheel[0]
         shape = (velocity.size, self.law.robot.nv)
         # shapes first (the kernels index by them), then one sum finds a non-finite entry; _states
         # says which, by name and row
         if Q.shape != shape or V.shape != shape or not math.isfinite(float(Q.sum()) + float(V.sum())):
-            _states(self.law, Q, V, velocity)
+            _states(self.law, Q, V, velocity, where="FixedRateFlywheels.step")
         self.settle(Q)
         coupling, regulation, friction, gravity = _split_torque_batch(
             self.law, self.parameters, Q, V, velocity, t, self._rows

@@ -15,6 +15,7 @@ shared by every run; there are no force windows or outages.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -26,7 +27,7 @@ from tqdm import tqdm
 from pvfc.fields.field import compiled
 
 from ..arguments import at_least_one_period, finite_number, positive_integer
-from ..control.batch import THREADS, _pools
+from ..control.batch import _pools, first_nonfinite_row, real_array, threads
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
 from ..errors import DimensionError, InvalidParameterError
@@ -34,7 +35,11 @@ from .energy_report import energy_report
 from .plant import PinocchioPlant
 from .result import SimulationResult
 
-__all__ = ["simulate_batch"]
+__all__ = ["MAX_PLANT_SUBSTEPS", "simulate_batch"]
+
+#: RK4 steps per control period, at most: at 1 kHz, 10⁴ is a 0.1 µs step, where RK4's error is far below
+#: rounding already; more would only make a run that never ends
+MAX_PLANT_SUBSTEPS = 10_000
 
 
 def simulate_batch(
@@ -54,7 +59,9 @@ def simulate_batch(
 
     Args:
         controllers: one PVFC for every run (N initial conditions), or one per run (parameter sets).
-        Q0: initial joint positions, (N, n) [rad or m].
+        Q0: initial joint positions, (N, n) [rad or m]: any array of real numbers (lists, integer
+            arrays, Fortran order). N = 0 with one controller gives an empty list, once every
+            argument is checked.
         V0: initial joint velocities, (N, n) [rad/s or m/s].
         duration: simulated time [s].
         flywheel_velocities: each flywheel's velocity at the start, a number or (N,) [rad/s].
@@ -63,6 +70,13 @@ def simulate_batch(
         output_rate: recording rate [Hz], rounded to a divisor of control_rate.
         plant_substeps: RK4 steps per control period.
         progress: a progress bar; None shows it only on a terminal.
+
+    Raises:
+        DimensionError: shapes other than (N, n) for Q0 and V0, a number or (N,) for the flywheel
+            velocities, or N controllers for another number of rows.
+        NonFiniteError: a NaN or infinite initial state, naming the first row that has one.
+        InvalidParameterError: any other argument out of range, or records that would not fit in
+            the machine's memory.
     """
     runs = list(controllers) if isinstance(controllers, Sequence) else [controllers]
     for controller in runs:
@@ -74,8 +88,17 @@ def simulate_batch(
     if not runs:
         raise InvalidParameterError("simulate_batch: no controllers; expected one PVFC, or one per run")
     robot = runs[0].robot
-    Q = np.array(Q0, dtype=float)
-    V = np.array(V0, dtype=float)
+    duration = finite_number("duration", duration, positive=True, unit="s")
+    control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
+    output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
+    substeps = positive_integer("plant_substeps", plant_substeps, maximum=MAX_PLANT_SUBSTEPS)
+    at_least_one_period(duration, control_rate)
+    steps = int(round(duration * control_rate))
+    every = max(1, int(round(control_rate / output_rate)))
+    samples = steps // every + 1
+    if isinstance(Q0, np.ndarray) and Q0.ndim == 2:  # before it is copied: a broadcast view may be huge
+        _check_memory(Q0.shape[0], robot.nv, samples)
+    Q, V = (_own_floats(name, x) for name, x in (("Q0", Q0), ("V0", V0)))
     if Q.ndim != 2 or Q.shape[1] != robot.nv or V.shape != Q.shape or (len(runs) > 1 and len(runs) != len(Q)):
         raise DimensionError(
             f"simulate_batch: Q0 {Q.shape}, V0 {V.shape} for {len(runs)} controller(s); expected (N, {robot.nv}) "
@@ -95,12 +118,10 @@ def simulate_batch(
                 "expected 0 and 0 (run delay- or lag-aware controllers with pvfc.simulation.simulate)"
             )
     N = len(Q)
-    duration = finite_number("duration", duration, positive=True, unit="s")
-    control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
-    output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
-    substeps = positive_integer("plant_substeps", plant_substeps)
-    at_least_one_period(duration, control_rate)
-    plant = plant or PinocchioPlant(robot)
+    first_nonfinite_row("simulate_batch", {"Q0": Q, "V0": V})
+    if progress is not None and not isinstance(progress, bool | np.bool_):
+        raise InvalidParameterError(f"progress = {progress!r}; expected True, False or None")
+    plant = PinocchioPlant(robot) if plant is None else plant
     # the batch integrates the model itself: another plant's physics would be lost, so not a subclass either
     if type(plant) is not PinocchioPlant:
         raise InvalidParameterError(
@@ -112,10 +133,18 @@ def simulate_batch(
         raise DimensionError(
             f"plant '{plant.robot.name}' has {plant.robot.nv} joints; the controllers' model has {robot.nv}"
         )
+    velocities = real_array("simulate_batch", "flywheel_velocities", flywheel_velocities)
+    if velocities.shape not in ((), (N,)):
+        raise DimensionError(
+            f"simulate_batch: flywheel_velocities has shape {velocities.shape}; expected a number or ({N},), "
+            "one per run"
+        )
+    first_nonfinite_row("simulate_batch", {"flywheel_velocities": np.broadcast_to(velocities, (N,))})
+    _check_memory(N, robot.nv, samples)
+    if N == 0:  # no run: nothing to simulate (every argument was checked all the same)
+        return []
     laws = runs[0].law if len(runs) == 1 else [controller.law for controller in runs]
-    flywheels = FixedRateFlywheels(laws, np.broadcast_to(np.asarray(flywheel_velocities, dtype=float), (N,)))
-    steps = int(round(duration * control_rate))
-    every = max(1, int(round(control_rate / output_rate)))
+    flywheels = FixedRateFlywheels(laws, np.broadcast_to(velocities, (N,)))
     dt = 1.0 / control_rate
     pool, _ = _pools(plant.robot.model)  # built once per model
     layout = plant.robot._pinocchio_layout
@@ -161,6 +190,31 @@ def simulate_batch(
     return _results(runs, plant, record, flywheels, control_rate, output_rate, substeps, duration)
 
 
+def _own_floats(name: str, value: ArrayLike) -> np.ndarray:
+    """``value`` as a C-ordered float array of the batch's own: the runs advance it in place of the caller's."""
+    array = real_array("simulate_batch", name, value)
+    return array.copy() if isinstance(value, np.ndarray) and np.may_share_memory(array, value) else array
+
+
+def _check_memory(runs: int, n: int, samples: int) -> None:
+    """Refuse a batch whose recorded arrays would not fit in the machine's memory, before any is made.
+
+    Each recorded sample of each run holds q, q̇, τ (n each), the flywheel's velocity and torque
+    and three works, kept about three times over (the record, the stacked arrays, the results).
+    """
+    needed = 3 * 8 * runs * samples * (3 * n + 5)
+    try:
+        memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (AttributeError, OSError, ValueError):  # not on this platform: nothing to compare with
+        return
+    if needed > memory:
+        raise InvalidParameterError(
+            f"simulate_batch: {runs} runs of {float(samples):.3g} recorded samples need about {needed / 2**30:.3g} GiB, "
+            f"more than this machine's {memory / 2**30:.3g} GiB; expected fewer runs, a shorter duration or "
+            "a lower output_rate"
+        )
+
+
 def _last_torque(
     runs: list[PVFC], laws: Any, Q: np.ndarray, V: np.ndarray, F: np.ndarray, t: float, plant: PinocchioPlant
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -201,6 +255,7 @@ def _rk4(
     h = dt / substeps
     friction_work, held_work = np.zeros(len(Q)), np.zeros(len(Q))
     N, nq = len(Q), robot.model.nq
+    count = threads()
 
     def aba(c: float, previous: np.ndarray, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The stage at Q ⊕ c·previous with velocity V + c·acceleration: (its velocity, its acceleration)."""
@@ -208,7 +263,7 @@ def _rk4(
         stage(Q, V, previous, acceleration, c, layout, Q_pin, velocity)
         torque = U if friction is None else U + friction.torque(velocity)
         out: np.ndarray = (
-            pin.abaInParallel(THREADS, pool, Q_pin, velocity.T, torque.T).reshape(-1, N).T
+            pin.abaInParallel(count, pool, Q_pin, velocity.T, torque.T).reshape(-1, N).T
         )  # (nv,) at N = 1
         return velocity, out
 
@@ -286,7 +341,9 @@ def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np
     _, weightless = _pools(plant.robot.model)
     zero = np.zeros((n, Q.shape[0]), order="F")
     Mv = (
-        pin.rneaInParallel(THREADS, weightless, plant.robot.to_pinocchio_batch(Q), zero, V.T).reshape(n, -1).T
+        pin.rneaInParallel(threads(), weightless, plant.robot.to_pinocchio_batch(Q), zero, V.T)
+        .reshape(n, -1)
+        .T
     )
     energies: np.ndarray = 0.5 * np.einsum("ij,ij->i", V, Mv).reshape(runs, samples)
     return energies

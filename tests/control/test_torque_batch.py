@@ -141,20 +141,199 @@ def test_torque_batch_takes_one_law_per_row(rng):
         split_torque_batch([], Q, V, F)
 
 
-def test_a_bad_thread_count_is_named_at_import():
+@pytest.mark.parametrize("setting", ["abc", "0", "-1", " 2", "1.5", "99999999", ""])
+def test_a_bad_thread_count_is_named_at_its_first_use_not_at_import(setting):
+    """``import pvfc`` works whatever PVFC_THREADS says; the first batch call refuses it by name."""
     import os
     import subprocess
     import sys
 
-    for setting in ("abc", "0"):
-        result = subprocess.run(
-            [sys.executable, "-c", "import pvfc"],
-            env={**os.environ, "PVFC_THREADS": setting},
-            capture_output=True,
-            text=True,
-        )
-        assert result.returncode != 0
-        assert f"PVFC_THREADS = '{setting}'; expected a positive integer" in result.stderr
+    script = (
+        "import numpy as np, pvfc\n"
+        "from pvfc.fields import TwoTaskField\n"
+        "controller = pvfc.PVFC(pvfc.robots.scara(), TwoTaskField(), energy=20.0)\n"
+        "print('imported', flush=True)\n"
+        "controller.torque_batch(np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))\n"
+    )
+    result = subprocess.run(
+        [sys.executable, "-c", script],
+        env={**os.environ, "PVFC_THREADS": setting},
+        capture_output=True,
+        text=True,
+    )
+    assert result.stdout == "imported\n"
+    assert result.returncode != 0
+    assert (
+        f"InvalidParameterError: environment variable PVFC_THREADS = {setting!r}; expected a whole number from 1"
+        in (result.stderr)
+    )
+
+
+def test_a_good_thread_count_is_read_once_and_used(monkeypatch):
+    from pvfc.control import batch
+
+    monkeypatch.setattr(batch, "_THREADS", [])
+    monkeypatch.setenv("PVFC_THREADS", "1")
+    assert batch.threads() == 1 and batch.THREADS == 1  # the older name still reads it
+    monkeypatch.setenv("PVFC_THREADS", "abc")
+    assert batch.threads() == 1  # kept: the model pools were built for it
+    monkeypatch.setattr(batch, "_THREADS", [])
+    with pytest.raises(pvfc.InvalidParameterError, match="PVFC_THREADS = 'abc'"):
+        batch.threads()
+    with pytest.raises(pvfc.InvalidParameterError, match="PVFC_THREADS = 'abc'"):  # until it is fixed
+        batch.threads()
+
+
+def test_the_first_bad_row_is_named_over_every_array():
+    """A NaN in V at row 1 and in Q at row 3: row 1 is named (the docs promise the first)."""
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    Q, V, F = np.zeros((5, 2)), np.zeros((5, 2)), np.zeros(5)
+    Q[3, 0], V[1, 1], F[4] = np.nan, np.inf, np.nan
+    with pytest.raises(
+        pvfc.NonFiniteError, match=r"V has non-finite entries in row 1 \(the first such row\)"
+    ):
+        torque_batch(controller.law, Q, V, F)
+    V[1, 1] = 0.0
+    with pytest.raises(pvfc.NonFiniteError, match=r"Q has non-finite entries in row 3 .*Q = \[nan, 0.0\]"):
+        torque_batch(controller.law, Q, V, F)
+    Q[4, 1] = np.nan
+    with pytest.raises(
+        pvfc.NonFiniteError, match="Q and flywheel_velocities have non-finite entries in row 3"
+    ):
+        torque_batch(controller.law, Q, V, np.where(np.arange(5) == 3, np.nan, 0.0))
+
+
+def test_the_first_row_whose_energy_is_too_low_is_named(rng):
+    """Two rows too low for Ē (1 and 3): the error and its ``row`` name row 1."""
+    robot = load_robot("scara")
+    field = TwoTaskField()
+    laws = [pvfc.PVFC(robot, field, energy=energy).law for energy in (20.0, 0.01, 20.0, 0.01)]
+    with pytest.raises(pvfc.EnergyTooLowError, match=r"row 1 of the batch") as raised:
+        torque_batch(laws, np.zeros((4, 2)), np.zeros((4, 2)), np.zeros(4))
+    assert raised.value.row == 1
+
+
+def test_a_field_that_gives_nan_is_named_at_its_first_row():
+    from pvfc.fields import FunctionField
+
+    field = FunctionField(lambda q: np.array([np.nan if q[0] > 0.5 else 1.0, 0.0]))
+    controller = pvfc.PVFC(load_robot("scara"), field, energy=20.0)
+    Q = np.zeros((4, 2))
+    Q[[1, 3], 0] = 1.0
+    with pytest.raises(pvfc.NonFiniteError, match=r"field FunctionField gave V = \[nan, 0.0\].* in row 1"):
+        torque_batch(controller.law, Q, np.zeros((4, 2)), np.zeros(4))
+
+
+def test_fortran_ordered_lists_and_integer_inputs_equal_c_ordered_floats(rng):
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    Q, V, F = rng.normal(size=(6, 2)), rng.normal(size=(6, 2)), rng.normal(size=6)
+    expected = torque_batch(controller.law, Q, V, F)
+    fortran = torque_batch(controller.law, np.asfortranarray(Q), np.asfortranarray(V), F)
+    np.testing.assert_array_equal(fortran, expected)
+    strided = torque_batch(controller.law, np.repeat(Q, 2, axis=0)[::2], V, F[::1])
+    np.testing.assert_array_equal(strided, expected)
+    np.testing.assert_array_equal(torque_batch(controller.law, Q.tolist(), V.tolist(), F.tolist()), expected)
+    integers = torque_batch(controller.law, np.ones((2, 2), dtype=np.int32), [[1, 0], [0, 1]], [1, 2])
+    np.testing.assert_array_equal(
+        integers, torque_batch(controller.law, np.ones((2, 2)), np.eye(2), [1.0, 2.0])
+    )
+
+
+def test_a_batch_of_one_and_of_none():
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    q, v = np.array([0.3, -0.2]), np.array([1.0, 0.5])
+    one = torque_batch(controller.law, [q], [v], [0.7])
+    np.testing.assert_allclose(one[0], controller.torque(q, v, 0.7), rtol=RTOL)
+    empty = torque_batch(controller.law, np.zeros((0, 2)), np.zeros((0, 2)), np.zeros(0))
+    assert empty.shape == (0, 3)
+
+
+@pytest.mark.parametrize(
+    ("Q", "V", "F", "error", "words"),
+    [
+        ([[0, "a"], [1, 2]], np.zeros((2, 2)), np.zeros(2), pvfc.InvalidParameterError, "Q holds strings such as 'a'"),
+        ("abc", np.zeros((2, 2)), np.zeros(2), pvfc.InvalidParameterError, "Q holds strings"),
+        (np.zeros((2, 2)), [[0, None], [0, 0]], np.zeros(2), pvfc.InvalidParameterError, "V holds None"),
+        (
+            np.ones((2, 2), bool),
+            np.zeros((2, 2)),
+            np.zeros(2),
+            pvfc.InvalidParameterError,
+            "Q holds booleans",
+        ),
+        (
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            [True, False],
+            pvfc.InvalidParameterError,
+            "flywheel_velocities holds booleans",
+        ),
+        (
+            np.ones((2, 2)) * 1j,
+            np.zeros((2, 2)),
+            np.zeros(2),
+            pvfc.InvalidParameterError,
+            "Q holds complex numbers",
+        ),
+        ([[0, 0], [1]], np.zeros((2, 2)), np.zeros(2), pvfc.DimensionError, "Q is not an array of numbers"),
+        (np.zeros((2, 2, 1)), np.zeros((2, 2, 1)), np.zeros(2), pvfc.DimensionError, r"Q \(2, 2, 1\)"),
+        (np.zeros(2), np.zeros(2), np.zeros(1), pvfc.DimensionError, r"expected \(N, 2\)"),
+        (np.zeros((3, 2)), np.zeros((2, 2)), np.zeros(3), pvfc.DimensionError, r"V \(2, 2\)"),
+        (
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            np.zeros((2, 1)),
+            pvfc.DimensionError,
+            r"flywheel_velocities \(2, 1\)",
+        ),
+        (
+            np.zeros((2, 2)),
+            np.zeros((2, 2)),
+            [1.0, np.inf],
+            pvfc.NonFiniteError,
+            "flywheel_velocities has non-finite entries in row 1",
+        ),
+        (
+            [[0, 10**400], [0, 0]],
+            np.zeros((2, 2)),
+            np.zeros(2),
+            pvfc.InvalidParameterError,
+            "Q: int too large",
+        ),
+    ],
+)
+def test_batch_inputs_that_are_not_real_arrays_are_refused_by_name(Q, V, F, error, words):
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(error, match=words):
+        torque_batch(controller.law, Q, V, F)
+    with pytest.raises(error, match=words):
+        split_torque_batch(controller.law, Q, V, F)
+
+
+@pytest.mark.parametrize(
+    ("t", "error"),
+    [
+        (np.nan, pvfc.NonFiniteError),
+        (np.inf, pvfc.NonFiniteError),
+        ("1", pvfc.InvalidParameterError),
+        (None, pvfc.InvalidParameterError),
+    ],
+)
+def test_a_bad_time_is_refused_by_name(t, error):
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(error, match=r"^t = "):
+        torque_batch(controller.law, np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2), t=t)
+
+
+@pytest.mark.parametrize(
+    ("laws", "words"), [(None, "laws = None"), ("law", "laws = 'law'"), (42, "laws = 42")]
+)
+def test_laws_that_are_not_laws_are_refused_by_name(laws, words):
+    with pytest.raises(pvfc.InvalidParameterError, match=words):
+        torque_batch(laws, np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(pvfc.InvalidParameterError, match=r"laws\[1\] is a PVFC; expected a PVFCLaw"):
+        torque_batch([controller.law, controller], np.zeros((2, 2)), np.zeros((2, 2)), np.zeros(2))
 
 
 def test_the_batch_flywheels_refuse_a_measurement_of_another_shape():

@@ -148,3 +148,107 @@ def test_batch_refuses_a_plant_it_would_not_step():
     for plant, name in plants:
         with pytest.raises(pvfc.InvalidParameterError, match=f"plant is a {name}; .* takes a PinocchioPlant"):
             simulate_batch(controller, np.zeros((2, 2)), np.zeros((2, 2)), 0.1, plant=plant)
+
+
+def test_fortran_ordered_and_list_initial_states_equal_c_ordered_ones(rng):
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    Q0, V0 = rng.normal(size=(3, 2)), rng.normal(size=(3, 2))
+    expected = simulate_batch(controller, Q0, V0, 0.02, progress=False)
+    for q0, v0 in ((np.asfortranarray(Q0), np.asfortranarray(V0)), (Q0.tolist(), V0.tolist())):
+        runs = simulate_batch(controller, q0, v0, 0.02, progress=False)
+        for run, reference in zip(runs, expected, strict=True):
+            np.testing.assert_array_equal(run.q, reference.q)
+            np.testing.assert_array_equal(run.energy, reference.energy)
+    untouched = np.asfortranarray(Q0)
+    simulate_batch(controller, untouched, V0, 0.02, progress=False)
+    np.testing.assert_array_equal(untouched, Q0)  # the caller's array is not the state it advances
+
+
+def test_no_run_gives_no_result_once_every_argument_is_checked():
+    """N = 0 with one controller: an empty list (as torque_batch's empty (0, n + 1)), not a reshape error."""
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    assert simulate_batch(controller, np.zeros((0, 2)), np.zeros((0, 2)), 0.1, progress=False) == []
+    with pytest.raises(pvfc.InvalidParameterError, match="duration = -1"):
+        simulate_batch(controller, np.zeros((0, 2)), np.zeros((0, 2)), -1.0)
+    with pytest.raises(pvfc.DimensionError, match=r"expected \(N, 2\)"):
+        simulate_batch(controller, np.zeros((0, 3)), np.zeros((0, 3)), 0.1)
+
+
+def test_numpy_integers_count_and_bools_do_not():
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    Q0, V0 = np.zeros((2, 2)), np.ones((2, 2))
+    runs = simulate_batch(controller, Q0, V0, 0.01, plant_substeps=np.int64(2), progress=False)
+    assert runs[0].meta["plant_substeps"] == 2 and type(runs[0].meta["plant_substeps"]) is int
+    for bad in (True, np.True_, 2.5, "2", 0, 10**400):
+        with pytest.raises(
+            pvfc.InvalidParameterError, match="plant_substeps = .*; expected a whole number from 1"
+        ):
+            simulate_batch(controller, Q0, V0, 0.01, plant_substeps=bad)
+
+
+@pytest.mark.parametrize(
+    ("arguments", "error", "words"),
+    [
+        (
+            {"Q0": [[0, np.nan], [0, 0], [np.nan, 0]]},
+            pvfc.NonFiniteError,
+            r"Q0 has non-finite entries in row 0",
+        ),
+        ({"V0": [[0, 0], [0, 0], [np.inf, 0]]}, pvfc.NonFiniteError, r"V0 has non-finite entries in row 2"),
+        (
+            {"flywheel_velocities": [0, np.inf, np.nan]},
+            pvfc.NonFiniteError,
+            "flywheel_velocities has non-finite entries in row 1",
+        ),
+        (
+            {"flywheel_velocities": np.nan},
+            pvfc.NonFiniteError,
+            "flywheel_velocities has non-finite entries in row 0",
+        ),
+        (
+            {"flywheel_velocities": [1.0, 2.0]},
+            pvfc.DimensionError,
+            r"flywheel_velocities has shape \(2,\); expected a number or \(3,\)",
+        ),
+        (
+            {"flywheel_velocities": "fast"},
+            pvfc.InvalidParameterError,
+            "flywheel_velocities holds strings such as 'fast'",
+        ),
+        ({"Q0": "abc"}, pvfc.InvalidParameterError, "Q0 holds strings"),
+        ({"Q0": [[0, None], [0, 0], [0, 0]]}, pvfc.InvalidParameterError, "Q0 holds None"),
+        ({"Q0": np.ones((3, 2), bool)}, pvfc.InvalidParameterError, "Q0 holds booleans"),
+        ({"Q0": np.zeros((3, 2)) + 0j}, pvfc.InvalidParameterError, "Q0 holds complex numbers"),
+        ({"Q0": [[0, 0], [0], [0, 0]]}, pvfc.DimensionError, "Q0 is not an array of numbers"),
+        ({"Q0": np.zeros((3, 2, 1))}, pvfc.DimensionError, r"Q0 \(3, 2, 1\)"),
+        ({"V0": np.zeros((2, 2))}, pvfc.DimensionError, r"V0 \(2, 2\)"),
+        ({"duration": 0.0}, pvfc.InvalidParameterError, "duration = 0"),
+        ({"duration": -1.0}, pvfc.InvalidParameterError, "duration = -1"),
+        ({"duration": np.nan}, pvfc.NonFiniteError, "duration = nan"),
+        ({"duration": "1"}, pvfc.InvalidParameterError, "duration = '1'"),
+        ({"control_rate": 0.0}, pvfc.InvalidParameterError, "control_rate = 0"),
+        ({"control_rate": -1e3}, pvfc.InvalidParameterError, "control_rate = -1000"),
+        ({"output_rate": np.inf}, pvfc.NonFiniteError, "output_rate = inf"),
+        ({"plant": 0}, pvfc.InvalidParameterError, "plant is a int"),
+        ({"progress": "yes"}, pvfc.InvalidParameterError, "progress = 'yes'"),
+        ({"duration": 1e300}, pvfc.InvalidParameterError, "GiB, more than this machine's"),
+        ({"plant_substeps": 10**6}, pvfc.InvalidParameterError, "from 1 to 10000"),
+    ],
+)
+def test_bad_batch_arguments_are_refused_by_name(arguments, error, words):
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    given = {"Q0": np.zeros((3, 2)), "V0": np.ones((3, 2)), "duration": 0.01, **arguments}
+    Q0, V0, duration = given.pop("Q0"), given.pop("V0"), given.pop("duration")
+    with pytest.raises(error, match=words):
+        simulate_batch(controller, Q0, V0, duration, **given)
+
+
+def test_a_huge_batch_is_refused_before_any_array_is_made():
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0)
+    with pytest.raises(pvfc.InvalidParameterError, match=r"10\d* runs of .* GiB"):
+        simulate_batch(
+            controller,
+            np.broadcast_to(np.zeros(2), (10**9, 2)),
+            np.broadcast_to(np.zeros(2), (10**9, 2)),
+            1.0,
+        )
