@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from pvfc.fields import CircleTrajectory, JointCircleField
 
+from ..arguments import finite_number
 from ..control import DCCL, PVFC, Controller
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
@@ -42,6 +43,7 @@ from ..simulation import (
 )
 from . import section_vi_figures
 from .output import ScenarioOutput, comparison_scene, prefixed
+from .scenario_file import MAX_CONTROL_RATE, MAX_DURATION, check_value, flag, number, per_joint
 
 __all__ = [
     "HARDWARE",
@@ -94,12 +96,50 @@ class SectionVISetting:
     actuation: Actuation = Actuation()  # what the actuators apply (the command here)
     delay_aware: bool = False  # PVFC's flywheel pays for the delayed, lagged torque actually applied
 
+    def __post_init__(self) -> None:
+        """Every number checked by name: finite, in its range, two per-joint values, booleans as such."""
+        positive, nonnegative = number(0.0, above=True), number(0.0)
+        checks = {
+            "energy": positive,
+            "flywheel_inertia": positive,
+            "gamma": number(),
+            "speed_gain": nonnegative,
+            "normal_gain": nonnegative,
+            "coulomb": per_joint(2, 0.0),
+            "viscous": per_joint(2, 0.0),
+            "friction_smoothing": nonnegative,
+            "compensation_fraction": nonnegative,
+            "inertia_scale": per_joint(2, 0.0, above=True),
+            "control_rate": number(0.0, above=True, high=MAX_CONTROL_RATE, unit="Hz"),
+            "duration": number(0.0, above=True, high=MAX_DURATION, unit="s"),
+            "settle": number(0.0, high=MAX_DURATION, unit="s"),
+            "position_gain": nonnegative,
+            "velocity_gain": nonnegative,
+            "sliding_gain": nonnegative,
+            "nonlinear_gain": nonnegative,
+            "delay_aware": flag,
+        }
+        for name, check in checks.items():
+            check_value(name, getattr(self, name), check, "SectionVISetting")
+        for name in _PER_JOINT_FIELDS:  # one number means every joint
+            value = getattr(self, name)
+            if not isinstance(value, tuple | list):
+                object.__setattr__(self, name, (float(value), float(value)))
+            else:
+                object.__setattr__(self, name, tuple(float(x) for x in value))
+        if not isinstance(self.sensing, Sensing) or not isinstance(self.actuation, Actuation):
+            raise InvalidParameterError(
+                f"SectionVISetting: sensing = {self.sensing!r}, actuation = {self.actuation!r}; expected a "
+                "pvfc.simulation.Sensing and an Actuation"
+            )
+
     @property
     def compensation(self) -> tuple[float, float]:
         """C of eq. (44) [N·m]."""
         return tuple(self.compensation_fraction * c for c in self.coulomb)  # type: ignore[return-value]
 
 
+_PER_JOINT_FIELDS = ("coulomb", "viscous", "inertia_scale")
 SECTION_VI = SectionVISetting()
 
 
@@ -374,7 +414,7 @@ def contour_push(
     from pvfc.robots import scara
 
     setting = _with_rate(setting, control_rate)
-    duration = setting.duration if duration is None else duration
+    duration = _duration(setting.duration if duration is None else duration)
     last = PUSHES[-1][0] + PUSH_LENGTH + 1.0
     if duration < last:
         raise InvalidParameterError(
@@ -444,8 +484,9 @@ def contour_speed(
     from pvfc.robots import scara
 
     _check_plant(plant)
+    speeds = _speeds(speeds)
     setting = _with_rate(setting, control_rate)
-    duration = setting.duration if duration is None else duration
+    duration = _duration(setting.duration if duration is None else duration)
     since = min(setting.settle, 0.5 * duration)  # short runs: the second half
     model = scara()
     rig = ContourRig(model, plant, mode, duration, setting)
@@ -527,8 +568,10 @@ def outage(
     """Section VI, Figs. 14–15: torques cut for 1 s mid-run; DCCL catches up, PVFC returns naturally."""
     from pvfc.robots import scara
 
+    speed = finite_number("speed", speed, positive=True, unit="rad/s")
+
     setting = _with_rate(setting, control_rate)
-    duration = setting.duration if duration is None else duration
+    duration = _duration(setting.duration if duration is None else duration)
     cut = Outage(OUTAGE_START, OUTAGE_START + OUTAGE_LENGTH)
     if duration < cut.end + OUTAGE_LENGTH:
         raise InvalidParameterError(
@@ -605,6 +648,27 @@ def outage_metrics(result: SimulationResult, cut: Outage) -> dict[str, float]:
 def _check_plant(kind: str) -> None:
     if kind not in ("arm", "exact"):
         raise InvalidParameterError(f"Section VI plant {kind!r}; expected 'arm' or 'exact'")
+
+
+def _duration(duration: float) -> float:
+    """A run's length [s]: finite, > 0 and at most an hour (:data:`~pvfc.experiments.scenario_file.MAX_DURATION`)."""
+    duration = finite_number("duration", duration, positive=True, unit="s")
+    if duration > MAX_DURATION:
+        raise InvalidParameterError(
+            f"duration = {duration:g} s; expected at most {MAX_DURATION:g} s (a longer run would not end in "
+            "any useful time)"
+        )
+    return duration
+
+
+def _speeds(speeds: Any) -> tuple[float, ...]:
+    """The commanded contouring speeds ω_d [rad/s]: at least one, each finite and > 0, none twice."""
+    if isinstance(speeds, str) or not isinstance(speeds, tuple | list) or not speeds:
+        raise InvalidParameterError(f"speeds = {speeds!r}; expected one or more speeds ω_d > 0 [rad/s]")
+    checked = tuple(finite_number("speed ω_d", x, positive=True, unit="rad/s") for x in speeds)
+    if len({f"{x:g}" for x in checked}) != len(checked):  # the runs are labelled pvfc_w{ω:g}
+        raise InvalidParameterError(f"speeds = {list(speeds)}; expected each speed once")
+    return checked
 
 
 def _with_rate(setting: SectionVISetting, control_rate: float | None) -> SectionVISetting:
