@@ -449,9 +449,7 @@ class PVFCLaw:
         check_time(t)
         V = self.field.value(q, t)
         field_energy = 0.5 * float(V @ self.robot.mass_matrix(q) @ V)
-        if not field_energy < self.energy:
-            raise EnergyTooLowError(q, field_energy, self.energy, t)
-        return math.sqrt(2.0 * (self.energy - field_energy) / self.flywheel_inertia)
+        return self._flywheel_on_field(q, V, field_energy, t)  # a NaN field is named as such
 
 
 def check_time(t: float) -> None:

@@ -365,3 +365,12 @@ def test_suspended_pvfc_refuses_a_time_that_is_not_finite_and_a_negative_compens
     np.testing.assert_array_equal(controller.state, state_before)
     with pytest.raises(pvfc.errors.InvalidParameterError, match=r"'joint1' = -1"):
         pvfc.SuspendedPVFC(robot, field, energy=8.0, friction_compensation=[-1.0, 0.0])
+
+
+def test_a_field_that_returns_nan_is_named_not_reported_as_an_energy_too_low():
+    """Before, V_F(q) of a NaN field asked for 'energy > nan J'."""
+    robot = load_robot("scara")
+    controller = pvfc.PVFC(robot, JointCircleField(), energy=5.0)
+    with pytest.raises(pvfc.errors.NonFiniteError, match=r"field JointCircleField returned \[nan"):
+        controller.flywheel_velocity_on_field([1e308, 0.0])
+    assert controller.flywheel_velocity_on_field([1.0, 0.0]) > 0
