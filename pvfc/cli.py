@@ -12,9 +12,14 @@ pvfc list
 from __future__ import annotations
 
 import argparse
+import atexit
 import inspect
+import os
+import shutil
 import sys
+import tempfile
 import time
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -29,7 +34,18 @@ DEFAULT_FOLDER = Path("pvfc-out")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``pvfc`` console script."""
+    """Entry point of the ``pvfc`` console script: warnings on one line each, errors as :func:`_guarded` says."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        _private_matplotlib_folder()
+        try:
+            return _main(argv)
+        except KeyboardInterrupt:  # while the libraries are still being imported, before a command runs
+            print("pvfc: interrupted", file=sys.stderr)
+            return 130
+
+
+def _main(argv: list[str] | None) -> int:
     from .experiments import SCENARIOS
 
     parser = argparse.ArgumentParser(
@@ -101,9 +117,13 @@ def main(argv: list[str] | None = None) -> int:
         return _guarded(lambda: _sweep(args))
 
     if args.command == "list":
-        for name, fn in sorted(SCENARIOS.items()):
-            print(f"{name:20s} {(inspect.getdoc(fn) or '').splitlines()[0]}")
-        return 0
+
+        def scenarios() -> int:
+            for name, fn in sorted(SCENARIOS.items()):
+                print(f"{name:20s} {(inspect.getdoc(fn) or '').splitlines()[0]}")
+            return 0
+
+        return _guarded(scenarios, environment=False)
 
     scenario = SCENARIOS[args.scenario]
     accepted = inspect.signature(scenario).parameters
@@ -148,16 +168,83 @@ def main(argv: list[str] | None = None) -> int:
     return _guarded(lambda: _run(args, scenario, options))
 
 
-def _guarded(command: Callable[[], int]) -> int:
-    """Run a command: a PVFCError is one line and exit 2, Ctrl-C is one line and exit 130."""
+def _guarded(command: Callable[[], int], environment: bool = True) -> int:
+    """Run a command: a PVFCError or OSError is one line and exit 2, Ctrl-C is one line and exit 130.
+
+    With ``environment``, the settings the runs read (``PVFC_JIT``, ``PVFC_THREADS``) are
+    checked first, so a bad one is refused before a run starts rather than at its first kernel.
+    """
     try:
+        if environment:
+            _check_environment()
         return command()
-    except PVFCError as err:
-        print(f"pvfc: error: {err}", file=sys.stderr)
+    except BrokenPipeError:  # `pvfc list | head -1`: the reader left; nothing more to say, to anyone
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    except (PVFCError, OSError) as err:
+        print(f"pvfc: error: {_one_line(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("pvfc: interrupted", file=sys.stderr)
         return 130
+
+
+def _check_environment() -> None:
+    """Refuse a bad PVFC_JIT or PVFC_THREADS by name (each raises an InvalidParameterError)."""
+    from .control.batch import threads
+    from .fields.field import jit_enabled
+
+    jit_enabled()
+    threads()
+
+
+def _one_line(error: BaseException) -> str:
+    """An error's message on one line (its kind, when it has none)."""
+    return " ".join(str(error).split()) or type(error).__name__
+
+
+def _show_warning(
+    message: Warning | str,
+    category: type[Warning],
+    filename: str,
+    lineno: int,
+    file: Any = None,
+    line: str | None = None,
+) -> None:
+    """A warning as one line on stderr: ``pvfc: warning: …`` for pvfc's, ``file:line: Category: …`` for others."""
+    text = " ".join(str(message).split())
+    if issubclass(category, PVFCError):
+        print(f"pvfc: warning: {text}", file=sys.stderr)
+    else:
+        print(f"{filename}:{lineno}: {category.__name__}: {text}", file=sys.stderr)
+
+
+def _private_matplotlib_folder() -> None:
+    """Give matplotlib a private temporary folder when HOME's cannot be written (a read-only HOME).
+
+    matplotlib would make one too, with two lines of log each run; this is that folder, made
+    before it is imported, without the lines (``MPLCONFIGDIR``, when set, is left alone). It is
+    removed at exit.
+    """
+    if "MPLCONFIGDIR" in os.environ:
+        return
+    home = Path(os.path.expanduser("~"))
+    for variable, default in (("XDG_CONFIG_HOME", ".config"), ("XDG_CACHE_HOME", ".cache")):
+        folder = Path(os.environ.get(variable) or home / default) / "matplotlib"  # matplotlib's own rule
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=folder).close()
+        except OSError:
+            break
+    else:
+        return
+    try:
+        private = tempfile.mkdtemp(prefix="pvfc-matplotlib-")
+    except OSError:  # no writable temporary folder either: matplotlib says what it does then
+        return
+    atexit.register(shutil.rmtree, private, ignore_errors=True)
+    os.environ["MPLCONFIGDIR"] = private
 
 
 def _sweep(args: argparse.Namespace) -> int:
