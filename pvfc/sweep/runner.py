@@ -44,6 +44,8 @@ SETTING_PREFIX = "setting."
 WRITE_INTERVAL = 1.0
 #: how often the Dask loop looks at the scheduler and its workers [s]
 POLL = 0.5
+#: the longest a finished case's row may take to fetch; longer, and its worker is taken as lost [s]
+RESULT_TIMEOUT = 10.0
 
 
 def run_case(config: SweepConfig, case: Case) -> dict[str, Any]:
@@ -259,11 +261,19 @@ def _gather(
     while pending:
         with contextlib.suppress(Exception):  # a timeout, or futures cancelled: looked at below
             wait(list(pending), timeout=POLL, return_when="FIRST_COMPLETED")
-        for future in [f for f in pending if f.status != "pending"]:
+        # "lost": its row died with a worker before it was fetched; Dask reruns it, so it stays pending
+        for future in [f for f in pending if f.status not in ("pending", "lost")]:
             pending.discard(future)
             case = futures[future]
             if future.status == "finished":
-                yield future.result()
+                try:
+                    row = future.result(timeout=RESULT_TIMEOUT)
+                except Exception:  # noqa: BLE001 - its result died with its worker: Dask reruns it
+                    if future.status == "cancelled":
+                        raise SweepError(_lost(where, len(pending) + 1)) from None
+                    pending.add(future)
+                    continue
+                yield row
             elif future.status == "error":
                 error = future.exception()
                 if isinstance(error, KilledWorker):
@@ -275,12 +285,14 @@ def _gather(
                     )
                 else:  # the task itself could not run (it does not raise): a worker-side fault
                     yield _failed(case, f"{type(error).__name__}: {error}")
-            else:  # cancelled or lost: the scheduler has gone
+            else:  # cancelled: the scheduler has gone
                 raise SweepError(_lost(where, len(pending) + 1))
         if client.status != "running":
             raise SweepError(_lost(where, len(pending)))
         try:
-            live = len(client.scheduler_info(n_workers=-1)["workers"])
+            # scheduler_info() has no timeout; its docs name scheduler.identity as the call behind it
+            identity = client.sync(client.scheduler.identity, n_workers=-1, callback_timeout=RESULT_TIMEOUT)
+            live = len(identity["workers"])
         except Exception:  # noqa: BLE001 - the scheduler did not answer
             raise SweepError(_lost(where, len(pending))) from None
         if live:

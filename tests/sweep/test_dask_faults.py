@@ -158,10 +158,12 @@ def test_with_no_live_worker_the_sweep_stops_in_bounded_time_and_resumes(tmp_pat
     out = tmp_path / "t.csv"
     cases = sweep_of([0.5, 0.6, 0.7, 0.8, 3.0, 3.1])
     with worker(address) as only:
+        with distributed.Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=120)  # else the sweep rightly stops: no worker for 2 s
         with background(
             lambda: pvfc.sweep.run(cases, out=out, scheduler=address, progress=False, worker_timeout=2.0)
         ) as outcome:
-            wait_for(lambda: rows_in(out) >= 1, 120, "a first row")
+            wait_for(lambda: rows_in(out) >= 1 or "error" in outcome, 120, "a first row")
             only.kill()
             killed = time.monotonic()
     error = outcome.get("error")
@@ -186,6 +188,8 @@ def test_a_lost_scheduler_stops_the_sweep_with_one_line_and_a_table_that_resumes
     out = tmp_path / "t.parquet"
     exe = str(Path(sys.executable).with_name("pvfc"))
     with worker(address):
+        with distributed.Client(address, timeout="30s") as client:
+            client.wait_for_workers(1, timeout=120)
         cli = subprocess.Popen(
             [exe, "sweep", str(config), "--scheduler", address, "--out", str(out), "--no-progress"],
             stdout=subprocess.PIPE,
