@@ -57,7 +57,7 @@ def whole_number(name: str, value: object, *, minimum: int = 0, maximum: int | N
             raise InvalidParameterError(f"{name} = {brief(value)}; expected a whole number {bound}")
         number = int(real)
     if number < minimum or (maximum is not None and number > maximum):
-        raise InvalidParameterError(f"{name} = {brief(value)}; expected a whole number {bound}")
+        raise InvalidParameterError(f"{name} = {brief(number)}; expected a whole number {bound}")
     return number
 
 
