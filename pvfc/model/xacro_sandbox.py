@@ -42,7 +42,7 @@ from typing import Any
 from ..errors import UnsafeDescriptionError, URDFError
 from .description_text import parse_xml, read_description
 
-__all__ = ["XACRO_LOCK", "evaluate", "inside", "untrusted_xacro"]
+__all__ = ["XACRO_LOCK", "Budget", "evaluate", "inside", "untrusted_xacro"]
 
 #: xacro keeps its file stack, arguments and includes in module globals: one expansion at a time.
 XACRO_LOCK = threading.RLock()
@@ -55,6 +55,15 @@ MAX_MACRO_CALLS = 20_000
 MAX_MACRO_DEPTH = 100
 #: How deeply ``<xacro:include>`` may nest.
 MAX_INCLUDE_DEPTH = 32
+#: Items (characters, list entries, nested entries counted where they are reached) that all the
+#: expressions of one expansion may build or walk together: each expression is bounded by
+#: :data:`MAX_ITEMS`, and this bounds a file of a million of them (or a macro calling them
+#: 20 000 times) to seconds of work.
+MAX_WORK = 100_000_000
+#: XML nodes the macro calls of one expansion may copy. xacro's expansion is quadratic in the
+#: siblings a parent gets (minidom inserts each copy by a list search): 5 000 copied nodes take
+#: about 1.5 s, 20 000 about 17 s on one core; a real robot's xacro copies a few thousand.
+MAX_MACRO_NODES = 20_000
 
 _TRUSTED_HINT = "trusted=True runs the xacro as xacro itself does (as a program: only for files you trust)"
 
@@ -169,6 +178,57 @@ def _size_checked(value: Any) -> Any:
     return value
 
 
+class Budget:
+    """The work one expansion's expressions have done, in items (see :data:`MAX_WORK`)."""
+
+    def __init__(self, limit: int | None = None):
+        self.limit = MAX_WORK if limit is None else limit
+        self.spent = 0
+
+    def spend(self, items: int) -> None:
+        """Count ``items`` of work; ValueError past the limit."""
+        self.spent += items
+        if self.spent > self.limit:
+            raise ValueError(f"the expressions build or walk more than {self.limit} items in all")
+
+
+_SCALARS = (str, int, float, bool, type(None))
+
+
+def _weigh(value: Any, budget: Budget | None, leaves_data: bool = False) -> int:
+    """Items a value holds, nested containers counted wherever they are reached; ValueError past MAX_ITEMS.
+
+    ``[[1] * 10**6] * 10**6`` is a cheap list of one list referred to 10⁶ times, but ``str()``,
+    ``==`` or ``sum(..., [])`` of it walk 10¹² items: every value such an operation takes is
+    weighed first, with a budget, so the walk stops at :data:`MAX_ITEMS`. With ``leaves_data``,
+    a leaf that is not a number, string, bool or None (a function, an iterator: ``str()`` of one
+    shows a memory address) is refused.
+    """
+    total, stack = 0, [value]
+    while stack:
+        item = stack.pop()
+        if isinstance(item, str):
+            total += len(item) + 1
+        elif isinstance(item, (list, tuple)):
+            total += len(item) + 1
+            stack.extend(item)
+        elif isinstance(item, dict):
+            total += 2 * len(item) + 1
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        else:
+            total += 1
+            if leaves_data and not isinstance(item, _SCALARS):
+                raise _Refused(
+                    f"a {type(item).__name__} used as data (only numbers, strings and their lists)"
+                )
+        if total > MAX_ITEMS:
+            raise ValueError(f"a value of more than {MAX_ITEMS} items (nested items counted)")
+    if budget is not None:
+        budget.spend(total)
+    return total
+
+
 def _binary(op: type[ast.operator], left: Any, right: Any) -> Any:
     """``left op right`` after refusing the operands that would build an unbounded result."""
     if op is ast.Pow and isinstance(left, int) and isinstance(right, int) and right > 0:
@@ -186,12 +246,54 @@ def _binary(op: type[ast.operator], left: Any, right: Any) -> Any:
     return _size_checked(_BINARY[op](left, right))
 
 
+class _Checked:
+    """A function handed to ``map``, or as ``sorted``'s key, whose every call goes through the evaluator's checks."""
+
+    def __init__(self, evaluator: _Evaluator, function: Callable[..., Any]):
+        self.evaluator, self.function = evaluator, function
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.evaluator.checked_call(self.function, args, kwargs)
+
+
+#: What the iterator functions return (consumed by list(), join()).
+_ITERATORS: tuple[type, ...] = (map, zip, enumerate, range, type(reversed([])), type(reversed(())))
+
+
 class _Evaluator:
     """Evaluates one parsed expression against xacro's symbol table (see the module docstring)."""
 
-    def __init__(self, symbols: Any, lookup: Callable[[Any, str], Any]):
+    def __init__(self, symbols: Any, lookup: Callable[[Any, str], Any], budget: Budget | None = None):
         self.symbols = symbols
         self.lookup = lookup
+        self.budget = budget if budget is not None else Budget()
+
+    def checked_call(self, function: Callable[..., Any], args: Sequence[Any], kwargs: dict[str, Any]) -> Any:
+        """``function(*args, **kwargs)`` after weighing its arguments.
+
+        A function argument (``map``'s, ``sorted``'s key) is wrapped so that each of its calls is
+        checked too.
+        """
+        if any(function is taker for taker in _FUNCTION_TAKERS):
+            args = [self._wrapped(arg) for arg in args]
+            kwargs = {key: self._wrapped(arg) for key, arg in kwargs.items()}
+        for arg in (*args, *kwargs.values()):
+            if not isinstance(arg, _Checked):
+                _weigh(arg, self.budget, leaves_data=function is str)
+        result = _size_checked(function(*args, **kwargs))
+        self._spend(result)
+        return result
+
+    def _wrapped(self, value: Any) -> Any:
+        if any(value is allowed for allowed in _CALLABLE):
+            return _Checked(self, value)
+        return value
+
+    def _spend(self, result: Any) -> None:
+        if isinstance(result, (str, list, tuple, dict)):
+            self.budget.spend(len(result) + 1)
+        else:
+            self.budget.spend(1)
 
     def run(self, node: ast.AST) -> Any:
         method = getattr(self, f"_{type(node).__name__}", None)
@@ -247,7 +349,7 @@ class _Evaluator:
             raise _Refused(f"a call of {ast.unparse(node.func)!r} (only xacro's math and basic functions)")
         args = [self.run(arg) for arg in node.args]
         kwargs = {self._keyword(k): self.run(k.value) for k in node.keywords}
-        return _size_checked(function(*args, **kwargs))
+        return self.checked_call(function, args, kwargs)
 
     def _keyword(self, keyword: ast.keyword) -> str:
         if keyword.arg is None:
@@ -261,18 +363,32 @@ class _Evaluator:
         args = [self.run(arg) for arg in node.args]
         if node.keywords:
             raise _Refused(f"keyword arguments to .{func.attr}()")
+        # an iterator (''.join(map(str, xs))) is made a list first, through the checked list()
+        args = [self.checked_call(list, [arg], {}) if isinstance(arg, _ITERATORS) else arg for arg in args]
+        for arg in (owner, *args):
+            _weigh(arg, self.budget, leaves_data=True)
         if func.attr == "replace" and len(args) >= 2 and isinstance(args[1], str):
             if owner.count(args[0]) * len(args[1]) > MAX_ITEMS if isinstance(args[0], str) else False:
                 raise ValueError(f"a replacement of more than {MAX_ITEMS} characters")
         if func.attr == "join" and len(args) == 1 and isinstance(args[0], (list, tuple)):
-            if sum(len(str(item)) for item in args[0]) + len(owner) * len(args[0]) > MAX_ITEMS:
+            if (
+                sum(len(item) if isinstance(item, str) else 1 for item in args[0]) + len(owner) * len(args[0])
+                > MAX_ITEMS
+            ):
                 raise ValueError(f"a join of more than {MAX_ITEMS} characters")
-        return _size_checked(getattr(owner, func.attr)(*args))
+        result = _size_checked(getattr(owner, func.attr)(*args))
+        self._spend(result)
+        return result
 
     def _BinOp(self, node: ast.BinOp) -> Any:
         if type(node.op) not in _BINARY:
             raise _Refused(f"the operator {type(node.op).__name__}")
-        return _binary(type(node.op), self.run(node.left), self.run(node.right))
+        left, right = self.run(node.left), self.run(node.right)
+        if isinstance(node.op, ast.Mod) and isinstance(left, str):
+            _weigh(right, self.budget, leaves_data=True)  # '%s' % x formats x: a str() of it
+        result = _binary(type(node.op), left, right)
+        self._spend(result)
+        return result
 
     def _UnaryOp(self, node: ast.UnaryOp) -> Any:
         return _UNARY[type(node.op)](self.run(node.operand))
@@ -289,8 +405,10 @@ class _Evaluator:
 
     def _Compare(self, node: ast.Compare) -> Any:
         left = self.run(node.left)
+        _weigh(left, self.budget)
         for op, comparator in zip(node.ops, node.comparators, strict=True):
             right = self.run(comparator)
+            _weigh(right, self.budget)  # == and in walk nested lists
             if not _COMPARE[type(op)](left, right):
                 return False
             left = right
@@ -331,6 +449,30 @@ def _xacro_arg(name: str) -> Any:
 
 
 _CALLABLE = (*_MATH.values(), *_BUILTINS.values(), _xacro_arg)
+#: The functions that take a function (map's first argument, a key=).
+_FUNCTION_TAKERS = (map, sorted, min, max)
+
+
+def _body_nodes(node: Any, macros: Any, symbols: Any, counts: dict[int, int]) -> int:
+    """XML nodes a macro call copies (its macro's body), 0 when it is not a call of a known macro."""
+    import xacro
+
+    name = node.tagName[6:] if node.tagName.startswith("xacro:") else None
+    if not name or node.tagName == "xacro:call":
+        return 0
+    try:
+        macro = xacro.resolve_macro(name, macros, symbols)[2]
+    except Exception:  # not a macro (xacro reports it when it calls it)
+        return 0
+    key = id(macro)
+    if key not in counts:
+        total, stack = 0, [macro.body]
+        while stack:
+            element = stack.pop()
+            total += 1
+            stack.extend(element.childNodes)
+        counts[key] = total
+    return counts[key]
 
 
 def _is_namespace(value: Any) -> bool:
@@ -357,8 +499,13 @@ def _lookup(table: Any, name: str) -> Any:
     raise NameError(f"name '{name}' is not defined")
 
 
-def evaluate(expression: str, symbols: Any, source: str) -> Any:
-    """The value of one ``${expression}`` of an untrusted xacro; UnsafeDescriptionError for a refused construct."""
+def evaluate(expression: str, symbols: Any, source: str, budget: Budget | None = None) -> Any:
+    """The value of one ``${expression}`` of an untrusted xacro; UnsafeDescriptionError for a refused construct.
+
+    The value is data (numbers, strings, bools, None and their lists, tuples and dicts): a
+    function or an iterator would put Python's text of it, a memory address among others, into
+    the robot. ``budget`` carries the work of the whole expansion (see :data:`MAX_WORK`).
+    """
     try:
         tree = ast.parse(expression.strip(), mode="eval")
     except SyntaxError as err:
@@ -366,7 +513,11 @@ def evaluate(expression: str, symbols: Any, source: str) -> Any:
             source, f"expression ${{{expression}}}", f"is not a valid expression: {err.msg}"
         ) from None
     try:
-        return _Evaluator(symbols, _lookup).run(tree)
+        evaluator = _Evaluator(symbols, _lookup, budget)
+        value = evaluator.run(tree)
+        if not (isinstance(value, _SCALARS) or _is_namespace(value)):
+            _weigh(value, evaluator.budget, leaves_data=True)
+        return value
     except _Refused as refused:
         raise UnsafeDescriptionError(
             source,
@@ -398,14 +549,16 @@ def untrusted_xacro(source: str, package_dirs: Sequence[str], allowed: Sequence[
     """
     import xacro
 
-    state = {"calls": 0}
+    state = {"calls": 0, "nodes": 0}
+    budget = Budget()
+    node_counts: dict[int, int] = {}
 
     def current() -> str:
         stack = xacro.filestack or []
         return os.path.normpath(stack[-1]) if stack and stack[-1] else source
 
     def safe_eval(expression: str, symbols: Any, locals: Any = None) -> Any:
-        return evaluate(expression, symbols, current())
+        return evaluate(expression, symbols, current(), budget)
 
     def refuse(element: str, problem: str) -> UnsafeDescriptionError:
         return UnsafeDescriptionError(current(), element, f"{problem}; {_TRUSTED_HINT}")
@@ -492,11 +645,20 @@ def untrusted_xacro(source: str, package_dirs: Sequence[str], allowed: Sequence[
     original_call = xacro.handle_macro_call
 
     def handle_macro_call(node: Any, macros: Any, symbols: Any) -> Any:
+        if not node.tagName.startswith("xacro:"):  # xacro asks of every element; only xacro:name calls
+            return original_call(node, macros, symbols)
         state["calls"] += 1
         if state["calls"] > MAX_MACRO_CALLS:
             raise URDFError(current(), f"<{node.tagName}>", f"more than {MAX_MACRO_CALLS} macro calls")
         if len(xacro.macrostack or []) > MAX_MACRO_DEPTH:
             raise URDFError(current(), f"<{node.tagName}>", f"macro calls nest deeper than {MAX_MACRO_DEPTH}")
+        state["nodes"] += _body_nodes(node, macros, symbols, node_counts)
+        if state["nodes"] > MAX_MACRO_NODES:
+            raise URDFError(
+                current(),
+                f"<{node.tagName}>",
+                f"macro calls copy more than {MAX_MACRO_NODES} XML nodes in all",
+            )
         return original_call(node, macros, symbols)
 
     replacements = {

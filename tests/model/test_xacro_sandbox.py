@@ -163,7 +163,7 @@ def test_self_include_and_runaway_macros_end_in_an_error(tmp_path):
         )
         + '<xacro:macro name="m30"><a/></xacro:macro><xacro:m0/>'
     )
-    with pytest.raises(URDFError, match="more than 20000 macro calls"):
+    with pytest.raises(URDFError, match="more than 20000 macro calls|copy more than 20000 XML nodes"):
         pvfc.Robot.from_xacro(write(tmp_path, doubling, "doubling.urdf.xacro"))
 
 
