@@ -139,9 +139,7 @@ def test_a_grown_grid_keeps_the_old_rows_and_runs_only_the_new_cases(tmp_path):
 
 def test_failed_cases_rerun_only_when_asked(tmp_path):
     out = tmp_path / "t.csv"
-    text = SWEEP.replace('"simulation.duration" = 0.5\n', "").replace(
-        "[grid]\n", '[grid]\n"simulation.duration" = [0.5, -1.0]\n'
-    )
+    text = SWEEP.replace("[grid]\n", '[grid]\n"controller.energy" = [5.0, 0.01]\n')  # 0.01 J: too low
     first = sweep(tmp_path, out, text)
     assert list(first["status"]).count("failed") == 2
     again = sweep(tmp_path, out, text)

@@ -162,17 +162,12 @@ def test_a_killed_sweep_resumes_without_running_a_case_twice(tmp_path):
 
 
 def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
-    config = write(
-        tmp_path,
-        SWEEP.replace('"simulation.duration" = 1.0\n', "").replace(
-            "[grid]\n", '[grid]\n"simulation.duration" = [1.0, -1.0]\n'
-        ),
-    )
+    config = write(tmp_path, SWEEP.replace("[grid]\n", '[grid]\n"controller.energy" = [5.0, 0.01]\n'))
     table = pvfc.sweep.run(config, workers=0, progress=False)
     assert len(table) == 16
     failed = table[table["status"] == "failed"]
-    assert len(failed) == 8 and (failed["setting.simulation.duration"] == -1.0).all()
-    assert failed["error"].str.contains("InvalidParameterError: duration = -1; expected a number > 0").all()
+    assert len(failed) == 8 and (failed["setting.controller.energy"] == 0.01).all()
+    assert failed["error"].str.startswith("EnergyTooLowError: energy Ē = 0.01 J is too small").all()
     assert (table.loc[table["status"] == "ok", "pvfc_rms_contour_error"] >= 0).all()
 
 
