@@ -26,7 +26,7 @@ from .description_text import DescriptionText, check_size, parse_xml, read_descr
 from .mesh_paths import default_mesh_dirs
 from .mjcf_checks import check_mjcf, expand_includes
 from .mjcf_physics import check_physics
-from .urdf_validation import URDFSource, finite_numbers, urdf_tree
+from .urdf_validation import URDFSource, check_name, finite_numbers, urdf_tree
 from .xacro_sandbox import XACRO_LOCK, untrusted_xacro
 
 __all__ = [
@@ -280,6 +280,8 @@ _MJCF_NUMBERS = {
 
 def _check_mjcf_numbers(name: str, root: etree._Element) -> None:
     """URDFError for a body, inertial or joint number that is not finite, and for a negative mass."""
+    for element in root.iter("body", "joint", "freejoint", "geom", "site"):
+        check_name(name, element.tag, element.get("name"))
     for element in root.iter(*_MJCF_NUMBERS):
         label = _mjcf_label(element)
         if element.tag != "body":

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -183,6 +184,23 @@ def _elements(root: etree._Element) -> Iterator[tuple[str, str, etree._Element]]
             yield label, "".join(reversed(path)), element
 
 
+#: A number as the C++ parsers (urdfdom, Pinocchio's MJCF reader) read one: ASCII digits, no
+#: underscores, no hexadecimal. Python's float() also takes "1_000" and "١" (Arabic-Indic one),
+#: which those parsers read as 0: a value checked here would not be the value used.
+_NUMBER = re.compile(
+    r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?|[+-]?(?:inf|infinity|nan)", re.IGNORECASE | re.ASCII
+)
+#: Characters a link, joint or body name may not hold: control characters (a newline or a tab
+#: in a name forges lines of a log or a table).
+_CONTROL = re.compile(r"[\x00-\x1f\x7f-\x9f]")
+
+
+def check_name(name: str, what: str, value: str | None) -> None:
+    """URDFError when a link, joint or body name holds a control character (a newline, a tab, NUL)."""
+    if value is not None and _CONTROL.search(value):
+        raise URDFError(name, f"{what} {value!r}", "the name holds a control character (a newline, a tab...)")
+
+
 def finite_numbers(
     name: str, where: str, element: etree._Element, attribute: str, count: int
 ) -> list[float] | None:
@@ -190,10 +208,8 @@ def finite_numbers(
     text = element.get(attribute)
     if text is None:
         return None
-    try:
-        values = [float(item) for item in text.split()]
-    except ValueError:
-        values = []
+    items = text.split()
+    values = [float(item) for item in items] if all(_NUMBER.fullmatch(item) for item in items) else []
     if len(values) != count or not all(math.isfinite(v) for v in values):
         what = "a finite number" if count == 1 else f"{count} finite numbers"
         raise URDFError(name, where, f"{attribute}={text!r}; expected {what}")
@@ -208,6 +224,10 @@ def _check_numbers(name: str, root: etree._Element) -> None:
 
 def _check_tree(name: str, robot: yourdfpy.Robot) -> None:
     link_names = [link.name for link in robot.links]
+    for link_name in link_names:
+        check_name(name, "link", link_name)
+    for joint in robot.joints:
+        check_name(name, "joint", joint.name)
     _check_unique(name, "link", link_names)
     _check_unique(name, "joint", [joint.name for joint in robot.joints])
     declared = set(link_names)

@@ -213,3 +213,34 @@ def test_integrate_and_frames_refuse_bad_scalars():
         robot.integrate(np.zeros(2), np.zeros(2), dt=float("nan"))
     with pytest.raises(pvfc.errors.InvalidParameterError, match="has no frame 5"):
         robot.frame_position(np.zeros(2), 5)
+
+
+# ---------------------------------------------------------------------------------------- second pass
+_TWO_LINKS = """<robot name="r"><link name="base"/><link name="{name}"><inertial><mass value="{mass}"/>
+<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="{name}"/><axis xyz="0 0 1"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
+
+
+@pytest.mark.parametrize("mass", ["1_000", "\u0661", "0x10", "1e999", "nan", "1,5", "1.0f"])
+def test_numbers_the_cpp_parsers_read_otherwise_are_refused(mass):
+    """Python's float() takes "1_000" and an Arabic-Indic digit; urdfdom reads them as a mass of 0."""
+    with pytest.raises(pvfc.errors.URDFError, match=r"<mass>: value=.*expected a finite number"):
+        pvfc.Robot.from_urdf(_TWO_LINKS.format(name="l", mass=mass))
+
+
+def test_plain_numbers_still_load():
+    robot = pvfc.Robot.from_urdf(_TWO_LINKS.format(name="l", mass="+1.5e0"))
+    assert robot.model.inertias[1].mass == 1.5
+
+
+@pytest.mark.parametrize("name", ["a&#10;b", "a&#9;b", "a&#13;b", "a&#127;b"])
+def test_names_with_control_characters_are_refused(name):
+    with pytest.raises(pvfc.errors.URDFError, match="control character"):
+        pvfc.Robot.from_urdf(_TWO_LINKS.format(name=name, mass="1"))
+    mjcf = (
+        f'<mujoco><worldbody><body name="{name}"><joint name="j" type="hinge"/>'
+        '<inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody></mujoco>'
+    )
+    with pytest.raises(pvfc.errors.URDFError, match="control character"):
+        pvfc.Robot.from_mjcf(mjcf)
