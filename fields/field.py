@@ -20,6 +20,7 @@ from typing import Any, TypeVar, cast
 
 import numpy as np
 
+from pvfc.arguments import jit_enabled
 from pvfc.errors import CompileCacheWarning, DimensionError, InvalidParameterError
 
 __all__ = ["ContourField", "FunctionField", "VelocityField", "compiled", "jit_enabled"]
@@ -154,47 +155,13 @@ def compiled(kernel: Kernel) -> Kernel:
 
     Raises:
         InvalidParameterError: ``PVFC_JIT`` is set to something other than the values
-            :func:`jit_enabled` accepts (read when the first kernel is compiled).
+            :func:`pvfc.arguments.jit_enabled` accepts (read when the first kernel is compiled).
     """
     try:
         return cast(Kernel, _COMPILED[kernel])
     except KeyError:
         _COMPILED[kernel] = _compile(kernel)
         return cast(Kernel, _COMPILED[kernel])
-
-
-#: PVFC_JIT's accepted values (compared in lower case), and whether each turns the JIT on
-_JIT_SETTINGS = {
-    "1": True,
-    "true": True,
-    "on": True,
-    "yes": True,
-    "0": False,
-    "false": False,
-    "off": False,
-    "no": False,
-}
-
-
-def jit_enabled() -> bool:
-    """Whether the kernels are compiled: the environment variable ``PVFC_JIT``, read strictly.
-
-    Unset: on. ``1``, ``true``, ``on``, ``yes`` turn it on and ``0``, ``false``, ``off``, ``no``
-    off, in any case; anything else (an empty value too) is refused by name rather than guessed.
-
-    Raises:
-        InvalidParameterError: any other value.
-    """
-    setting = os.environ.get("PVFC_JIT")
-    if setting is None:
-        return True
-    try:
-        return _JIT_SETTINGS[setting.lower()]
-    except KeyError:
-        raise InvalidParameterError(
-            f"environment variable PVFC_JIT = {setting!r}; expected 1 or 0 (or true/false, on/off, "
-            "yes/no, in any case): whether pvfc compiles its kernels with numba"
-        ) from None
 
 
 def _compile(kernel: Callable[..., Any]) -> Callable[..., Any]:

@@ -4,12 +4,22 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 
 import numpy as np
 
 from .errors import InvalidParameterError, NonFiniteError
 
-__all__ = ["at_least_one_period", "brief", "finite_number", "positive_integer", "whole_number"]
+__all__ = [
+    "at_least_one_period",
+    "brief",
+    "check_environment",
+    "finite_number",
+    "jit_enabled",
+    "positive_integer",
+    "thread_count",
+    "whole_number",
+]
 
 
 def finite_number(
@@ -79,3 +89,67 @@ def at_least_one_period(duration: float, control_rate: float) -> None:
             f"duration = {duration:g} s is shorter than one control period 1/control_rate = "
             f"{1.0 / control_rate:g} s; expected at least one sample"
         )
+
+
+#: PVFC_JIT's accepted values (compared in lower case), and whether each turns the JIT on
+_JIT_SETTINGS = {
+    "1": True,
+    "true": True,
+    "on": True,
+    "yes": True,
+    "0": False,
+    "false": False,
+    "off": False,
+    "no": False,
+}
+
+
+def jit_enabled() -> bool:
+    """Whether the kernels are compiled: the environment variable ``PVFC_JIT``, read strictly.
+
+    Unset: on. ``1``, ``true``, ``on``, ``yes`` turn it on and ``0``, ``false``, ``off``, ``no``
+    off, in any case; anything else (an empty value too) is refused by name rather than guessed.
+    Read when a kernel is first compiled (:func:`pvfc.fields.field.compiled`), never at import.
+
+    Raises:
+        InvalidParameterError: any other value.
+    """
+    setting = os.environ.get("PVFC_JIT")
+    if setting is None:
+        return True
+    try:
+        return _JIT_SETTINGS[setting.lower()]
+    except KeyError:
+        raise InvalidParameterError(
+            f"environment variable PVFC_JIT = {setting!r}; expected 1 or 0 (or true/false, on/off, "
+            "yes/no, in any case): whether pvfc compiles its kernels with numba"
+        ) from None
+
+
+def thread_count() -> int:
+    """The environment variable ``PVFC_THREADS``: threads of Pinocchio's batch algorithms, 1 when unset.
+
+    A whole number from 1 to the machine's processors, written as digits: more threads than
+    processors cannot be faster, and each costs a copy of the model in a pool.
+    :func:`pvfc.control.batch.threads` reads it at the first batch call, never at import.
+
+    Raises:
+        InvalidParameterError: any other value.
+    """
+    setting = os.environ.get("PVFC_THREADS")
+    if setting is None:
+        return 1
+    processors = os.cpu_count() or 1
+    count = int(setting) if setting.isascii() and setting.isdigit() and len(setting) <= 6 else 0
+    if not 1 <= count <= processors:
+        raise InvalidParameterError(
+            f"environment variable PVFC_THREADS = {setting!r}; expected a whole number from 1 to "
+            f"{processors} (this machine's processors): the threads of Pinocchio's batch algorithms"
+        )
+    return count
+
+
+def check_environment() -> None:
+    """Refuse a bad ``PVFC_JIT`` or ``PVFC_THREADS`` by name now, as a command does before it starts a run."""
+    jit_enabled()
+    thread_count()

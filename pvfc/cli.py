@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from . import __version__
+from .arguments import check_environment
 from .errors import OutputError, PVFCError
 
 if TYPE_CHECKING:
@@ -176,7 +177,7 @@ def _guarded(command: Callable[[], int], environment: bool = True) -> int:
     """
     try:
         if environment:
-            _check_environment()
+            check_environment()
         return command()
     except BrokenPipeError:  # `pvfc list | head -1`: the reader left; nothing more to say, to anyone
         devnull = os.open(os.devnull, os.O_WRONLY)
@@ -188,15 +189,6 @@ def _guarded(command: Callable[[], int], environment: bool = True) -> int:
     except KeyboardInterrupt:
         print("pvfc: interrupted", file=sys.stderr)
         return 130
-
-
-def _check_environment() -> None:
-    """Refuse a bad PVFC_JIT or PVFC_THREADS by name (each raises an InvalidParameterError)."""
-    from .control.batch import threads
-    from .fields.field import jit_enabled
-
-    jit_enabled()
-    threads()
 
 
 def _one_line(error: BaseException) -> str:

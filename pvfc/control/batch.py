@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 import numbers
-import os
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -29,7 +28,7 @@ from numpy.typing import ArrayLike
 from pvfc.fields.batch import value_and_rate_batch
 from pvfc.fields.field import compiled
 
-from ..arguments import brief, finite_number
+from ..arguments import brief, finite_number, thread_count
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
 from .friction import FrictionCompensation
 from .law import PVFCLaw, TorqueParts
@@ -39,7 +38,7 @@ __all__ = ["LawParameters", "common_law", "split_torque_batch", "threads", "torq
 
 
 def threads() -> int:
-    """Threads of Pinocchio's batch algorithms: the environment variable ``PVFC_THREADS``, 1 when unset.
+    """Threads of Pinocchio's batch algorithms: ``PVFC_THREADS`` (:func:`pvfc.arguments.thread_count`), 1 when unset.
 
     Read at the first batch call, not at ``import pvfc``, and kept for the process (the model
     pools are built for it). On a shared machine more threads were slower here: 1.1 µs per Panda
@@ -49,30 +48,12 @@ def threads() -> int:
         InvalidParameterError: a value that is not a whole number from 1 to the machine's
             processors (refused each time it is asked for, until it is fixed).
     """
-    if _THREADS:
-        return _THREADS[0]
-    setting = os.environ.get("PVFC_THREADS")
-    count = 1 if setting is None else _thread_count(setting)
-    _THREADS.append(count)
-    return count
+    if not _THREADS:
+        _THREADS.append(thread_count())
+    return _THREADS[0]
 
 
 _THREADS: list[int] = []  # PVFC_THREADS once read: the pools of _pools are built for it
-
-
-def _thread_count(setting: str) -> int:
-    """PVFC_THREADS's value as an int from 1 to the machine's processors, or an error naming it.
-
-    More threads than processors cannot be faster, and each costs a copy of the model in a pool.
-    """
-    processors = os.cpu_count() or 1
-    count = int(setting) if setting.isascii() and setting.isdigit() and len(setting) <= 6 else 0
-    if not 1 <= count <= processors:
-        raise InvalidParameterError(
-            f"environment variable PVFC_THREADS = {setting!r}; expected a whole number from 1 to "
-            f"{processors} (this machine's processors): the threads of Pinocchio's batch algorithms"
-        )
-    return count
 
 
 def __getattr__(name: str) -> int:
