@@ -251,7 +251,13 @@ def test_a_batch_of_one_and_of_none():
 @pytest.mark.parametrize(
     ("Q", "V", "F", "error", "words"),
     [
-        ([[0, "a"], [1, 2]], np.zeros((2, 2)), np.zeros(2), pvfc.InvalidParameterError, "Q holds strings such as 'a'"),
+        (
+            [[0, "a"], [1, 2]],
+            np.zeros((2, 2)),
+            np.zeros(2),
+            pvfc.InvalidParameterError,
+            "Q holds strings such as 'a'",
+        ),
         ("abc", np.zeros((2, 2)), np.zeros(2), pvfc.InvalidParameterError, "Q holds strings"),
         (np.zeros((2, 2)), [[0, None], [0, 0]], np.zeros(2), pvfc.InvalidParameterError, "V holds None"),
         (
