@@ -188,7 +188,10 @@ def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: st
     try:
         return load()
     except URDFError as err:  # the loader's own message names the file and the element
-        raise type(err)(f"{where}: {err.source}", err.element, err.problem) from None
+        if origin == "--urdf" and err.source == str(path):
+            raise  # it names the file the flag gave; nothing to add
+        source = where if err.source == str(path) else f"{where}: {err.source}"  # the path once
+        raise type(err)(source, err.element, err.problem) from None
     except (InvalidParameterError, ResourceNotFoundError, MissingDependencyError) as err:
         raise type(err)(f"{where}: {err}") from None
     except OSError as err:  # a file the loader could open but not read (a FIFO, a vanished mount)
