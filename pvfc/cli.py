@@ -104,7 +104,20 @@ def _main(argv: list[str] | None) -> int:
         "--out", type=Path, help="results table, .parquet or .csv (default pvfc-out/CONFIG.parquet)"
     )
     sweep.add_argument(
-        "--workers", type=int, help="worker processes of the local Dask cluster (0: run here, serially)"
+        "--workers",
+        type=int,
+        help="worker processes of the local Dask cluster (0: run here, serially; at most this machine's CPUs)",
+    )
+    sweep.add_argument(
+        "--max-cases",
+        type=int,
+        help="the most cases the sweep may expand to (default: [sweep] max_cases, else 10000)",
+    )
+    sweep.add_argument(
+        "--retry-failed",
+        action="store_true",
+        default=None,
+        help="rerun the cases the table holds as failed",
     )
     sweep.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     sweep.add_argument("--plot", type=Path, help="folder for the figure of the chosen metric")
@@ -247,7 +260,13 @@ def _sweep(args: argparse.Namespace) -> int:
     out = args.out or DEFAULT_FOLDER / f"{args.config.stem}.parquet"
     started = time.perf_counter()
     table = run(
-        config, out=out, workers=args.workers, scheduler=args.scheduler, progress=not args.no_progress
+        config,
+        out=out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.no_progress,
+        max_cases=args.max_cases,
+        retry_failed=args.retry_failed,
     )
     failed = table[table["status"] != "ok"] if len(table) else table
     print(

@@ -59,6 +59,7 @@ from typing import Any
 
 import numpy as np
 
+from ..arguments import whole_number
 from ..errors import InvalidParameterError, ResourceNotFoundError
 from ..experiments.scenario_file import nearest
 from ..experiments.sweepable import Sweepable, sweepable
@@ -159,7 +160,7 @@ class SweepConfig:
         if total > cap:
             raise InvalidParameterError(
                 f"{self.source}: the sweep expands to {total} cases, more than the cap of {cap}; "
-                "shrink the grid or [random] n, or raise the cap ([sweep] max_cases or max_cases=)"
+                "shrink the grid or [random] n, or raise the cap (--max-cases, [sweep] max_cases or max_cases=)"
             )
         study = self.study
         defaults = study.defaults
@@ -377,16 +378,17 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
     random = _flatten(source, "random", _table(source, table, "random"))
     draws, seed = random.pop("n", None), random.pop("seed", None)
     if random:
-        if draws is None or not isinstance(draws, int) or isinstance(draws, bool) or draws < 1:
+        if draws is None:
             raise InvalidParameterError(
-                f"{source}: [random] n = {draws!r}; expected the number of draws, a whole number >= 1"
+                f"{source}: [random] n is missing; expected the number of draws, a whole number >= 1"
             )
+        draws = whole_number(f"{source}: [random] n", draws, minimum=1)
     elif draws is not None or seed is not None:
         raise InvalidParameterError(
             f"{source}: [random] has n or seed but no setting to draw; add NAME = [low, high], or remove [random]"
         )
-    if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63):
-        raise InvalidParameterError(f"{source}: [random] seed = {seed!r}; expected a whole number >= 0")
+    if seed is not None:
+        seed = whole_number(f"{source}: [random] seed", seed, maximum=2**63 - 1)
     ranges: dict[str, tuple[float, float]] = {}
     for name, bounds in random.items():
         if not (

@@ -266,3 +266,20 @@ def test_the_cli_gives_one_line_for_bad_input(tmp_path, text, options, match):
     )
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1, result.stderr
     assert re.search(match, result.stderr), result.stderr
+
+
+def test_the_cli_flags_raise_the_case_cap_and_rerun_failed_cases(tmp_path):
+    text = SWEEP.replace("[grid]\n", '[grid]\n"controller.energy" = [5.0, 0.01]\n')  # 4 cases, 2 fail
+    config, out = write(tmp_path, text), tmp_path / "t.parquet"
+    base = ["sweep", str(config), "--out", str(out), "--workers", "0", "--no-progress"]
+    capped = pvfc_command(*base, "--max-cases", "3")
+    assert capped.returncode == 2 and "4 cases, more than the cap of 3" in capped.stderr
+    assert not out.exists()
+    assert pvfc_command(*base, "--max-cases", "4").returncode == 0
+    first = pvfc.sweep.read_table(out).set_index("key")["run"]
+    assert pvfc_command(*base).returncode == 0  # nothing to do: every case has a row
+    assert (pvfc.sweep.read_table(out).set_index("key")["run"] == first).all()
+    assert pvfc_command(*base, "--retry-failed").returncode == 0
+    table = pvfc.sweep.read_table(out).set_index("key")
+    rerun = table["run"] != first.loc[table.index]
+    assert set(table.loc[rerun, "status"]) == {"failed"} and rerun.sum() == 2
