@@ -380,7 +380,7 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
     if random:
         if draws is None:
             raise InvalidParameterError(
-                f"{source}: [random] n is missing; expected the number of draws, a whole number >= 1"
+                f"{source}: [random] n = None; expected the number of draws, a whole number >= 1"
             )
         draws = whole_number(f"{source}: [random] n", draws, minimum=1)
     elif draws is not None or seed is not None:
