@@ -6,6 +6,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.patches import Rectangle
 
 from ..errors import InvalidParameterError
 from ..experiments.scenario_file import nearest
@@ -41,6 +42,26 @@ def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     raise InvalidParameterError(f"the sweep has no metric {metric!r}{nearest(metric, metrics)}")
 
 
+def _flags(table: pd.DataFrame, column: str, metric: str) -> pd.Series:
+    """Per case: "osc." where the controller oscillated, "sat." where it sat at its torque limit, else "".
+
+    From the contour-speed scenario's ``{controller}_oscillation_hz`` and
+    ``{controller}_torque_limit_fraction`` columns (see
+    :func:`pvfc.experiments.section_vi.servo_metrics`); a scenario without them flags nothing. Such
+    a case's contour error measures a limit cycle or a saturated servo, not how well it follows.
+    """
+    import pandas as pd  # noqa: F811 - at run time; the module is typed against it without importing it
+
+    prefix = column[: -len(metric) - 1] if column != metric else ""
+    flags = pd.Series("", index=table.index)
+    saturated, oscillating = f"{prefix}_torque_limit_fraction", f"{prefix}_oscillation_hz"
+    if prefix and saturated in table:
+        flags[table[saturated].fillna(0.0) > 0.0] = "sat."
+    if prefix and oscillating in table:
+        flags[table[oscillating].fillna(0.0) > 0.0] = "osc."
+    return flags
+
+
 def sweep_figure(
     table: pd.DataFrame, sweep: SweepConfig, folder: str | Path, metric: str | None = None
 ) -> Path:
@@ -48,7 +69,9 @@ def sweep_figure(
 
     One swept setting: a line per panel. Two: a heatmap per panel, on one colour scale. The axes are
     the file's ``[plot] axes`` (default: the first two ``[grid]`` settings); cases that differ in the
-    other settings are averaged.
+    other settings are averaged. A case in which the controller oscillated or sat at its torque
+    limit is marked (a hatched cell labelled "osc." or "sat.", an open red marker on a line) and
+    left out of the colour scale: its error is not a contouring error.
     """
     axes = list(sweep.plot_axes) or [name for name, values in sweep.grid.items() if len(values) > 1][:2]
     if not axes:
@@ -65,15 +88,29 @@ def sweep_figure(
     values = [ok[column] for column in panels.values()]
     if all(v.isna().all() for v in values):
         raise InvalidParameterError(f"the sweep's cases have no value of {metric!r} to plot")
-    low, high = float(min(v.min() for v in values)), float(max(v.max() for v in values))
+    flags = {column: _flags(ok, column, metric) for column in panels.values()}
+    steady = [v[flags[c] == ""] for c, v in zip(panels.values(), values, strict=True)]
+    scale = steady if any(v.notna().any() for v in steady) else values
+    low, high = float(min(v.min() for v in scale)), float(max(v.max() for v in scale))
+    marked = 0
     for ax, (title, column) in zip(grid[0], panels.items(), strict=True):
+        flagged = ok.assign(_flag=flags[column], _flagged=flags[column] != "")
+        marked += int(flagged["_flagged"].sum())
         if len(axes) == 1:
-            line = ok.groupby(columns[0])[column].mean()
+            line = flagged.groupby(columns[0])[column].mean()
             ax.plot(line.index, line.values, "o-")
+            bad = flagged.groupby(columns[0])["_flagged"].any()
+            ax.plot(line.index[bad.values], line.values[bad.values], "o", mfc="none", mec="r", ms=11)
             ax.set(xlabel=axes[0], ylabel=metric, title=title)
             ax.grid(alpha=0.3)
             continue
         pivot = ok.pivot_table(index=columns[1], columns=columns[0], values=column, aggfunc="mean")
+        labels = flagged.pivot_table(
+            index=columns[1],
+            columns=columns[0],
+            values="_flag",
+            aggfunc=lambda f: " ".join(sorted(set(f) - {""})),
+        ).reindex(index=pivot.index, columns=pivot.columns)
         image = ax.imshow(pivot.values, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
         ax.set_xticks(
             range(pivot.shape[1]), [f"{x:g}" if isinstance(x, float) else str(x) for x in pivot.columns]
@@ -82,9 +119,25 @@ def sweep_figure(
             range(pivot.shape[0]), [f"{y:g}" if isinstance(y, float) else str(y) for y in pivot.index]
         )
         for (i, j), value in np.ndenumerate(pivot.values):
-            ax.text(j, i, f"{value:.3g}", ha="center", va="center", fontsize=7, color="w")
+            label = labels.iat[i, j] if isinstance(labels.iat[i, j], str) else ""
+            ax.text(
+                j,
+                i,
+                f"{value:.3g}" + (f"\n{label}" if label else ""),
+                ha="center",
+                va="center",
+                fontsize=7,
+                color="w",
+            )
+            if label:
+                ax.add_patch(
+                    Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, hatch="//", edgecolor="r", lw=1.2)
+                )
         ax.set(xlabel=axes[0], ylabel=axes[1], title=title)
         fig.colorbar(image, ax=ax, label=metric)
     failed = int((table["status"] != "ok").sum())
-    fig.suptitle(f"{sweep.scenario}: {metric} ({len(ok)} cases" + (f", {failed} failed)" if failed else ")"))
+    note = f"; {marked} oscillating or saturated, marked" if marked else ""
+    fig.suptitle(
+        f"{sweep.scenario}: {metric} ({len(ok)} cases" + (f", {failed} failed" if failed else "") + note + ")"
+    )
     return save_figure(fig, Path(folder), f"{metric}.png")

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import matplotlib.image
+import numpy as np
 import pandas as pd
 import pytest
 from conftest import pvfc_command
@@ -226,3 +227,21 @@ def test_the_cli_writes_the_table_and_the_figure(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert len(pvfc.sweep.read_table(out)) == 8 and (figures / "rms_contour_error.png").is_file()
+
+
+def test_an_oscillating_or_saturated_case_is_marked_and_kept_off_the_colour_scale(serial, tmp_path):
+    from pvfc.sweep.plots import _flags
+
+    config = pvfc.sweep.read_sweep_config(write(tmp_path))
+    table = serial.copy()
+    assert "dccl_oscillation_hz" in table and "dccl_torque_limit_fraction" in table  # the scenario's columns
+    assert (_flags(table, "dccl_rms_contour_error", "rms_contour_error") == "").all()  # a steady sweep
+    table.loc[table.index[0], "dccl_oscillation_hz"] = 26.0
+    table.loc[table.index[1], "dccl_torque_limit_fraction"] = 0.4
+    table.loc[table.index[:2], "dccl_rms_contour_error"] = 10.0  # far off the steady cases' scale
+    flags = _flags(table, "dccl_rms_contour_error", "rms_contour_error")
+    assert list(flags.iloc[:2]) == ["osc.", "sat."] and (flags.iloc[2:] == "").all()
+    assert (_flags(table, "pvfc_rms_contour_error", "rms_contour_error") == "").all()  # per controller
+    marked = matplotlib.image.imread(sweep_figure(table, config, tmp_path / "marked", "rms_contour_error"))
+    plain = matplotlib.image.imread(sweep_figure(serial, config, tmp_path / "plain", "rms_contour_error"))
+    assert marked.shape == plain.shape and np.abs(marked - plain).mean() > 1e-3  # hatching, labels
