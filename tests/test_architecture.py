@@ -112,3 +112,42 @@ def test_test_files_have_unique_names():
     """pytest imports test modules by their base name (no __init__.py): two alike would collide."""
     names = [path.name for path in (ROOT / "tests").rglob("test_*.py")]
     assert len(names) == len(set(names)), sorted(name for name in names if names.count(name) > 1)
+
+
+def module_name(path: Path) -> str:
+    parts = path.relative_to(ROOT).with_suffix("").parts
+    return ".".join(("pvfc", *parts) if parts[0] in ("fields", "robots") else parts)
+
+
+def imported_modules(path: Path, modules: set[str]) -> set[str]:
+    """The pvfc modules (not packages) a module imports, at any depth of the file."""
+    package = module_name(path).split(".")[:-1] if path.name != "__init__.py" else module_name(path).split(".")
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            target = ".".join([*base, *(node.module or "").split(".")]).strip(".")
+            found |= {target, *(f"{target}.{alias.name}" for alias in node.names)}
+        elif isinstance(node, ast.Import):
+            found |= {alias.name for alias in node.names}
+    return found & modules
+
+
+def test_no_module_imports_itself_back_through_others():
+    """No circle among modules (lazy imports count): each is read before the ones that use it."""
+    paths = {module_name(path): path for path in MODULES if path.name != "__init__.py"}
+    graph = {name: imported_modules(path, set(paths)) - {name} for name, path in paths.items()}
+    state: dict[str, int] = {}  # 1: on the current path, 2: done
+
+    def circle_from(name: str, trail: list[str]) -> list[str] | None:
+        state[name] = 1
+        for other in sorted(graph[name]):
+            if state.get(other) == 1:
+                return [*trail[trail.index(other) :], other] if other in trail else [*trail, other]
+            if other not in state and (found := circle_from(other, [*trail, other])):
+                return found
+        state[name] = 2
+        return None
+
+    circles = [found for name in sorted(graph) if name not in state and (found := circle_from(name, [name]))]
+    assert circles == []

@@ -17,6 +17,7 @@ from pvfc.fields import SuspendedCurveField
 
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
+from ..model.suspended import suspended_robot
 
 if TYPE_CHECKING:
     from pvfc.fields import VelocityField
@@ -102,7 +103,6 @@ def suggest_energy(
         )
     if isinstance(field, SuspendedCurveField) and field.dimension == robot.nv + 1:
         # a field on (q, s): the same search on the suspended system, over every s of the curve
-        from .suspended import suspended_robot  # here: suspended imports this module
 
         start, end = field.curve.domain
         joints = _region(robot, lower, upper)

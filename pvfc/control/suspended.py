@@ -26,7 +26,6 @@ energy changes by exactly τ_s(s_{k+1} − s_k): the suspension adds no energy i
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields import SuspendedCurveField
@@ -34,6 +33,7 @@ from pvfc.fields import SuspendedCurveField
 from ..arguments import finite_number
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
+from ..model.suspended import PARAMETER_JOINT, suspended_robot
 from .controller import ControlAction, Controller
 from .energy import EnergySuggestion, suggest_energy
 from .fixed_rate import EnergyLedger
@@ -42,29 +42,7 @@ from .schedule import PiecewiseConstant
 
 __all__ = ["SuspendedPVFC", "suspended_robot"]
 
-PARAMETER_JOINT = "curve_parameter"
 _UNLIMITED = float(np.finfo(float).max)  # the torque limit of s: none (Pinocchio's own default)
-
-
-def suspended_robot(robot: Robot, parameter_inertia: float) -> Robot:
-    """The suspended system (q, s) as a robot: ``robot`` plus a prismatic joint of mass m_s, across gravity.
-
-    The joint hangs on the world, so M̄ = M(q) ⊕ m_s, C̄ = C ⊕ 0, ḡ = (g(q), 0); its coordinate is
-    the last, s.
-    """
-    parameter_inertia = finite_number("parameter_inertia", parameter_inertia, positive=True, unit="kg·m²")
-    model = robot.model.copy()
-    gravity = np.asarray(model.gravity.linear, dtype=float)
-    axis = np.array([1.0, 0.0, 0.0])
-    if abs(float(gravity @ axis)) > 1e-12 * (1.0 + float(np.linalg.norm(gravity))):
-        axis = np.cross(gravity, [0.0, 0.0, 1.0] if abs(gravity[2]) < abs(gravity[0]) else [0.0, 1.0, 0.0])
-        axis /= np.linalg.norm(axis)
-    joint = model.addJoint(0, pin.JointModelPrismaticUnaligned(axis), pin.SE3.Identity(), PARAMETER_JOINT)
-    model.appendBodyToJoint(
-        joint, pin.Inertia(parameter_inertia, np.zeros(3), parameter_inertia * np.eye(3)), pin.SE3.Identity()
-    )
-    model.addJointFrame(joint)
-    return Robot.from_pinocchio(model, name=f"{robot.name} suspended")
 
 
 class SuspendedPVFC(Controller):
