@@ -141,7 +141,7 @@ def _two_task(
 def _two_task_rows(
     Q: np.ndarray, V: np.ndarray, k: float, s: float, m: float, values: np.ndarray, rates: np.ndarray
 ) -> None:
-    """TwoTaskField's V and V̇ at each row: one kernel (:func:`~pvfc.fields.field.compiled`), not a dozen numpy calls."""
+    """TwoTaskField's V and V̇ at each row: one kernel (:func:`~pvfc.jit.compiled`), not a dozen numpy calls."""
     for row in range(Q.shape[0]):
         values[row, 0] = -k * math.cos(Q[row, 0])
         values[row, 1] = s * (1.0 + m * math.cos(Q[row, 1]))

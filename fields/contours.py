@@ -18,8 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
-
-from .field import compiled
+from pvfc.jit import compiled
 
 __all__ = ["CartesianContour", "CircleContour"]
 
@@ -169,7 +168,7 @@ def _circle_kernel(
 
     The plane's frame is ``basis``' rows, B. B is orthonormal, so |u| is the same in either frame; v = Bᵀ(f u) and ∂v/∂x = (f/r) Bᵀ G B
     with f = |ω| r √2/√(1 + |u|²) and G = (I − u uᵀ/(1 + |u|²)) ∂u/∂y. A kernel
-    (:func:`~pvfc.fields.field.compiled`).
+    (:func:`~pvfc.jit.compiled`).
     """
     y = np.zeros(3)  # (y₁, y₂, z): in-plane offset / r, out-of-plane offset / r
     for a in range(3):

@@ -19,7 +19,7 @@ d(J⁺)/dt = J̇ᵀA⁻¹ − JᵀA⁻¹(J̇Jᵀ + JJ̇ᵀ)A⁻¹ with A = JJᵀ
 One pass of Pinocchio's kinematics gives the frame's pose, J and J̇; the contour gives w and
 the pieces of ẇ, a small kernel log₃ and Jlog₃ of the orientation error (Pinocchio's own
 formulas); the rest (the pull, A's Cholesky factor, two solves, V and V̇) is one kernel
-(:func:`~pvfc.fields.field.compiled`).
+(:func:`~pvfc.jit.compiled`).
 """
 
 from __future__ import annotations
@@ -34,9 +34,10 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.errors import InvalidParameterError
+from pvfc.jit import compiled
 
 from .contours import CartesianContour
-from .field import ContourField, compiled
+from .field import ContourField
 
 if TYPE_CHECKING:
     from pvfc.model.robot import Robot
@@ -221,7 +222,7 @@ def _rotation_error_kernel(
     The nominal branch of Pinocchio's ``log3`` and its ``Jlog3``, on the product itself (Pinocchio
     first renormalizes it: the results differ by rounding). Returns False, writing nothing useful,
     where the rotation is within Pinocchio's precision of a half turn: the caller then asks
-    Pinocchio (its singular branch). A kernel (:func:`~pvfc.fields.field.compiled`): it replaces
+    Pinocchio (its singular branch). A kernel (:func:`~pvfc.jit.compiled`): it replaces
     two Pinocchio calls and a numpy product.
     """
     E = np.empty((3, 3))
@@ -285,7 +286,7 @@ def _task_space_kernel(
     log₃(R_d Rᵀ) and ``log_jacobian`` = Jlog₃(R_d Rᵀ)); ``contour`` holds the contour's v(x) and
     ∂v/∂x (:meth:`~pvfc.fields.contours.CartesianContour.stacked`), and optionally a fifth row
     added to ẇ (:meth:`TaskSpaceField.mapped`). A kernel
-    (:func:`~pvfc.fields.field.compiled`): plain loops over the r ≤ 6 task rows and n joints.
+    (:func:`~pvfc.jit.compiled`): plain loops over the r ≤ 6 task rows and n joints.
     """
     n = q.shape[0]
     # out's rows V, V̇ start as the pull v_null and its rate

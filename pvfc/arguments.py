@@ -109,7 +109,7 @@ def jit_enabled() -> bool:
 
     Unset: on. ``1``, ``true``, ``on``, ``yes`` turn it on and ``0``, ``false``, ``off``, ``no``
     off, in any case; anything else (an empty value too) is refused by name rather than guessed.
-    Read when a kernel is first compiled (:func:`pvfc.fields.field.compiled`), never at import.
+    Read when a kernel is first compiled (:func:`pvfc.jit.compiled`), never at import.
 
     Raises:
         InvalidParameterError: any other value.

@@ -11,16 +11,17 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
-#: layer → the pvfc layers it may import (errors, and the argument and file helpers on it, are below everything)
+#: layer → the pvfc layers it may import (errors, and the argument, file and JIT helpers on it, are below everything)
 ALLOWED = {
     "errors": set(),
     "arguments": {"errors"},
     "files": {"errors"},
+    "jit": {"errors", "arguments"},
     "model": {"errors", "arguments", "files"},
-    "fields": {"errors", "arguments", "model"},
+    "fields": {"errors", "arguments", "jit", "model"},
     "robots": {"errors", "arguments", "model"},
-    "control": {"errors", "arguments", "model", "fields"},
-    "simulation": {"errors", "arguments", "files", "model", "fields", "control"},
+    "control": {"errors", "arguments", "jit", "model", "fields"},
+    "simulation": {"errors", "arguments", "files", "jit", "model", "fields", "control"},
     "viz": {"errors", "arguments", "files", "model", "fields", "simulation"},
     "experiments": {
         "errors",
@@ -88,6 +89,17 @@ def test_each_module_imports_only_the_layers_below_it(path):
     assert not forbidden, f"{path.relative_to(ROOT)} ({layer}) imports {sorted(forbidden)}"
 
 
+def test_the_jit_helper_is_imported_from_below_every_layer_that_compiles():
+    """`compiled` lives in pvfc.jit: control and simulation take it from there, not through fields."""
+    offenders = []
+    for path in MODULES:
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and any(alias.name == "compiled" for alias in node.names):
+                if node.module not in ("pvfc.jit", "jit") and not (node.level and node.module == "jit"):
+                    offenders.append(f"{path.relative_to(ROOT)}: from {node.module} import compiled")
+    assert offenders == []
+
+
 def test_no_library_module_imports_experiments_viz_or_cli():
     offenders = [
         str(path.relative_to(ROOT))
@@ -121,7 +133,9 @@ def module_name(path: Path) -> str:
 
 def imported_modules(path: Path, modules: set[str]) -> set[str]:
     """The pvfc modules (not packages) a module imports, at any depth of the file."""
-    package = module_name(path).split(".")[:-1] if path.name != "__init__.py" else module_name(path).split(".")
+    package = (
+        module_name(path).split(".")[:-1] if path.name != "__init__.py" else module_name(path).split(".")
+    )
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):

@@ -26,7 +26,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields.batch import value_and_rate_batch
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..arguments import brief, finite_number, thread_count
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
@@ -391,7 +391,7 @@ def _law_rows(
     The single-state kernel's scalars (:func:`pvfc.control.law._law_kernel`) row by row: fills
     ``coupling`` (N, n + 1) and, when it has rows, ``regulation``. Returns (−1, 0) when every row is
     done, (row, ½VᵀMV) at the first row where Ē ≤ ½VᵀMV, (−2 − row, 0) at the first whose field
-    value or torque is not finite (the rows are taken in order: the first bad one is named). A kernel (:func:`pvfc.fields.field.compiled`).
+    value or torque is not finite (the rows are taken in order: the first bad one is named). A kernel (:func:`pvfc.jit.compiled`).
     """
     N, n = W.shape
     regulated = regulation.shape[0] > 0

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..arguments import finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError
@@ -403,7 +403,7 @@ def _settle_kernel(
     robot): the coupling's is what the flywheel pays (energy-consistent) or what the explicit update
     misses; the regulation's, the compensation's and the friction part's go to the ledger. A
     flywheel that cannot pay moves as Euler says, on credit (the debt). A kernel
-    (:func:`pvfc.fields.field.compiled`).
+    (:func:`pvfc.jit.compiled`).
     """
     coupling_work = regulation_work = compensation_work = friction_work = 0.0
     for i in range(q.shape[0]):
@@ -447,7 +447,7 @@ def _hold_kernel(
 
     The scale is :meth:`FixedRateFlywheel._affordable`'s; at 1 the sample is held (q copied into
     ``q_held``, Euler's prediction and the period in ``account``), below 1 nothing is touched and
-    the caller takes the general path. A kernel (:func:`pvfc.fields.field.compiled`).
+    the caller takes the general path. A kernel (:func:`pvfc.jit.compiled`).
     """
     n = q.shape[0]
     velocity, inertia = account[_VELOCITY], account[_INERTIA]

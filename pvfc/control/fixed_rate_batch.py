@@ -15,7 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..errors import DimensionError, NonFiniteError
 from .batch import _split_torque_batch, _states, common_law, per_row, real_array
@@ -198,7 +198,7 @@ def _settle_rows(
     ledger: np.ndarray,
     compensations: np.ndarray,
 ) -> None:
-    """:meth:`FixedRateFlywheel.settle` at each row, in place: one kernel (:func:`pvfc.fields.field.compiled`).
+    """:meth:`FixedRateFlywheel.settle` at each row, in place: one kernel (:func:`pvfc.jit.compiled`).
 
     ``flywheel`` rows: velocity, debt, max debt; ``ledger``: Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the
     regulation's work; ``compensations``: the friction and gravity compensation's work. A part
@@ -247,7 +247,7 @@ def _affordable_rows(
 ) -> None:
     """``scale`` ← each row's :meth:`FixedRateFlywheel._affordable`, from its coupling's and regulation's flywheel torque.
 
-    ``flywheel`` rows: velocity, debt (as :func:`_settle_rows`). A kernel (:func:`pvfc.fields.field.compiled`).
+    ``flywheel`` rows: velocity, debt (as :func:`_settle_rows`). A kernel (:func:`pvfc.jit.compiled`).
     """
     for r in range(tau_F.shape[0]):
         velocity = flywheel[0, r]

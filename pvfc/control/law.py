@@ -38,7 +38,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields import VelocityField
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..arguments import finite_number
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
@@ -485,7 +485,7 @@ def _law_kernel(
 
     Fills ``rows`` (4 × (n + 1)) with [τ̄_coupling; τ̄_regulation; [compensation; 0]; τ̄], τ̄ their
     sum before saturation, and returns ½VᵀMV, or nan where τ̄ is not finite (a state that overflows
-    the products). Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are nan and the caller raises. A kernel (:func:`pvfc.fields.field.compiled`): plain loops, which
+    the products). Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are nan and the caller raises. A kernel (:func:`pvfc.jit.compiled`): plain loops, which
     numba compiles to less than one numpy call costs; :meth:`PVFCLaw.terms` is the same law
     written out term by term, the reference the tests hold it to.
     """

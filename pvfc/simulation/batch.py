@@ -24,7 +24,7 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 from tqdm import tqdm
 
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.batch import _pools, first_nonfinite_row, real_array, threads
@@ -296,7 +296,7 @@ def _rk4_stage(
 
     Q ⊕ x is Pinocchio's configuration at the local coordinates Q + x, as ``pin.integrate`` and
     PinocchioPlant's stages: (cos, sin) of a continuous joint, the coordinate itself otherwise.
-    A kernel (:func:`pvfc.fields.field.compiled`).
+    A kernel (:func:`pvfc.jit.compiled`).
     """
     for row in range(Q.shape[0]):
         for i in range(Q.shape[1]):

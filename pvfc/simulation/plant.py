@@ -20,7 +20,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from pvfc.fields.field import compiled
+from pvfc.jit import compiled
 
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
@@ -172,7 +172,7 @@ class PinocchioPlant(ContinuousPlant):
 
     Between the four ABA calls of a step, the stage arithmetic (each stage's configuration in
     Pinocchio's form, its velocity and friction) runs in small kernels
-    (:func:`pvfc.fields.field.compiled`) on one work array: at n ≤ 7 each numpy call costs more
+    (:func:`pvfc.jit.compiled`) on one work array: at n ≤ 7 each numpy call costs more
     than that arithmetic, and a kernel's call costs by the argument.
     """
 
@@ -300,7 +300,7 @@ def _compile_kernels() -> tuple[Callable[..., float], ...]:
 def _rk4_begin(q: np.ndarray, v: np.ndarray, tau: np.ndarray, work: np.ndarray) -> float:
     """RK4's first stage, at (q, q̇): copies q, q̇ and τ into ``work`` and prepares ABA's input.
 
-    Returns the friction power τ_friction(q̇)ᵀq̇ [W]. A kernel (:func:`pvfc.fields.field.compiled`).
+    Returns the friction power τ_friction(q̇)ᵀq̇ [W]. A kernel (:func:`pvfc.jit.compiled`).
     """
     for i in range(q.shape[0]):
         work[_POSITION, i] = q[i]

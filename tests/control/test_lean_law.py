@@ -23,7 +23,7 @@ from conftest import load_robot
 from field_cases import FIELD_CASES
 
 import pvfc
-import pvfc.fields.field as field_module
+import pvfc.jit as jit_module
 from pvfc.control.energy import field_energy
 from pvfc.control.law import TorqueParts
 from pvfc.fields import FunctionField, JointCircleField, RegulationField, TwoTaskField
@@ -92,7 +92,7 @@ def interpreted(monkeypatch):
 
     def use() -> None:
         monkeypatch.setenv("PVFC_JIT", "0")
-        monkeypatch.setattr(field_module, "_COMPILED", {})
+        monkeypatch.setattr(jit_module, "_COMPILED", {})
 
     return use
 

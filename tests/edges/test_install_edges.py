@@ -26,8 +26,9 @@ import pytest
 import pvfc
 import pvfc.fields
 import pvfc.robots
+from pvfc import jit as jit_module
 from pvfc.errors import CompileCacheWarning, InvalidParameterError
-from pvfc.fields import field as field_module
+from pvfc.fields import field
 
 numba = pytest.importorskip("numba")
 
@@ -194,7 +195,7 @@ def kernel_module(tmp_path, monkeypatch):
     name = f"pvfc_kernel_{tmp_path.name.replace('-', '_')}"
     (tmp_path / f"{name}.py").write_text(KERNEL)
     monkeypatch.syspath_prepend(str(tmp_path))
-    monkeypatch.setattr(field_module, "_WARNED", set())
+    monkeypatch.setattr(jit_module, "_WARNED", set())
     monkeypatch.delenv("PVFC_JIT", raising=False)
     module = importlib.import_module(name)
     yield module, tmp_path / "__pycache__"
@@ -212,7 +213,7 @@ def cache_warnings(call):
 def test_a_damaged_cache_entry_is_rebuilt_and_reported_once(kernel_module, damage):
     module, cache = kernel_module
     x = np.arange(5.0)
-    value, said = cache_warnings(lambda: field_module._compile(module.scaled_sum)(x, 2.0))
+    value, said = cache_warnings(lambda: jit_module._compile(module.scaled_sum)(x, 2.0))
     assert value == 20.0 and said == []
     (data,) = cache.glob("*.nbc")
     (index,) = cache.glob("*.nbi")
@@ -223,13 +224,13 @@ def test_a_damaged_cache_entry_is_rebuilt_and_reported_once(kernel_module, damag
             damage.split()[0]
         ]
     )
-    rebuilt = field_module._compile(module.scaled_sum)
+    rebuilt = jit_module._compile(module.scaled_sum)
     value, said = cache_warnings(lambda: rebuilt(x, 2.0))
     assert value == 20.0
     assert len(said) == 1 and said[0].startswith(f"damaged compiled-kernel cache in {cache}")
     assert "compiled it again and rewrote it" in said[0]
     assert rebuilt.stats.cache_misses and not rebuilt.stats.cache_hits
-    again = field_module._compile(module.scaled_sum)  # a later process: the rewritten entry loads
+    again = jit_module._compile(module.scaled_sum)  # a later process: the rewritten entry loads
     value, said = cache_warnings(lambda: again(x, 2.0))
     assert value == 20.0 and said == [] and again.stats.cache_hits
 
@@ -243,7 +244,7 @@ def test_a_cache_that_cannot_be_written_leaves_the_kernel_in_memory(kernel_modul
         raise OSError(28, "No space left on device")
 
     monkeypatch.setattr(IndexDataCacheFile, "_save_data", full_disk)
-    kernel = field_module._compile(module.scaled_sum)
+    kernel = jit_module._compile(module.scaled_sum)
     value, said = cache_warnings(lambda: kernel(np.ones(3), 1.0))
     assert value == 3.0
     assert (
@@ -259,24 +260,24 @@ def test_one_warning_per_process_however_many_kernels(kernel_module, monkeypatch
     def no_locator(kernel):
         raise RuntimeError("cannot cache function: no locator available")
 
-    monkeypatch.setattr(field_module, "_kernel_cache_class", lambda: no_locator)
-    first, said = cache_warnings(lambda: field_module._compile(module.scaled_sum))
+    monkeypatch.setattr(jit_module, "_kernel_cache_class", lambda: no_locator)
+    first, said = cache_warnings(lambda: jit_module._compile(module.scaled_sum))
     assert len(said) == 1 and "compiling them in memory" in said[0]
-    second, said = cache_warnings(lambda: field_module._compile(module.scaled_sum))
+    second, said = cache_warnings(lambda: jit_module._compile(module.scaled_sum))
     assert said == []
     assert first(np.ones(2), 2.0) == second(np.ones(2), 2.0) == 4.0
 
 
 def test_the_numba_cache_classes_pvfc_extends_are_there():
     """pvfc overrides numba's FunctionCache and its locator list: a numba that renames them fails here first."""
-    cache_class = field_module._kernel_cache_class()
+    cache_class = jit_module._kernel_cache_class()
     from numba.core.caching import FunctionCache, InTreeCacheLocator
 
     assert issubclass(cache_class, FunctionCache)
     locators = cache_class._impl_class._locator_classes
     assert locators.index(InTreeCacheLocator) < len(locators) - 1  # numba's own folders first
     assert locators[-1].__name__ == "UserCacheLocator"
-    dispatcher = field_module._compile(field_module._difference_quotient)
+    dispatcher = jit_module._compile(field._difference_quotient)
     assert isinstance(dispatcher._cache, cache_class)
 
 
@@ -296,18 +297,18 @@ def test_the_numba_cache_classes_pvfc_extends_are_there():
 )
 def test_pvfc_jit_values(monkeypatch, setting, compiled):
     monkeypatch.setenv("PVFC_JIT", setting)
-    monkeypatch.setattr(field_module, "_COMPILED", {})
-    kernel = field_module.compiled(field_module._difference_quotient)
-    assert (kernel is not field_module._difference_quotient) is compiled
-    assert field_module.jit_enabled() is compiled
+    monkeypatch.setattr(jit_module, "_COMPILED", {})
+    kernel = jit_module.compiled(field._difference_quotient)
+    assert (kernel is not field._difference_quotient) is compiled
+    assert jit_module.jit_enabled() is compiled
 
 
 @pytest.mark.parametrize("setting", ["", "2", "maybe", "offf", " 0", "0 ", "nope", "１"])
 def test_a_bad_pvfc_jit_is_refused_by_name_at_the_first_kernel(monkeypatch, setting):
     monkeypatch.setenv("PVFC_JIT", setting)
-    monkeypatch.setattr(field_module, "_COMPILED", {})
+    monkeypatch.setattr(jit_module, "_COMPILED", {})
     with pytest.raises(InvalidParameterError, match=rf"PVFC_JIT = {setting!r}; expected 1 or 0"):
-        field_module.compiled(field_module._difference_quotient)
+        jit_module.compiled(field._difference_quotient)
 
 
 @pytest.mark.parametrize(

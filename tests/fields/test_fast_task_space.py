@@ -15,7 +15,7 @@ import pytest
 from conftest import load_robot
 
 import pvfc
-import pvfc.fields.field as field_module
+import pvfc.jit as jit_module
 from pvfc.fields import CircleContour, ClosedCurveContour, TaskSpaceField, segment_loop
 
 FRAMES = {"panda": "panda_hand", "ur5": "tool0"}
@@ -150,7 +150,7 @@ def test_compiled_task_space_kernels_equal_the_interpreted_ones(robot_name, rng,
     states = [(q0 + 0.2 * rng.normal(size=q0.size), rng.normal(size=q0.size)) for _, q0 in cases]
     compiled = [field.value_and_rate(q, v) for (field, _), (q, v) in zip(cases, states, strict=True)]
     monkeypatch.setenv("PVFC_JIT", "0")
-    monkeypatch.setattr(field_module, "_COMPILED", {})
+    monkeypatch.setattr(jit_module, "_COMPILED", {})
     for (field, _), (q, v), (V, V_dot) in zip(cases, states, compiled, strict=True):
         plain = TaskSpaceField(
             field.robot, field.frame, field.contour, orientation=field.orientation, posture=field.posture
@@ -204,8 +204,8 @@ def test_value_and_rate_checks_what_is_not_a_checked_state():
 @pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-5, 1e-3, 0.3, 1.0, 2.5, 3.0, 3.14, math.pi])
 def test_the_orientation_errors_log_is_pinocchios(angle):
     """The kernel's log₃ and Jlog₃ of R_d Rᵀ equal Pinocchio's to rounding; near a half turn it defers to Pinocchio."""
-    from pvfc.fields.field import compiled
     from pvfc.fields.task_space import _rotation_error_kernel
+    from pvfc.jit import compiled
 
     kernel = compiled(_rotation_error_kernel)
     rng = np.random.default_rng(7)
