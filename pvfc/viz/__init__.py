@@ -9,13 +9,14 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-__all__ = ["RobotView", "Viewer", "animate_run", "compare_runs", "run_figures"]
+__all__ = ["Contour", "RobotView", "Viewer", "animate_run", "compare_runs", "run_figures"]
 
 _HOMES = {
-    "RobotView": "viewer",
-    "Viewer": "viewer",
-    "animate_run": "viewer",
-    "compare_runs": "viewer",
+    "Contour": "markers",
+    "RobotView": "scene",
+    "Viewer": "scene",
+    "animate_run": "runs",
+    "compare_runs": "runs",
     "run_figures": "plotting",
 }
 

@@ -398,9 +398,9 @@ def test_display_applies_the_urdf_mesh_scale_and_frames_the_scaled_mesh(tmp_path
 
 
 def test_no_server_is_left_running():
-    from pvfc.viz import viewer as viewer_module
+    from pvfc.viz.scene import open_viewers
 
-    assert len(viewer_module._OPEN) == 0
+    assert open_viewers() == []
     mine = str(os.getpid())
     for proc in Path("/proc").glob("[0-9]*"):
         try:

@@ -1,0 +1,138 @@
+"""What the viewer takes: results typed as SimulationResult, contours by protocol, errors that name the fault."""
+
+from __future__ import annotations
+
+import math
+import types
+
+import numpy as np
+import pytest
+from conftest import load_robot
+from test_viewer import line_points, scene_commands
+
+from pvfc.errors import InvalidParameterError
+from pvfc.fields import CircleContour, ClosedCurveContour, JointCircleField, LissajousCurve
+from pvfc.simulation import SimulationResult
+from pvfc.viz import Viewer, animate_run, compare_runs
+from pvfc.viz.markers import DrawnCurve, JointCircle, as_contour, contour_joint_path
+from pvfc.viz.scene import open_viewers
+
+
+def still_run(nv: int = 2, samples: int = 11, flywheel: float | None = None) -> SimulationResult:
+    """A run of ``samples`` over 1 s at q = 0, without simulating; a flywheel turning at ``flywheel`` rad/s."""
+    t = np.linspace(0.0, 1.0, samples)
+    zeros = np.zeros((samples, nv))
+    scalar = np.zeros(samples)
+    state = {} if flywheel is None else {"flywheel": np.full(samples, flywheel)}
+    return SimulationResult(
+        t=t,
+        q=zeros,
+        v=zeros,
+        tau=zeros,
+        tau_e=zeros,
+        energy=scalar,
+        external_work=scalar,
+        friction_work=scalar,
+        control_work=scalar,
+        beta=scalar,
+        state_velocity=state,
+        state_torque={name: scalar for name in state},
+    )
+
+
+def test_the_shipped_contours_meet_the_protocols():
+    circle = JointCircleField(dimension=7, joints=(1, 3), centre=(0.0, -1.5), radius=0.3)
+    assert isinstance(circle, JointCircle) and as_contour(circle) is circle
+    square = [[0.3, 0.0, 0.4], [0.4, 0.0, 0.4], [0.4, 0.1, 0.4], [0.3, 0.1, 0.4]]
+    drawn = [
+        CircleContour((0.4, 0.0, 0.3), 0.1),
+        ClosedCurveContour(square),
+        LissajousCurve((0.4, 0.0, 0.3), (0.1, 0.05)),  # a 3-D curve gives world points
+    ]
+    for curve in drawn:
+        assert isinstance(curve, DrawnCurve) and not isinstance(curve, JointCircle)
+        assert as_contour(curve) is curve and curve.points(50).shape == (50, 3)
+
+
+def test_a_joint_circle_goes_round_its_two_joints_and_leaves_the_others_at_zero():
+    circle = JointCircleField(dimension=4, joints=(3, 1), center=(0.5, -0.25), radius=0.2)
+    q = contour_joint_path(circle, 4, count=9)
+    angle = np.linspace(0.0, 2.0 * math.pi, 9)
+    np.testing.assert_allclose(q[:, 3], 0.5 + 0.2 * np.cos(angle), atol=1e-15)
+    np.testing.assert_allclose(q[:, 1], -0.25 + 0.2 * np.sin(angle), atol=1e-15)
+    np.testing.assert_array_equal(q[:, [0, 2]], 0.0)
+    with pytest.raises(InvalidParameterError, match=r"joints \(3, 1\).*two distinct joints of 0\.\.1"):
+        contour_joint_path(circle, 2)
+    lopsided = types.SimpleNamespace(joints=(0, 1), center=(0.0, 0.0, 0.0), radius=1.0)
+    with pytest.raises(InvalidParameterError, match=r"center \[0\.0, 0\.0, 0\.0\].*a centre of two numbers"):
+        contour_joint_path(lopsided, 2)
+
+
+@pytest.mark.parametrize(
+    "contour, missing",
+    [
+        (types.SimpleNamespace(radius=0.5, center=(0.2, -0.1)), "a JointCircle needs 'joints'"),
+        (
+            types.SimpleNamespace(radius=0.5, centre=(0.2, -0.1), joints=(0, 1)),
+            "a JointCircle needs 'center'",
+        ),
+        (object(), "a JointCircle needs 'joints', 'center', 'radius'; a DrawnCurve needs 'points'"),
+    ],
+)
+def test_a_contour_without_the_protocols_members_is_refused_by_name_before_a_server_starts(contour, missing):
+    robot = load_robot("scara")
+    with pytest.raises(InvalidParameterError, match=missing) as caught:
+        compare_runs(robot, {"PVFC": still_run()}, contour=contour)
+    assert "cannot be drawn" in str(caught.value) and type(contour).__name__ in str(caught.value)
+    assert open_viewers() == []  # refused before a viewer (and its server) was made
+
+
+@pytest.mark.parametrize(
+    "wrong", [{"t": [0.0, 1.0], "q": [[0.0, 0.0]] * 2}, types.SimpleNamespace(t=[0.0], q=[[0.0]])]
+)
+def test_a_result_of_the_wrong_type_is_refused_by_name(wrong):
+    robot = load_robot("scara")
+    with pytest.raises(
+        InvalidParameterError,
+        match=rf"compare_runs 'DCCL': got a {type(wrong).__name__}; expected a SimulationResult",
+    ):
+        compare_runs(robot, {"PVFC": still_run(), "DCCL": wrong})
+    with pytest.raises(
+        InvalidParameterError, match=r"animate_run 'arm': got a .*; expected a SimulationResult"
+    ):
+        animate_run(robot, wrong, name="arm")
+    assert open_viewers() == []
+
+
+def test_animate_refuses_a_wrong_result_and_a_flywheel_of_no_run():
+    robot = load_robot("scara")
+    with Viewer() as viewer:
+        view = viewer.add_robot(robot, "arm", label=False)
+        with pytest.raises(
+            InvalidParameterError, match=r"animate 'arm': got a dict; expected a SimulationResult"
+        ):
+            viewer.animate({view: {"t": [0.0], "q": [[0.0, 0.0]]}})
+        node = viewer.add_flywheel("other", (0.0, 0.0, 0.0))
+        with pytest.raises(
+            InvalidParameterError, match=r"flywheel 'flywheels/other' shows run 'other'; runs: \['arm'\]"
+        ):
+            viewer.animate({view: still_run()}, flywheels={node: "other"})
+
+
+def test_a_drawn_curve_is_drawn_as_its_own_points_beside_each_arm():
+    robot = load_robot("scara")
+    circle = CircleContour((0.5, 0.2, 0.1), 0.15)
+    with compare_runs(
+        robot, {"PVFC": still_run(flywheel=1.0), "DCCL": still_run()}, contour=circle
+    ) as viewer:
+        commands = scene_commands(viewer.static_html())
+    offsets = {
+        c["path"]: np.array(c["matrix"]).reshape(4, 4, order="F")[:3, 3]
+        for c in commands
+        if c["type"] == "set_transform" and c["path"] in ("/meshcat/PVFC", "/meshcat/DCCL")
+    }
+    for name, offset in offsets.items():
+        drawn = line_points(commands, f"/meshcat/paths/{name.rsplit('/', 1)[1]}_contour")
+        np.testing.assert_allclose(drawn, circle.points() + offset, atol=1e-6)  # float32 in the page
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    assert "/meshcat/flywheels/PVFC/disc" in objects and "/meshcat/flywheels/DCCL/disc" not in objects
