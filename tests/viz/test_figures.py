@@ -117,9 +117,9 @@ def test_speed_figures_letter_their_panels_and_the_table_is_tight_titled_with_un
     runs = {f"{name}_w{speed:g}": circle_run(t, speed) for name in ("pvfc", "dccl") for speed in (1.0, 2.0)}
     table = "\n".join(
         [
-            "  controller   ω_d  RMS |q|−1  max ||q|−1|   mean ω  (t > 3 s)",
-            "  PVFC         1.0     0.0536       0.1070    0.483",
-            "  DCCL         1.0     0.0029       0.0056    1.000",
+            "  controller   ω_d  RMS |q|−1  max ||q|−1|   mean ω  at limit  osc. Hz  (t > 3 s)",
+            "  PVFC         1.0     0.0536       0.1070    0.483      0.0%      0.0",
+            "  DCCL         1.0     0.0029       0.0056    1.000     12.5%      4.2",
         ]
     )
     section_vi_figures.speed_figures(runs, (1.0, 2.0), tmp_path, table=None)
@@ -129,15 +129,18 @@ def test_speed_figures_letter_their_panels_and_the_table_is_tight_titled_with_un
     fig = section_vi_figures._table_figure(table)
     assert "t > 3 s" in fig.axes[0].get_title()
     (cells,) = fig.axes[0].tables
-    header = [cells[0, k].get_text().get_text() for k in range(5)]
+    header = [cells[0, k].get_text().get_text() for k in range(7)]
     assert header == [
         "controller",
         "ω_d [rad/s]",
         "RMS(|q| − 1) [rad]",
         "max ||q| − 1| [rad]",
         "mean ω [rad/s]",
+        "at torque limit",
+        "oscillation [Hz]",
     ]
     assert cells[2, 3].get_text().get_text() == "0.0056"
+    assert cells[2, 5].get_text().get_text() == "12.5%" and cells[2, 6].get_text().get_text() == "4.2"
     # written: as wide as the table and hardly taller than its rows, no page of white
     path = tmp_path / "table.png"
     fig.savefig(path, dpi=110, bbox_inches="tight")
