@@ -308,6 +308,12 @@ class Viewer:
         by_name: dict[str, SimulationResult] = {}
         for view, result in runs.items():
             by_name.setdefault(view.name, keys.check_result(result, f"animate {view.name!r}"))
+        for node, name in (flywheels or {}).items():  # checked before any key is written
+            if node not in self._flywheel_at or name not in by_name:
+                raise InvalidParameterError(
+                    f"animate: flywheel {node!r} shows run {name!r}; expected a node of add_flywheel "
+                    f"({sorted(self._flywheel_at)}) and a run's name ({sorted(by_name)})"
+                )
         frames = 0
         for view, result in runs.items():
             times = keys.frame_times(float(result.t[-1]), speed, self.fps)
@@ -316,10 +322,6 @@ class Viewer:
             )
             self._extents[view.name] = view.extent(keys.poses(result.q))
         for node, name in (flywheels or {}).items():
-            if name not in by_name:
-                raise InvalidParameterError(
-                    f"animate: flywheel {node!r} shows run {name!r}; runs: {sorted(by_name)}"
-                )
             result = by_name[name]
             times = keys.frame_times(float(result.t[-1]), speed, self.fps)
             keys.key_flywheel(self._animation, self.visualizer, node, self._flywheel_at[node], result, times)

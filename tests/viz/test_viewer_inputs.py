@@ -114,9 +114,12 @@ def test_animate_refuses_a_wrong_result_and_a_flywheel_of_no_run():
             viewer.animate({view: {"t": [0.0], "q": [[0.0, 0.0]]}})
         node = viewer.add_flywheel("other", (0.0, 0.0, 0.0))
         with pytest.raises(
-            InvalidParameterError, match=r"flywheel 'flywheels/other' shows run 'other'; runs: \['arm'\]"
+            InvalidParameterError,
+            match=r"flywheel 'flywheels/other' shows run 'other'; .* \(\['flywheels/other'\]\) and a run's name \(\['arm'\]\)",
         ):
             viewer.animate({view: still_run()}, flywheels={node: "other"})
+        with pytest.raises(InvalidParameterError, match=r"flywheel 'flywheels/arm' shows run 'arm'"):
+            viewer.animate({view: still_run()}, flywheels={"flywheels/arm": "arm"})  # never added
 
 
 def test_a_drawn_curve_is_drawn_as_its_own_points_beside_each_arm():
