@@ -9,7 +9,8 @@ model without gravity (RNEA₀), so that no pass is spent on g where nothing nee
 
 (with the Christoffel form, C(q, a)b is bilinear and symmetric in a and b, so C(q, q̇)V is the
 polarization of c(x) = C(q, x)x: docs/concepts.md). The scalar work of eqs.
-(11)–(18) is then one compiled kernel over the rows (:func:`_law_rows`), and the field is
+(11)–(18) is then the law's one row kernel over the rows (:func:`pvfc.control.law._law_rows`,
+which calls :func:`pvfc.control.law._law_row`, as the single-state law does), and the field is
 evaluated by :func:`pvfc.fields.batch.value_and_rate_batch`. The results equal the single-state law to rounding
 (the polarization and Pinocchio's Coriolis matrix differ in the last bits); a test compares them.
 """
@@ -26,12 +27,11 @@ import pinocchio as pin
 from numpy.typing import ArrayLike
 
 from pvfc.fields.batch import value_and_rate_batch
-from pvfc.jit import compiled
 
 from ..arguments import brief, finite_number, thread_count
 from ..errors import DimensionError, EnergyTooLowError, InvalidParameterError, NonFiniteError
 from .friction import FrictionCompensation
-from .law import PVFCLaw, TorqueParts
+from .law import COUPLING_ROW, LAW_ROWS, REGULATION_ROW, TOTAL_ROW, PVFCLaw, TorqueParts, law_kernels
 from .schedule import PiecewiseConstant
 
 __all__ = ["LawParameters", "common_law", "split_torque_batch", "threads", "torque_batch"]
@@ -271,6 +271,19 @@ def _split_torque_batch(
     rows: tuple[np.ndarray, ...] | None = None,
 ) -> TorqueParts:
     """:func:`split_torque_batch` on checked float arrays, the laws' :func:`common_law` (and :func:`per_row`) found."""
+    return _evaluate_batch(law, parameters, Q, V, F, t, rows).parts()
+
+
+def _evaluate_batch(
+    law: PVFCLaw,
+    parameters: LawParameters,
+    Q: np.ndarray,
+    V: np.ndarray,
+    F: np.ndarray,
+    t: float,
+    rows: tuple[np.ndarray, ...] | None = None,
+) -> _BatchSample:
+    """The law's kernel rows at each row of checked float arrays (:func:`pvfc.control.law._law_rows`)."""
     robot = law.robot
     pool, weightless = _pools(robot.model)
     N, n = Q.shape
@@ -296,42 +309,73 @@ def _split_torque_batch(
     Mv = rnea(zero, V)  # M q̇
     # w = M V̇ + C(q, q̇)V, eq. (14), in two passes: RNEA₀(q, q̇ + V, 4V̇) − RNEA₀(q, q̇ − V, 0) = 4w
     w = 0.25 * (rnea(V + W, 4.0 * W_dot) - rnea(V - W, zero))
+    friction = None if law.friction is None else law.friction.torque(V)
+    gravity = rnea(zero, zero, pool) if law.gravity_compensation else None  # g = RNEA(q, 0, 0)
+    compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
     gammas = parameters.gammas
     gamma = np.full(N, gammas[0](t)) if len(gammas) == 1 else np.array([schedule(t) for schedule in gammas])
     energy, flywheel_inertia, speed_gain, desired_speed = rows or per_row(parameters, N)
-    regulated = bool(speed_gain.any())  # the array's method: np.any's dispatch costs more than the test
-    coupling, regulation_rows = np.empty((N, n + 1)), np.zeros((N, n + 1) if regulated else (0, n + 1))
-    row, field_energy = compiled(_law_rows)(
+    out = np.empty((N, LAW_ROWS, n + 1))
+    row = law_kernels()[1](
         W,
         MW,
         Mv,
         w,
         V,
+        zero if compensation is None else compensation,
         F,
-        energy,
         flywheel_inertia,
+        energy,
         gamma,
         speed_gain,
         desired_speed,
-        coupling,
-        regulation_rows,
+        out,
     )
-    if row >= 0:  # Ē ≤ ½VᵀMV there: eq. (11) has no V_F
-        raise EnergyTooLowError(Q[row], field_energy, float(energy[row]), t, row=row)
-    if row < -1:
-        row = -row - 2
-        if not (np.isfinite(W[row]).all() and np.isfinite(W_dot[row]).all()):
-            raise NonFiniteError(
-                f"torque_batch: field {type(law.field).__name__} gave V = {W[row].tolist()}, V̇ = "
-                f"{W_dot[row].tolist()} in row {row} (q = {Q[row].tolist()}); expected finite values"
-            )
+    if row >= 0:
+        _raise_at(law, row, Q, W, W_dot, MW, float(energy[row]), t)
+    return _new_tuple(_BatchSample, (out, bool(speed_gain.any()), friction, gravity))
+
+
+class _BatchSample(NamedTuple):
+    """The law's rows at N states (N, LAW_ROWS, n + 1), whether any row regulates, the compensation's parts."""
+
+    rows: np.ndarray
+    regulated: bool
+    friction: np.ndarray | None
+    gravity: np.ndarray | None
+
+    def parts(self) -> TorqueParts:
+        """As :class:`TorqueParts` of (N, n + 1) and (N, n) arrays (views of the rows)."""
+        rows = self.rows
+        regulation = rows[:, REGULATION_ROW] if self.regulated else None
+        return TorqueParts(rows[:, COUPLING_ROW], regulation, self.friction, self.gravity)
+
+
+_new_tuple = tuple.__new__
+
+
+def _raise_at(
+    law: PVFCLaw,
+    row: int,
+    Q: np.ndarray,
+    W: np.ndarray,
+    W_dot: np.ndarray,
+    MW: np.ndarray,
+    energy: float,
+    t: float,
+) -> None:
+    """The error of the first row the kernel could not finish: a field that is not finite, Ē too low, or an overflow."""
+    if not (np.isfinite(W[row]).all() and np.isfinite(W_dot[row]).all()):
         raise NonFiniteError(
-            f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
+            f"torque_batch: field {type(law.field).__name__} gave V = {W[row].tolist()}, V̇ = "
+            f"{W_dot[row].tolist()} in row {row} (q = {Q[row].tolist()}); expected finite values"
         )
-    regulation = regulation_rows if regulated else None
-    friction = None if law.friction is None else law.friction.torque(V)
-    gravity = rnea(zero, zero, pool) if law.gravity_compensation else None  # g = RNEA(q, 0, 0)
-    return TorqueParts(coupling, regulation, friction, gravity)
+    field_energy = 0.5 * float(W[row] @ MW[row])
+    if math.isfinite(field_energy) and not field_energy < energy:  # eq. (11) has no V_F
+        raise EnergyTooLowError(Q[row], field_energy, energy, t, row=row)
+    raise NonFiniteError(
+        f"torque_batch: the coupling torque is not finite in row {row} (q = {Q[row].tolist()})"
+    )
 
 
 def torque_batch(
@@ -352,14 +396,10 @@ def torque_batch(
     """
     law, parameters = common_law(laws)
     t = finite_number("t", t, unit="s")
-    parts = _split_torque_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
-    coupling, regulation, friction, gravity = parts
-    tau_bar = coupling if regulation is None else coupling + regulation
-    compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
-    if compensation is not None:
-        tau_bar = tau_bar.copy() if tau_bar is coupling else tau_bar
-        tau_bar[:, :-1] += compensation
+    sample = _evaluate_batch(law, parameters, *_states(law, Q, V, F, _count(laws)), t)
+    tau_bar = np.ascontiguousarray(sample.rows[:, TOTAL_ROW])  # the kernel's τ̄, as the single-state law's
     if law.torque_limit is not None:  # rows over a limit are scaled as the single-state law scales them
+        coupling, regulation, friction, gravity = sample.parts()
         for row in np.flatnonzero((np.abs(tau_bar[:, :-1]) > law.torque_limit).any(axis=1)):
             row_parts = TorqueParts(
                 coupling[row],
@@ -369,63 +409,3 @@ def torque_batch(
             )
             tau_bar[row] = law.saturate(row_parts).tau_bar
     return tau_bar
-
-
-def _law_rows(
-    W: np.ndarray,
-    MW: np.ndarray,
-    Mv: np.ndarray,
-    w: np.ndarray,
-    V: np.ndarray,
-    F: np.ndarray,
-    energy: np.ndarray,
-    flywheel_inertia: np.ndarray,
-    gamma: np.ndarray,
-    speed_gain: np.ndarray,
-    desired_speed: np.ndarray,
-    coupling: np.ndarray,
-    regulation: np.ndarray,
-) -> tuple[int, float]:
-    """Eqs. (11)–(18) and the speed regulation at each row, from MV, Mq̇ and w = MV̇ + C(q, q̇)V.
-
-    The single-state kernel's scalars (:func:`pvfc.control.law._law_kernel`) row by row: fills
-    ``coupling`` (N, n + 1) and, when it has rows, ``regulation``. Returns (−1, 0) when every row is
-    done, (row, ½VᵀMV) at the first row where Ē ≤ ½VᵀMV, (−2 − row, 0) at the first whose field
-    value or torque is not finite (the rows are taken in order: the first bad one is named). A kernel (:func:`pvfc.jit.compiled`).
-    """
-    N, n = W.shape
-    regulated = regulation.shape[0] > 0
-    for r in range(N):
-        VMV = Vw = vMV = vw = vMv = 0.0
-        for i in range(n):
-            VMV += W[r, i] * MW[r, i]
-            Vw += W[r, i] * w[r, i]
-            vMV += V[r, i] * MW[r, i]
-            vw += V[r, i] * w[r, i]
-            vMv += V[r, i] * Mv[r, i]
-        if not math.isfinite(VMV + Vw):  # the field's V or V̇ is not finite here: no Ē to compare with
-            return -2 - r, 0.0
-        slack = energy[r] - 0.5 * VMV
-        if not slack > 0.0:
-            return r, 0.5 * VMV
-        M_F, vF, two_E = flywheel_inertia[r], F[r], 2.0 * energy[r]
-        VF = math.sqrt(2.0 * slack / M_F)  # eq. (11)
-        wF = -Vw / VF  # M_F dV_F/dt, Lemma 1
-        PF, pF = M_F * VF, M_F * vF
-        a = vMV + PF * vF  # P̄ᵀq̄̇
-        b = vw + wF * vF  # w̄ᵀq̄̇
-        c = vMv + pF * vF  # p̄ᵀq̄̇
-        k_w, k_P, k_p = a / two_E, gamma[r] * c - b / two_E, -gamma[r] * a
-        finite = True
-        for i in range(n):  # eq. (16), rows of [P; w; p]
-            coupling[r, i] = k_P * MW[r, i] + k_w * w[r, i] + k_p * Mv[r, i]
-            finite = finite and math.isfinite(coupling[r, i])
-        coupling[r, n] = k_w * wF + k_P * PF + k_p * pF
-        if not (finite and math.isfinite(coupling[r, n])):
-            return -2 - r, 0.0
-        if regulated:
-            k_reg = speed_gain[r] * (desired_speed[r] - k_w)  # sign from eq. (46)
-            for i in range(n):
-                regulation[r, i] = k_reg * MW[r, i]
-            regulation[r, n] = k_reg * PF
-    return -1, 0.0

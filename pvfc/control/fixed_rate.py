@@ -42,7 +42,7 @@ from pvfc.jit import compiled
 
 from ..arguments import finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError
-from .law import PVFCLaw, TorqueParts, _Sample
+from .law import COMPENSATION_ROW, COUPLING_ROW, LAW_ROWS, REGULATION_ROW, TOTAL_ROW, PVFCLaw, TorqueParts
 
 __all__ = ["MAX_DELAY_SAMPLES", "UPDATES", "EnergyLedger", "FixedRateFlywheel", "lag_response"]
 
@@ -253,16 +253,17 @@ class FixedRateFlywheel:
             self._holding = False
             compiled(_settle_kernel)(q, self._held_q, self._held_torques, self._held_friction, self._account)
         v = law.robot.check_vector(v, "v")
-        sample = law._evaluate(q, v, float(self._account[_VELOCITY]), t)
+        sample = law.evaluate_checked(q, v, float(self._account[_VELOCITY]), t)
+        rows = sample.rows
         if self._plain:  # one kernel: the flywheel affords the sample (scale 1), or the general path
-            scale = compiled(_hold_kernel)(q, sample.rows, dt, self._account, self._held_q)
+            scale = compiled(_hold_kernel)(q, rows, dt, self._account, self._held_q)
             if scale == 1.0:
-                self._held_torques = sample.rows
+                self._held_torques = rows
                 self._held_friction = self._no_friction if sample.friction is None else sample.friction
                 self._holding = True
-                command: np.ndarray = sample.rows[3, :-1]
+                command: np.ndarray = rows[TOTAL_ROW, :-1]
                 return command
-        return self._hold(q, dt, sample)
+        return self._hold(q, dt, rows, sample.friction, sample.gravity)
 
     def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
         """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.
@@ -285,41 +286,52 @@ class FixedRateFlywheel:
                 raise DimensionError(f"hold: parts.{name} has shape {part.shape}; expected ({size},)")
         if coupling is None:
             raise InvalidParameterError("hold: parts.coupling is None; expected the law's coupling torque")
-        rows = np.zeros((4, n + 1))  # as the law's kernel lays them out (PVFCLaw._evaluate)
-        rows[0] = coupling
+        rows = np.zeros(
+            (LAW_ROWS, n + 1)
+        )  # as the law's kernel lays them out (pvfc.control.law.COUPLING_ROW …)
+        rows[COUPLING_ROW] = coupling
         if regulation is not None:
-            rows[1] = regulation
+            rows[REGULATION_ROW] = regulation
         for compensation in (friction, gravity):
             if compensation is not None:
-                rows[2, :-1] += compensation
-        rows[3] = rows[0] + rows[1] + rows[2]
-        return self._hold(q, dt, _Sample(rows, friction, gravity))
+                rows[COMPENSATION_ROW, :-1] += compensation
+        rows[TOTAL_ROW] = rows[COUPLING_ROW] + rows[REGULATION_ROW] + rows[COMPENSATION_ROW]
+        return self._hold(q, dt, rows, friction, gravity)
 
-    def _hold(self, q: np.ndarray, dt: float, sample: _Sample) -> np.ndarray:
-        """Scale the law's torque to what the flywheel affords, saturate it, and hold it."""
+    def _hold(
+        self,
+        q: np.ndarray,
+        dt: float,
+        rows: np.ndarray,
+        friction: np.ndarray | None,
+        gravity: np.ndarray | None,
+    ) -> np.ndarray:
+        """Scale the law's torque ``rows`` to what the flywheel affords, saturate it, and hold it."""
         law = self.law
         account = self._account
         vF = float(account[_VELOCITY])
-        torques = sample.rows  # [coupling; regulation; compensation; τ̄], regulation 0 where off
-        coupling_F, regulation_F, _, tau_F = torques[:, -1].tolist()
+        torques = rows  # the law's rows (COUPLING_ROW …), regulation 0 where off
+        coupling_F, regulation_F, tau_F = (
+            float(torques[row, -1]) for row in (COUPLING_ROW, REGULATION_ROW, TOTAL_ROW)
+        )
         scale = self._affordable(coupling_F, regulation_F, dt) if self._consistent else 1.0
         if scale < 1.0 or law.torque_limit is not None:
             if scale < 1.0:
                 account[_SCALED_SAMPLES] += 1
-            torques = self._applied(sample, scale)
-            tau_F = float(torques[3, -1])
-        command = torques[3, :-1]
-        paid, friction = torques, sample.friction
+            torques = self._applied(rows, friction, gravity, scale)
+            tau_F = float(torques[TOTAL_ROW, -1])
+        command = torques[TOTAL_ROW, :-1]
+        paid = torques
         if self.delay_samples:  # the actuators apply the command of d samples ago: pay for that one
-            self._pending.append((torques, sample.friction))
+            self._pending.append((torques, friction))
             if len(self._pending) > self.delay_samples:
                 paid, friction = self._pending.popleft()
             else:  # nothing applied yet (the drives hold zero until the first command arrives)
                 paid, friction = (
                     np.zeros_like(torques),
-                    None if sample.friction is None else np.zeros_like(sample.friction),
+                    None if friction is None else np.zeros_like(friction),
                 )
-            tau_F = float(paid[3, -1])
+            tau_F = float(paid[TOTAL_ROW, -1])
         if self.lag:  # the drives' first-order lag: pay its exact mean over the sample (lag_response)
             decay, mean = lag_response(self.lag, dt)
             before, before_friction = self._lagged or (np.zeros_like(paid), None)
@@ -334,7 +346,7 @@ class FixedRateFlywheel:
                 self._lagged = (state, state_friction)
             else:
                 self._lagged = (state, None)
-            tau_F = float(paid[3, -1])
+            tau_F = float(paid[TOTAL_ROW, -1])
         self._held_q[:] = q
         self._held_torques = paid
         self._held_friction = self._no_friction if friction is None else friction
@@ -343,24 +355,26 @@ class FixedRateFlywheel:
         self._holding = True
         return command
 
-    def _applied(self, sample: _Sample, scale: float) -> np.ndarray:
-        """The rows of ``sample`` as applied (the rare path: scaled or within torque limits).
+    def _applied(
+        self, rows: np.ndarray, friction: np.ndarray | None, gravity: np.ndarray | None, scale: float
+    ) -> np.ndarray:
+        """The law's ``rows`` as applied (the rare path: scaled or within torque limits).
 
         Coupling and regulation scaled by what the flywheel affords, then all of τ̄ saturated as
-        :meth:`PVFCLaw.saturate` does.
+        :meth:`PVFCLaw.saturate` does (:meth:`PVFCLaw.limit`).
         """
-        coupling, regulation, _, _ = sample.rows
+        coupling, regulation = rows[COUPLING_ROW], rows[REGULATION_ROW]
         parts = TorqueParts(
-            scale * coupling, scale * regulation if self._regulated else None, sample.friction, sample.gravity
+            scale * coupling, scale * regulation if self._regulated else None, friction, gravity
         )
-        tau_bar, saturation, compensation = self.law._combine(parts)
-        applied = np.zeros_like(sample.rows)
-        applied[0] = saturation * parts.coupling
+        tau_bar, saturation, compensation = self.law.limit(parts)
+        applied = np.zeros_like(rows)
+        applied[COUPLING_ROW] = saturation * parts.coupling
         if parts.regulation is not None:
-            applied[1] = saturation * parts.regulation
+            applied[REGULATION_ROW] = saturation * parts.regulation
         if compensation is not None:
-            applied[2, :-1] = compensation
-        applied[3] = tau_bar
+            applied[COMPENSATION_ROW, :-1] = compensation
+        applied[TOTAL_ROW] = tau_bar
         return applied
 
     def _affordable(self, tau_F: float, regulation_F: float, dt: float) -> float:

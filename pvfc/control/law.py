@@ -47,15 +47,43 @@ from .friction import FrictionCompensation
 from .schedule import PiecewiseConstant, as_schedule
 
 __all__ = [
+    "COMPENSATION_ROW",
+    "COUPLING_ROW",
+    "FEEDBACK_ROW",
+    "INVERSE_DYNAMICS_ROW",
+    "LAW_ROWS",
+    "MOMENTUM_ROW",
+    "P_BAR_ROW",
+    "REGULATION_ROW",
+    "TOTAL_ROW",
+    "V_BAR_ROW",
+    "W_BAR_ROW",
     "AugmentedQuantities",
+    "LawSample",
+    "LimitedTorque",
     "PVFCLaw",
     "Saturation",
     "SaturatedTorque",
     "TorqueParts",
     "TorqueTerms",
     "check_time",
+    "law_kernels",
     "saturation_scale",
 ]
+
+# The rows the law's kernel (_law_row) writes, each in Rⁿ⁺¹ (the robot's joints, then the flywheel):
+# the one place their order is written. The kernels of the flywheel read them by these names.
+COUPLING_ROW = 0  #: τ̄_c + τ̄_f, the coupling law (16)
+REGULATION_ROW = 1  #: the speed regulation δP̄[ω_d − P̄ᵀq̄̇/(2Ē)] (Section VI; zeros when δ = 0)
+COMPENSATION_ROW = 2  #: [friction (44) + g(q); 0] (zeros when off)
+TOTAL_ROW = 3  #: τ̄ before saturation: the three rows above summed
+INVERSE_DYNAMICS_ROW = 4  #: τ̄_c of eq. (17)
+FEEDBACK_ROW = 5  #: τ̄_f of eqs. (18), (22)
+V_BAR_ROW = 6  #: V̄ = [V; V_F], eqs. (10)–(11)
+P_BAR_ROW = 7  #: P̄ = M̄V̄, eq. (13)
+W_BAR_ROW = 8  #: w̄ = M̄ dV̄/dt + C̄V̄, eq. (14)
+MOMENTUM_ROW = 9  #: p̄ = M̄q̄̇, eq. (12)
+LAW_ROWS = 10  #: how many
 
 
 @dataclass(frozen=True)
@@ -153,16 +181,47 @@ class Saturation(NamedTuple):
 _new_tuple = tuple.__new__
 
 
-class _Sample(NamedTuple):
-    """The law at one state: the kernel's rows [τ̄_coupling; τ̄_regulation; compensation; τ̄] and their parts."""
+class LawSample(NamedTuple):
+    """The law at one state, as :meth:`PVFCLaw.evaluate` gives it: the kernel's rows and what they were made of.
 
-    rows: np.ndarray  # 4 × (n + 1), see _law_kernel
+    Attributes:
+        rows: (:data:`LAW_ROWS`, n + 1), the rows :func:`_law_row` writes (:data:`COUPLING_ROW` …);
+            the properties below are views of them.
+        mass_matrix: M(q), as the law used it.
+        friction: the friction compensation of eq. (44) ∈ Rⁿ, or None when off.
+        gravity: g(q) ∈ Rⁿ, or None when off.
+        field_energy: ½VᵀMV [J].
+    """
+
+    rows: np.ndarray
+    mass_matrix: np.ndarray
     friction: np.ndarray | None
     gravity: np.ndarray | None
+    field_energy: float
+
+    @property
+    def coupling(self) -> np.ndarray:
+        """τ̄_c + τ̄_f, eq. (16)."""
+        return self.rows[COUPLING_ROW]  # type: ignore[no-any-return]
+
+    @property
+    def regulation(self) -> np.ndarray:
+        """The speed-regulation torque (zeros when δ = 0)."""
+        return self.rows[REGULATION_ROW]  # type: ignore[no-any-return]
+
+    @property
+    def compensation(self) -> np.ndarray:
+        """[friction + gravity compensation; 0] (zeros when off)."""
+        return self.rows[COMPENSATION_ROW]  # type: ignore[no-any-return]
+
+    @property
+    def tau_bar(self) -> np.ndarray:
+        """τ̄ before saturation."""
+        return self.rows[TOTAL_ROW]  # type: ignore[no-any-return]
 
 
-class _Combined(NamedTuple):
-    """What :meth:`PVFCLaw._combine` returns: τ̄, the scale s and the compensation as applied."""
+class LimitedTorque(NamedTuple):
+    """What :meth:`PVFCLaw.limit` returns: τ̄, the scale s and the compensation as applied (clipped)."""
 
     tau_bar: np.ndarray
     scale: float
@@ -279,11 +338,21 @@ class PVFCLaw:
 
     @functools.cached_property
     def _kernel(self) -> Callable[..., float]:
-        kernel: Callable[..., float] = compiled(_law_kernel)
-        return kernel
+        return law_kernels()[0]
 
-    def _evaluate(self, q: np.ndarray, v: np.ndarray, vF: float, t: float) -> _Sample:
-        """The law at a checked state (:meth:`_state`): the field, three Pinocchio calls, one kernel."""
+    def evaluate(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> LawSample:
+        """The law at one state, every row of its kernel (:class:`LawSample`): what the other methods read.
+
+        Costs the field's ``value_and_rate``, three Pinocchio calls (M, C(q, q̇), g when on) and one
+        compiled kernel.
+        """
+        return self.evaluate_checked(*self._state(q, v, flywheel_velocity), t)
+
+    def evaluate_checked(self, q: np.ndarray, v: np.ndarray, flywheel_velocity: float, t: float) -> LawSample:
+        """:meth:`evaluate` at a state already checked: q and q̇ float vectors of the robot's size, a finite float.
+
+        For loops that check their measurement once for several uses (the fixed-rate flywheel).
+        """
         check_time(t)
         robot = self.robot
         model, data = robot.model, robot.data
@@ -300,7 +369,9 @@ class PVFCLaw:
         friction = None if self.friction is None else self.friction.torque(v)
         gravity = pin.computeGeneralizedGravity(model, data, q_pin) if self.gravity_compensation else None
         compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
-        rows = np.empty((4, robot.nv + 1))  # filled by the kernel (numba returns a new array more slowly)
+        rows = np.empty(
+            (LAW_ROWS, robot.nv + 1)
+        )  # filled by the kernel (numba returns a new array more slowly)
         field_energy = self._kernel(
             M,
             C,
@@ -308,7 +379,7 @@ class PVFCLaw:
             V_dot,
             v,
             self._no_compensation if compensation is None else compensation,
-            vF,
+            flywheel_velocity,
             self.flywheel_inertia,
             self.energy,
             self.gamma(t),
@@ -320,14 +391,19 @@ class PVFCLaw:
             self._flywheel_on_field(q, V, 0.5 * float(V @ M @ V), t)  # raises where eq. (11) has no V_F
             raise NonFiniteError(
                 f"the coupling torque is not finite at q = {q.tolist()}, v = {v.tolist()}, "
-                f"flywheel_velocity = {vF}: the state overflows the law's products (|q̇| or ẋ_F too large)"
+                f"flywheel_velocity = {flywheel_velocity}: the state overflows the law's products (|q̇| or ẋ_F too large)"
             )
-        return _new_tuple(_Sample, (rows, friction, gravity))
+        return _new_tuple(LawSample, (rows, M, friction, gravity, field_energy))
 
-    def _parts(self, sample: _Sample) -> TorqueParts:
-        """The sample as :class:`TorqueParts` (views of its rows)."""
+    def parts(self, sample: LawSample) -> TorqueParts:
+        """The sample as :class:`TorqueParts` (views of its rows; regulation None when δ = 0)."""
         rows = sample.rows
-        return TorqueParts(rows[0], rows[1] if self.speed_gain else None, sample.friction, sample.gravity)
+        return TorqueParts(
+            rows[COUPLING_ROW],
+            rows[REGULATION_ROW] if self.speed_gain else None,
+            sample.friction,
+            sample.gravity,
+        )
 
     def torque(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
         """Control torque τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m].
@@ -336,17 +412,17 @@ class PVFCLaw:
         when enabled), the last one to the flywheel: ``M_F ẍ_F = τ̄[-1]`` (eq. 6). A pure
         function of (q, q̇, flywheel velocity, t); saturated as :meth:`saturate` says.
         """
-        sample = self._evaluate(*self._state(q, v, flywheel_velocity), t)
+        sample = self.evaluate_checked(*self._state(q, v, flywheel_velocity), t)
         if self.torque_limit is None:
-            tau_bar: np.ndarray = sample.rows[3]
+            tau_bar: np.ndarray = sample.rows[TOTAL_ROW]
             return tau_bar
-        return self._combine(self._parts(sample)).tau_bar
+        return self.limit(self.parts(sample)).tau_bar
 
     def split_torque(
         self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
     ) -> TorqueParts:
         """The parts of τ̄ before saturation (:class:`TorqueParts`)."""
-        return self._parts(self._evaluate(*self._state(q, v, flywheel_velocity), t))
+        return self.parts(self.evaluate_checked(*self._state(q, v, flywheel_velocity), t))
 
     def saturate(self, parts: TorqueParts) -> SaturatedTorque:
         """τ̄ from its parts, within ``torque_limit``.
@@ -356,10 +432,10 @@ class PVFCLaw:
         the closed loop stays passive under saturation (clipping each joint on its own would not).
         Compensation that alone exceeds a limit is clipped there.
         """
-        tau_bar, scale, _ = self._combine(parts)
+        tau_bar, scale, _ = self.limit(parts)
         return SaturatedTorque(tau_bar, scale)
 
-    def _combine(self, parts: TorqueParts) -> _Combined:
+    def limit(self, parts: TorqueParts) -> LimitedTorque:
         """:meth:`saturate`, with the compensation as applied (what the fixed-rate ledger accounts)."""
         coupling, regulation, friction, gravity = parts
         compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
@@ -373,31 +449,29 @@ class PVFCLaw:
             if tau_bar is coupling:  # the parts are the caller's: add to a copy
                 tau_bar = coupling.copy()
             tau_bar[:-1] += compensation
-        return _Combined(tau_bar, scale, compensation)
+        return LimitedTorque(tau_bar, scale, compensation)
 
     def terms(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> TorqueTerms:
-        """The parts of :meth:`torque`, each in Rⁿ⁺¹, written out term by term from :meth:`augmented`.
+        """The parts of :meth:`torque`, each in Rⁿ⁺¹, as the law's kernel writes them (:meth:`evaluate`).
 
         Speed regulation: ``τ̄_reg = δP̄[ω_d − P̄ᵀq̄̇/(2Ē)]``. Eq. (45) prints a leading minus; with
         it the term adds energy when the robot is too fast, and (46) — whose last term
         −(δ/2Ē)(ē_{ω_d}ᵀP̄)² needs exactly this sign — does not hold. The sign here is derived
         from (46): ē_{ω_d}ᵀτ̄_reg = δ(P̄ᵀq̄̇ − 2Ēω_d)(ω_d − P̄ᵀq̄̇/2Ē) = −(δ/2Ē)(ē_{ω_d}ᵀP̄)².
         """
-        aug = self.augmented(q, v, flywheel_velocity, t)
-        P, p, w, qd = aug.P_bar, aug.p_bar, aug.w_bar, aug.q_bar_dot
-        two_E = 2.0 * self.energy
-        a, b, c = P @ qd, w @ qd, p @ qd
+        sample = self.evaluate(q, v, flywheel_velocity, t)
+        rows = sample.rows.copy()  # the terms are the caller's
         n = self.robot.nv
         friction = np.zeros(n + 1)
         gravity = np.zeros(n + 1)
-        if self.friction is not None:
-            friction[:n] = self.friction.torque(qd[:n])
-        if self.gravity_compensation:
-            gravity[:n] = self.robot.gravity(aug.q)
+        if sample.friction is not None:
+            friction[:n] = sample.friction
+        if sample.gravity is not None:
+            gravity[:n] = sample.gravity
         return TorqueTerms(
-            inverse_dynamics=(a * w - b * P) / two_E,
-            feedback=self.gamma(t) * (c * P - a * p),
-            regulation=self.speed_gain * (self.desired_speed - a / two_E) * P,
+            inverse_dynamics=rows[INVERSE_DYNAMICS_ROW],
+            feedback=rows[FEEDBACK_ROW],
+            regulation=rows[REGULATION_ROW],
             friction=friction,
             gravity=gravity,
         )
@@ -405,35 +479,30 @@ class PVFCLaw:
     def augmented(
         self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0
     ) -> AugmentedQuantities:
-        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15), one matrix at a time.
+        """V̄, P̄, p̄, w̄, q̄̇, M̄ and k̄ at one state, eqs. (8)–(15), as the law's kernel writes them.
 
-        The straightforward form of what :meth:`split_torque` computes fused: :meth:`terms`
-        builds on it, and the tests compare the two.
+        :meth:`terms` reads the same kernel's torque rows; the tests hold both to a plain
+        transcription of the paper (``tests/control/law_oracle.py``).
         """
-        robot, field = self.robot, self.field
         q, v, vF = self._state(q, v, flywheel_velocity)
-        check_time(t)
-        V, V_dot = field.value(q, t), field.rate(q, v, t)
-        M, C = robot.mass_matrix(q), robot.coriolis_matrix(q, v)
-        field_energy = 0.5 * float(V @ M @ V)
-        VF = self._flywheel_on_field(q, V, field_energy, t)  # eq. (11)
-        w = M @ V_dot + C @ V  # eq. (14), the robot's part
-        n = robot.nv
+        sample = self.evaluate_checked(q, v, vF, t)
+        rows = sample.rows.copy()
+        n = self.robot.nv
         M_bar = np.zeros((n + 1, n + 1))  # eq. (7)
-        M_bar[:n, :n] = M
+        M_bar[:n, :n] = sample.mass_matrix
         M_bar[n, n] = self.flywheel_inertia
-        V_bar, q_bar_dot = np.append(V, VF), np.append(v, vF)
+        q_bar_dot = np.append(v, vF)
+        p_bar = rows[MOMENTUM_ROW]
         return AugmentedQuantities(
             q=q,
-            V_bar=V_bar,
-            P_bar=M_bar @ V_bar,
-            p_bar=M_bar @ q_bar_dot,
-            # M_F dV_F/dt = −Vᵀw / V_F: d/dt of (11) with Ṁ = C + Cᵀ; gives Lemma 1 exactly
-            w_bar=np.append(w, -float(V @ w) / VF),
+            V_bar=rows[V_BAR_ROW],
+            P_bar=rows[P_BAR_ROW],
+            p_bar=p_bar,
+            w_bar=rows[W_BAR_ROW],
             q_bar_dot=q_bar_dot,
             M_bar=M_bar,
-            kinetic_energy=0.5 * float(q_bar_dot @ M_bar @ q_bar_dot),
-            field_energy=field_energy,
+            kinetic_energy=0.5 * float(q_bar_dot @ p_bar),  # eq. (8): ½q̄̇ᵀM̄q̄̇
+            field_energy=sample.field_energy,
         )
 
     # ------------------------------------------------------------------ energy, eqs. (8), (11)
@@ -481,13 +550,10 @@ def _law_kernel(
     desired_speed: float,
     rows: np.ndarray,
 ) -> float:
-    """Eqs. (11)–(18) and the speed regulation at one state, from M, C(q, q̇), V, V̇ and q̇.
+    """The law at one state from M, C(q, q̇), V, V̇ and q̇: the products of eqs. (12)–(14), then :func:`_law_row`.
 
-    Fills ``rows`` (4 × (n + 1)) with [τ̄_coupling; τ̄_regulation; [compensation; 0]; τ̄], τ̄ their
-    sum before saturation, and returns ½VᵀMV, or nan where τ̄ is not finite (a state that overflows
-    the products). Where Ē ≤ ½VᵀMV (eq. 11 has no V_F) the rows are nan and the caller raises. A kernel (:func:`pvfc.jit.compiled`): plain loops, which
-    numba compiles to less than one numpy call costs; :meth:`PVFCLaw.terms` is the same law
-    written out term by term, the reference the tests hold it to.
+    Returns what :func:`_law_row` returns and fills ``rows`` as it does. A kernel
+    (:func:`pvfc.jit.compiled`): plain loops, which numba compiles to less than one numpy call costs.
     """
     n = V.shape[0]
     P = np.empty(n)  # MV, eq. (13)
@@ -500,6 +566,94 @@ def _law_kernel(
             w_i += M[i, j] * V_dot[j] + C[i, j] * V[j]
             p_i += M[i, j] * v[j]
         P[i], w[i], p[i] = P_i, w_i, p_i
+    return _law_row(
+        P,
+        w,
+        p,
+        V,
+        v,
+        compensation,
+        flywheel_velocity,
+        flywheel_inertia,
+        energy,
+        gamma,
+        speed_gain,
+        desired_speed,
+        rows,
+    )
+
+
+def _law_rows(
+    W: np.ndarray,
+    MW: np.ndarray,
+    Mv: np.ndarray,
+    w: np.ndarray,
+    V: np.ndarray,
+    compensation: np.ndarray,
+    F: np.ndarray,
+    flywheel_inertia: np.ndarray,
+    energy: np.ndarray,
+    gamma: np.ndarray,
+    speed_gain: np.ndarray,
+    desired_speed: np.ndarray,
+    rows: np.ndarray,
+) -> int:
+    """:func:`_law_row` at each of N states, from MV, Mq̇ and w = MV̇ + C(q, q̇)V by row (the batch's products).
+
+    ``W`` holds the field's V by row (``V`` is q̇), ``F`` the flywheel velocities; ``rows`` is
+    (N, :data:`LAW_ROWS`, n + 1). Returns −1 when every row is done, or the first row where
+    :func:`_law_row` found no V_F or a torque that is not finite (the rows are taken in order: the
+    first bad one is named). A kernel (:func:`pvfc.jit.compiled`).
+    """
+    for r in range(W.shape[0]):
+        field_energy = _law_row(
+            MW[r],
+            w[r],
+            Mv[r],
+            W[r],
+            V[r],
+            compensation[r],
+            F[r],
+            flywheel_inertia[r],
+            energy[r],
+            gamma[r],
+            speed_gain[r],
+            desired_speed[r],
+            rows[r],
+        )
+        if not field_energy < energy[r]:
+            return r
+    return -1
+
+
+def _law_row(
+    P: np.ndarray,
+    w: np.ndarray,
+    p: np.ndarray,
+    V: np.ndarray,
+    v: np.ndarray,
+    compensation: np.ndarray,
+    flywheel_velocity: float,
+    flywheel_inertia: float,
+    energy: float,
+    gamma: float,
+    speed_gain: float,
+    desired_speed: float,
+    rows: np.ndarray,
+) -> float:
+    """THE law: eqs. (11)–(18) with R of (22), the speed regulation (sign from (46)) and the compensation.
+
+    From the robot's products P = MV (13), w = MV̇ + C(q, q̇)V (14) and p = Mq̇ (12), the field V,
+    q̇ and the compensation (friction (44) plus g(q), or zeros), fills ``rows``
+    (:data:`LAW_ROWS` × (n + 1), the layout of :data:`COUPLING_ROW` …) and returns ½VᵀMV, or nan
+    where τ̄ is not finite (a state that overflows the products). Where Ē ≤ ½VᵀMV (eq. 11 has no
+    V_F) the rows are nan and the caller raises. Every path of the law calls this one function:
+    :meth:`PVFCLaw.torque` and :meth:`~PVFCLaw.terms` through :func:`_law_kernel`,
+    :func:`pvfc.control.batch.torque_batch` through :func:`_law_rows`; a plain transcription in
+    the tests (``tests/control/law_oracle.py``) holds it to the paper. A kernel
+    (:func:`pvfc.jit.compiled`).
+    """
+    n = V.shape[0]
     VP = Vw = vP = vw = vp = 0.0
     for i in range(n):
         VP += V[i] * P[i]
@@ -519,22 +673,44 @@ def _law_kernel(
     b = vw + wF * flywheel_velocity  # w̄ᵀq̄̇
     c = vp + pF * flywheel_velocity  # p̄ᵀq̄̇ = 2k̄
     two_E = 2.0 * energy
-    # coupling (16): τ̄ = (a/2Ē) w̄ + (γc − b/2Ē) P̄ − γa p̄; regulation δ(ω_d − a/2Ē) P̄, sign from (46)
+    # coupling (16): τ̄ = (a/2Ē) w̄ + (γc − b/2Ē) P̄ − γa p̄, of which (17) is the w̄ and b parts and
+    # (18) the γ parts; regulation δ(ω_d − a/2Ē) P̄, sign from (46)
     k_w, k_P, k_p = a / two_E, gamma * c - b / two_E, -gamma * a
     k_reg = speed_gain * (desired_speed - k_w)
-    for i in range(n):
-        rows[0, i] = k_P * P[i] + k_w * w[i] + k_p * p[i]
-        rows[1, i] = k_reg * P[i]
-        rows[2, i] = compensation[i]
-        rows[3, i] = rows[0, i] + rows[1, i] + compensation[i]
-    rows[0, n] = k_P * PF + k_w * wF + k_p * pF
-    rows[1, n] = k_reg * PF
-    rows[2, n] = 0.0
-    rows[3, n] = rows[0, n] + rows[1, n]
+    k_b, k_c = -b / two_E, gamma * c
+    for i in range(n + 1):
+        P_i, w_i, p_i = (P[i], w[i], p[i]) if i < n else (PF, wF, pF)
+        comp = compensation[i] if i < n else 0.0  # the compensation acts on the joints only
+        rows[COUPLING_ROW, i] = k_P * P_i + k_w * w_i + k_p * p_i
+        rows[REGULATION_ROW, i] = k_reg * P_i
+        rows[COMPENSATION_ROW, i] = comp
+        total_i = rows[COUPLING_ROW, i] + rows[REGULATION_ROW, i]
+        rows[TOTAL_ROW, i] = total_i + comp if i < n else total_i
+        rows[INVERSE_DYNAMICS_ROW, i] = k_w * w_i + k_b * P_i  # (17): (1/2Ē)(w̄P̄ᵀ − P̄w̄ᵀ)q̄̇
+        rows[FEEDBACK_ROW, i] = k_c * P_i + k_p * p_i  # (18), (22): γ(P̄p̄ᵀ − p̄P̄ᵀ)q̄̇
+        rows[V_BAR_ROW, i] = V[i] if i < n else VF  # (10)–(11)
+        rows[P_BAR_ROW, i] = P_i
+        rows[W_BAR_ROW, i] = w_i
+        rows[MOMENTUM_ROW, i] = p_i
     total = 0.0
     for i in range(n + 1):
-        total += rows[3, i]
+        total += rows[TOTAL_ROW, i]
     return field_energy if math.isfinite(total) else math.nan
+
+
+def law_kernels() -> tuple[Callable[..., float], Callable[..., int]]:
+    """The law's two callers of its one row kernel :func:`_law_row`: (one state, N rows), compiled.
+
+    numba compiles a kernel's callees from its module's globals when it compiles the kernel, so
+    the name ``_law_row`` is bound to the row kernel's compiled form first (to the plain function
+    with ``PVFC_JIT=0``, where both callers run in the interpreter). The row kernel's source is
+    :data:`_LAW_ROW`: a test that replaces it sees every path of the law follow.
+    """
+    globals()["_law_row"] = compiled(_LAW_ROW)
+    return compiled(_law_kernel), compiled(_law_rows)
+
+
+_LAW_ROW = _law_row  #: the row kernel's source; its name is bound to its compiled form by law_kernels
 
 
 def saturation_scale(active: np.ndarray, compensation: np.ndarray | None, limit: np.ndarray) -> Saturation:

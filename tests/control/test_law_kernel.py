@@ -1,7 +1,7 @@
-"""The lean law: the fused, compiled path against the law written out term by term and against itself interpreted.
+"""The law's kernel: the compiled path against the paper's law written out (``law_oracle.py``) and against itself interpreted.
 
-- ``torque``/``split_torque`` (one kernel, :func:`pvfc.control.law._law_kernel`) equal ``terms()``
-  (built from ``augmented()``, one matrix at a time) to rounding, on every field kind and robot, with
+- ``torque``/``split_torque`` (one row kernel, :func:`pvfc.control.law._law_row`) equal the plain
+  transcription of the paper (one matrix at a time) to rounding, on every field kind and robot, with
   every optional term;
 - each compiled kernel equals the same kernel run by the interpreter (numba's condition);
 - the fixed-rate step keeps the energy-consistent update's semantics: it equals the update as it
@@ -21,6 +21,7 @@ import numpy as np
 import pytest
 from conftest import load_robot
 from field_cases import FIELD_CASES
+from law_oracle import oracle
 
 import pvfc
 import pvfc.jit as jit_module
@@ -54,8 +55,8 @@ def make(case, rng, option="plain", **extra):
 
 
 def reference_parts(controller, q, v, vF, t) -> TorqueParts:
-    """The parts of τ̄ from ``terms()``, the law written out term by term."""
-    terms = controller.terms(q, v, vF, t)
+    """The parts of τ̄ from the oracle, the law written out term by term from the paper."""
+    terms = oracle(controller.law, q, v, vF, t)
     n = controller.robot.nv
     law = controller.law
     return TorqueParts(
