@@ -29,9 +29,10 @@ from typing import Any, TypeVar, overload
 import numpy as np
 
 from pvfc.errors import DimensionError
+from pvfc.jit import compiled
 
 from .circle import JointCircleField
-from .field import VelocityField, compiled
+from .field import VelocityField
 from .regulation import RegulationField
 from .two_task import TwoTaskField
 
