@@ -11,8 +11,8 @@
    with every effect on, that energy split by effect (the report's ``effect_*`` entries).
 3. The actuator lag against the plant's substeps: a 3 ms lag in the same run at 1, 5 and 20
    substeps, the lag's energy and the energy beyond the ledger with the lag-aware payment, for each
-   lag model (``pvfc.simulation.hardware.LAG_HOLD``: the continuous drive, each substep holding the
-   lag's exact mean there; or the drive's output held over each sample), and the continuous
+   lag model (``Actuation(lag_hold=...)``: ``"substep"``, the continuous drive, each substep holding
+   the lag's exact mean there; or ``"sample"``, the drive's output held over each sample), and the continuous
    drive's residual at 1, 2 and 4 kHz (second order in the period).
 
     python benchmarks/bench_hardware.py           # all three
@@ -34,8 +34,8 @@ import pvfc
 from pvfc.experiments.section_vi import HARDWARE, SECTION_VI, ContourRig
 from pvfc.fields import TwoTaskField
 from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Plant, Sensing, simulate
-from pvfc.simulation import hardware as hardware_module
 from pvfc.simulation.energy_report import EFFECT_LINES
+from pvfc.simulation.hardware import LAG_HOLDS
 
 
 def wall(plants: dict[str, Plant], repeats: int = 3, rounds: int = 5) -> dict[str, list[float]]:
@@ -102,27 +102,22 @@ def timing() -> None:
 def lag_substeps(lag: float = 3e-3) -> None:
     """Part 3: the lag's energy and the aware payment's residual against the substeps, for each lag model."""
     print(f"PVFC at ω_d = 3 rad/s, 12 s on Section VI's arm, actuator lag {lag * 1e3:g} ms [J]")
-    actuation = Actuation(lag=lag)
-    held = hardware_module.LAG_HOLD
-    try:
-        for model in ("substep", "sample"):
-            hardware_module.LAG_HOLD = model
-            print(f"  LAG_HOLD = {model!r}")
-            for substeps in (1, 5, 20):
-                plain = report(Sensing(), actuation, substeps=substeps)
-                aware = report(Sensing(), actuation, delay_aware=True, substeps=substeps)
-                print(
-                    f"    {substeps:2d} substeps: lag's energy {plain['effect_lag']:+.6e}, "
-                    f"beyond the ledger {plain['plant_clipping']:+.4e}; aware payment: "
-                    f"beyond the ledger {aware['plant_clipping']:+.4e}"
-                )
-        hardware_module.LAG_HOLD = "substep"
-        print("  LAG_HOLD = 'substep', aware payment, 20 substeps, against the period:")
-        for rate in (1000.0, 2000.0, 4000.0):
-            aware = report(Sensing(), actuation, delay_aware=True, substeps=20, control_rate=rate)
-            print(f"    {rate:6.0f} Hz: beyond the ledger {aware['plant_clipping']:+.4e}")
-    finally:
-        hardware_module.LAG_HOLD = held
+    for model in LAG_HOLDS:
+        actuation = Actuation(lag=lag, lag_hold=model)
+        print(f"  lag_hold = {model!r}")
+        for substeps in (1, 5, 20):
+            plain = report(Sensing(), actuation, substeps=substeps)
+            aware = report(Sensing(), actuation, delay_aware=True, substeps=substeps)
+            print(
+                f"    {substeps:2d} substeps: lag's energy {plain['effect_lag']:+.6e}, "
+                f"beyond the ledger {plain['plant_clipping']:+.4e}; aware payment: "
+                f"beyond the ledger {aware['plant_clipping']:+.4e}"
+            )
+    actuation = Actuation(lag=lag, lag_hold="substep")
+    print("  lag_hold = 'substep', aware payment, 20 substeps, against the period:")
+    for rate in (1000.0, 2000.0, 4000.0):
+        aware = report(Sensing(), actuation, delay_aware=True, substeps=20, control_rate=rate)
+        print(f"    {rate:6.0f} Hz: beyond the ledger {aware['plant_clipping']:+.4e}")
 
 
 def main() -> None:

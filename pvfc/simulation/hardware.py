@@ -18,7 +18,8 @@ in :meth:`HardwarePlant.effect_work` (the energy report's ``effect_*`` entries).
 wrapper runs a few compiled kernels with the arithmetic of the numpy expressions they replaced,
 and draws its noise a block of samples at a time (the same stream), so a run's trajectory is the
 same to the bit. The actuator lag is the zero-order-hold solution of its first-order response,
-each substep holding its exact mean there (:func:`pvfc.control.fixed_rate.lag_response`).
+each substep holding its exact mean there (:func:`pvfc.control.fixed_rate.lag_response`), or
+each control sample holding the mean over the sample (``Actuation(lag_hold="sample")``).
 """
 
 from __future__ import annotations
@@ -32,12 +33,12 @@ import numpy as np
 
 from pvfc.fields.field import compiled
 
-from ..arguments import finite_number, positive_integer
+from ..arguments import brief, finite_number, positive_integer
 from ..control.fixed_rate import MAX_DELAY_SAMPLES, lag_response
 from ..errors import InvalidParameterError, NonFiniteError
 from .plant import Plant, PlantStep, _step_inputs
 
-__all__ = ["EFFECTS", "Actuation", "HardwarePlant", "Sensing"]
+__all__ = ["EFFECTS", "LAG_HOLDS", "Actuation", "HardwarePlant", "Sensing"]
 
 
 @dataclass(frozen=True)
@@ -94,12 +95,23 @@ class Actuation:
         delay_samples: the torque computed at sample k is applied from sample k + d (a
             computation delay of d whole periods); until then the previous one is held.
         lag: time constant T of a first-order actuator lag, dτ/dt = (τ_cmd − τ)/T [s]; 0: none.
-            Integrated exactly: each substep holds the exact mean of the lag's response over it
-            (or over the sample: :data:`LAG_HOLD`).
+            Integrated exactly (the zero-order-hold solution,
+            :func:`pvfc.control.fixed_rate.lag_response`), held as ``lag_hold`` says.
         torque_step: torque quantization [N·m]; 0: none.
         ripple: amplitude of a position-dependent torque ripple, τ += ripple · sin(periods · q)
             [N·m]; 0: none.
         ripple_periods: ripple periods per revolution, a whole number >= 1.
+        lag_hold: what the lagged torque is held over, one of :data:`LAG_HOLDS`:
+
+            - ``"substep"``: a continuous drive; each plant substep holds the exact mean of the
+              lag's first-order response over that substep, converging to the continuous
+              response as the substeps grow. The aware payment of ``PVFC(actuation_lag=T)`` pays
+              for the mean over the sample and misses the within-sample covariance of torque and
+              velocity, second order in the period (about 4.5e-5 J at 20 substeps, 3 ms lag and
+              3 rad/s; exact at one substep);
+            - ``"sample"``: a drive whose output updates once per control cycle; it holds the
+              exact mean of the lag's response over the whole sample, whatever the substeps, which
+              is exactly what the aware payment pays (≤ 1e-9 J at any substep count).
     """
 
     delay_samples: int = 0
@@ -107,6 +119,7 @@ class Actuation:
     torque_step: float = 0.0
     ripple: float = 0.0
     ripple_periods: int = 16
+    lag_hold: str = "substep"
 
     def __post_init__(self) -> None:
         delay = _whole_number("delay_samples", self.delay_samples, 0, MAX_DELAY_SAMPLES)
@@ -122,6 +135,11 @@ class Actuation:
         object.__setattr__(self, "ripple", _number("ripple", self.ripple, "N·m"))
         periods = _whole_number("ripple_periods", self.ripple_periods, 1, _MAX_WHOLE)
         object.__setattr__(self, "ripple_periods", periods)
+        if not isinstance(self.lag_hold, str) or self.lag_hold not in LAG_HOLDS:
+            raise InvalidParameterError(
+                f"lag_hold = {brief(self.lag_hold)}; expected one of {', '.join(map(repr, LAG_HOLDS))} "
+                "(the lagged torque held over each plant substep, or over the whole control sample)"
+            )
 
 
 def _number(name: str, value: object, unit: str) -> float:
@@ -145,6 +163,8 @@ def _whole_number(name: str, value: object, minimum: int, maximum: int | None, a
     return number
 
 
+#: :attr:`Actuation.lag_hold`'s values: the lagged torque held over each substep, or over the sample
+LAG_HOLDS = ("substep", "sample")
 # the largest counts and ripple periods per revolution taken: every whole number up to it is a float
 _MAX_WHOLE = 2**53
 _FINEST_TORQUE_STEP = 1e-12  # [N·m]; far below any DAC, and τ/step stays finite for any torque < 1e296 N·m
@@ -228,17 +248,6 @@ def _sense_kernel(
 _COMMANDED, _DELAYED, _LAGGED, _RIPPLE, _APPLIED, _LAG_STATE = range(6)
 # the actuation constants, entries of a plan's parameter arrays
 _DECAY, _MEAN, _AMPLITUDE, _TORQUE_STEP, _LAG_ON, _QUANTIZATION_ON, _ADVANCE = range(7)
-
-#: what the drive's lagged torque is held over, the lag model's one choice (read when a plant plans a
-#: period, :meth:`HardwarePlant.step`):
-#:
-#: - ``"substep"``: the lag's continuous response, each substep holding its exact mean over that
-#:   substep; it converges to the continuous drive as the substeps grow. A sampled payment sees
-#:   only the mean over the whole sample, and misses the within-sample covariance of torque and
-#:   velocity (second order in the period; docs/hardware.md gives the figures);
-#: - ``"sample"``: a drive whose output is constant over each control sample, the exact mean of
-#:   the lag's response over the sample, whatever the substeps: exactly what the aware payment pays.
-LAG_HOLD = "substep"
 
 
 def _actuate_kernel(
@@ -509,7 +518,7 @@ class HardwarePlant(Plant):
         """Apply the commanded ``tau`` through the actuators for ``dt``; the work they did is reported.
 
         Each substep holds the actuators' torque (the lag's exact mean over the substep, or over
-        the sample: :data:`LAG_HOLD`; quantized; with ripple at the substep's start) and steps the
+        the sample: :attr:`Actuation.lag_hold`; quantized; with ripple at the substep's start) and steps the
         wrapped plant; ``PlantStep.actuator_work`` = Σ τ_appliedᵀΔq. Without lag and ripple the
         torque is the same over the sample, and the wrapped plant takes all the substeps in one
         call. Each stage's work is added to :meth:`effect_work`.
@@ -565,7 +574,7 @@ class HardwarePlant(Plant):
     def _plan(self, dt: float, substeps: int) -> tuple[Any, ...]:
         """What :meth:`step` needs at this period and substeps, found once: the effects on, the lag's coefficients.
 
-        The lag's first substep advances it over h = dt/substeps (:data:`LAG_HOLD` ``"substep"``)
+        The lag's first substep advances it over h = dt/substeps (``Actuation.lag_hold = "substep"``)
         or over the whole sample (``"sample"``), and the later ones by h again or not at all.
         """
         actuation, state = self.actuation, self._state
@@ -574,9 +583,7 @@ class HardwarePlant(Plant):
         n = self.robot.nv
         h = period / substeps
         lagged, rippled, quantized = bool(actuation.lag), bool(actuation.ripple), bool(actuation.torque_step)
-        if LAG_HOLD not in ("substep", "sample"):
-            raise InvalidParameterError(f"LAG_HOLD = {LAG_HOLD!r}; expected 'substep' or 'sample'")
-        per_sample = LAG_HOLD == "sample"
+        per_sample = actuation.lag_hold == "sample"
         decay, mean = lag_response(actuation.lag, period if per_sample else h) if lagged else (0.0, 1.0)
         first = np.array(
             [decay, mean, actuation.ripple, actuation.torque_step, lagged, quantized, 1.0], dtype=float

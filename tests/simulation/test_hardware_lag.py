@@ -2,8 +2,8 @@
 
 The drive's lag dτ/dt = (c − τ)/T with the (delayed) command c held over each control sample has
 the zero-order-hold solution τ(t) = c + (τ₀ − c)e^{−t/T}; each substep holds its exact mean
-(``hardware.LAG_HOLD = "substep"``), or the drive holds the mean over the whole sample
-(``"sample"``). The runs are Section VI's contour-speed setting at 3 rad/s with a 3 ms lag,
+(``Actuation(lag_hold="substep")``, the default), or the drive holds the mean over the whole
+sample (``lag_hold="sample"``). The runs are Section VI's contour-speed setting at 3 rad/s with a 3 ms lag,
 shortened to 1.5 s; the same 12 s runs are in docs/hardware.md.
 """
 
@@ -21,15 +21,17 @@ from pvfc.control.fixed_rate import lag_response
 from pvfc.experiments.section_vi import SECTION_VI, ContourRig
 from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant
 from pvfc.simulation import hardware as hardware_module
+from pvfc.simulation.hardware import LAG_HOLDS
 
 LAG = 3e-3
 # the payment is exact to rounding where the plant holds what it pays for (found ≤ 4e-13 J over 12 s)
 EXACT = 1e-9
 
 
-def lag_run(substeps, *, aware, rate=1000.0, duration=1.5):
+def lag_run(substeps, *, aware, rate=1000.0, duration=1.5, lag_hold="substep"):
     """PVFC at ω_d = 3 rad/s on Section VI's arm with a 3 ms lag; the energy report."""
-    setting = replace(SECTION_VI, actuation=Actuation(lag=LAG), delay_aware=aware, control_rate=rate)
+    actuation = Actuation(lag=LAG, lag_hold=lag_hold)
+    setting = replace(SECTION_VI, actuation=actuation, delay_aware=aware, control_rate=rate)
     rig = ContourRig(pvfc.robots.scara(), "arm", "sampled", duration, setting)
     return rig.regulated_run("pvfc", 3.0, plant_substeps=substeps).meta["energy_report"]
 
@@ -41,9 +43,8 @@ def simpson_mean(values):
     return np.tensordot(weights, values, axes=1) / (3.0 * (values.shape[0] - 1))
 
 
-@pytest.fixture(params=["substep", "sample"])
-def lag_hold(request, monkeypatch):
-    monkeypatch.setattr(hardware_module, "LAG_HOLD", request.param)
+@pytest.fixture(params=LAG_HOLDS)
+def lag_hold(request):
     return request.param
 
 
@@ -102,7 +103,7 @@ def test_each_substep_holds_the_lags_exact_mean(substeps, lag_hold):
     robot = load_robot("scara")
     T, dt = LAG, 1e-3
     inner = RecordingPlant(robot)
-    plant = HardwarePlant.around(inner, actuation=Actuation(lag=T, delay_samples=1))
+    plant = HardwarePlant.around(inner, actuation=Actuation(lag=T, delay_samples=1, lag_hold=lag_hold))
     commands = [np.array([2.0, -1.0]), np.array([0.5, 3.0]), np.array([-4.0, 0.0]), np.array([1.0, 1.0])]
     q, v = np.array([0.3, -0.2]), np.array([1.0, 0.5])
     for tau in commands:
@@ -133,18 +134,17 @@ def test_the_lag_energy_converges_with_substeps():
 
 
 @pytest.mark.parametrize("substeps", [1, 5, 20])
-def test_the_aware_payment_cancels_what_a_sample_held_drive_applies(substeps, monkeypatch):
-    """With the drive's output held over the sample (LAG_HOLD = "sample") the payment is exact at any substeps."""
-    monkeypatch.setattr(hardware_module, "LAG_HOLD", "sample")
-    report = lag_run(substeps, aware=True)
+def test_the_aware_payment_cancels_what_a_sample_held_drive_applies(substeps):
+    """With the drive's output held over the sample (lag_hold = "sample") the payment is exact at any substeps."""
+    report = lag_run(substeps, aware=True, lag_hold="sample")
     assert report["effect_lag"] > 0.1
     assert abs(report["plant_clipping"]) <= EXACT  # the energy beyond the ledger
 
 
 def test_against_the_continuous_lag_the_payment_misses_only_a_second_order_covariance():
-    """LAG_HOLD = "substep": exact at one substep; above it the within-sample covariance of torque
-    and velocity, which no payment on the sampled positions sees, is left: small, and ∝ dt²."""
-    assert hardware_module.LAG_HOLD == "substep"
+    """lag_hold = "substep" (the default): exact at one substep; above it the within-sample covariance
+    of torque and velocity, which no payment on the sampled positions sees, is left: small, ∝ dt²."""
+    assert Actuation(lag=LAG).lag_hold == "substep"
     one = lag_run(1, aware=True)
     assert abs(one["plant_clipping"]) <= EXACT
     left = lag_run(5, aware=True)
@@ -153,3 +153,31 @@ def test_against_the_continuous_lag_the_payment_misses_only_a_second_order_covar
     assert abs(left["plant_clipping"]) > EXACT  # honest: it is there
     halved = lag_run(5, aware=True, rate=2000.0)  # half the period: a quarter of the residual
     assert 3.0 < left["plant_clipping"] / halved["plant_clipping"] < 5.3
+
+
+def test_the_lag_model_is_the_actuations_own_and_no_module_setting():
+    """Two plants in one process hold their lag differently: the choice is a field, not a global."""
+    assert not hasattr(hardware_module, "LAG_HOLD")
+    robot = load_robot("scara")
+    plants = {
+        hold: HardwarePlant.around(RecordingPlant(robot), actuation=Actuation(lag=LAG, lag_hold=hold))
+        for hold in LAG_HOLDS
+    }
+    q, v, tau = np.array([0.3, -0.2]), np.array([1.0, 0.5]), np.array([2.0, -1.0])
+    for plant in plants.values():
+        plant.step(q, v, tau, 1e-3, 4)
+    held = np.array([torque for torque, _, _ in plants["sample"].plant._log()])
+    moving = np.array([torque for torque, _, _ in plants["substep"].plant._log()])
+    np.testing.assert_array_equal(held, np.repeat(held[:1], 4, axis=0))  # one value over the sample
+    assert np.all(np.abs(np.diff(moving, axis=0)) > 0.0)  # each substep its own mean
+    np.testing.assert_allclose(moving.mean(axis=0), held[0], rtol=1e-12)  # the same mean over the sample
+
+
+@pytest.mark.parametrize(
+    "value", ["Sample", "substeps", "", None, 1, True, ("substep",), ["sample"], b"sample", float("nan")]
+)
+def test_a_lag_hold_that_is_not_a_known_model_is_refused_by_name(value):
+    with pytest.raises(
+        pvfc.errors.InvalidParameterError, match=r"^lag_hold = .*expected one of 'substep', 'sample'"
+    ):
+        Actuation(lag=LAG, lag_hold=value)
