@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from ..model.robot import Robot
 from ..simulation import SimulationResult
 
 if TYPE_CHECKING:
+    from ..viz.markers import Contour
     from ..viz.viewer import Viewer
 
 __all__ = ["Scene", "ScenarioOutput", "comparison_scene", "prefixed", "run_scene"]
@@ -79,7 +80,9 @@ def prefixed(label: str, result: SimulationResult) -> dict[str, np.ndarray]:
     return {f"{label}_{name}": values for name, values in result.arrays().items()}
 
 
-def comparison_scene(robot: Robot, runs: dict[str, SimulationResult], contour: Any = None) -> Scene:
+def comparison_scene(
+    robot: Robot, runs: dict[str, SimulationResult], contour: Contour | None = None
+) -> Scene:
     """Runs of one robot side by side (:func:`pvfc.viz.compare_runs`), as a scene."""
 
     def scene(viewer: Viewer) -> Viewer:
