@@ -5,7 +5,7 @@ from .dccl import DCCL
 from .energy import EnergySuggestion, field_energy, suggest_energy
 from .fixed_rate import EnergyLedger, FixedRateFlywheel
 from .friction import FrictionCompensation
-from .law import AugmentedQuantities, PVFCLaw, TorqueParts, TorqueTerms
+from .law import AugmentedQuantities, PVFCGains, PVFCLaw, TorqueParts, TorqueTerms
 from .pvfc_controller import PVFC
 from .reference_velocity import ReferenceVelocityControl
 from .schedule import PiecewiseConstant
@@ -22,6 +22,7 @@ __all__ = [
     "EnergySuggestion",
     "FixedRateFlywheel",
     "FrictionCompensation",
+    "PVFCGains",
     "PVFCLaw",
     "PiecewiseConstant",
     "ReferenceVelocityControl",

@@ -30,8 +30,8 @@ from __future__ import annotations
 import functools
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import NamedTuple
+from dataclasses import FrozenInstanceError, dataclass
+from typing import NamedTuple, TypedDict, Unpack
 
 import numpy as np
 import pinocchio as pin
@@ -59,14 +59,17 @@ __all__ = [
     "V_BAR_ROW",
     "W_BAR_ROW",
     "AugmentedQuantities",
+    "GainSettings",
     "LawSample",
     "LimitedTorque",
+    "PVFCGains",
     "PVFCLaw",
     "Saturation",
     "SaturatedTorque",
     "TorqueParts",
     "TorqueTerms",
     "check_time",
+    "gains_from",
     "law_kernels",
     "saturation_scale",
 ]
@@ -228,19 +231,37 @@ class LimitedTorque(NamedTuple):
     compensation: np.ndarray | None
 
 
-class PVFCLaw:
-    """The passive velocity field control law for a robot and a velocity field (pure; module docstring).
+class GainSettings(TypedDict, total=False):
+    """The keyword arguments that build a :class:`PVFCGains` (the constructors of the law and of PVFC take them)."""
 
-    Args:
-        robot: the controller's model of the robot.
-        field: the desired velocity field V(q[, t]), a :class:`~pvfc.fields.VelocityField`.
-        flywheel_inertia: M_F > 0 of the fictitious flywheel, eq. (6) [kg·m²]. It only scales the
-            flywheel's coordinate: the robot's closed-loop motion does not depend on it.
+    energy: float
+    flywheel_inertia: float
+    gamma: float | PiecewiseConstant
+    speed_gain: float
+    desired_speed: float
+    friction_compensation: ArrayLike | None
+    friction_smoothing: float
+    gravity_compensation: bool | None
+    torque_limit: ArrayLike | str | None
+
+
+@dataclass(frozen=True, eq=False)
+class PVFCGains:
+    """The PVFC law's gains, one frozen value: the law, :class:`~pvfc.PVFC`, :class:`~pvfc.SuspendedPVFC` and the batch share it.
+
+    Each gain has this one home (``law.gains``); a variant is a new value,
+    ``dataclasses.replace(gains, energy=…)``. The numbers are checked here; what depends on the
+    robot (the friction estimates and torque limits per joint, ``"urdf"``, gravity compensation's
+    default) is checked and resolved by the law that takes them.
+
+    Attributes:
         energy: Ē > 0, the augmented kinetic energy on the field, eq. (9) [J]; must exceed
             ½VᵀM(q)V wherever the robot goes (:func:`pvfc.suggest_energy` proposes one).
+        flywheel_inertia: M_F > 0 of the fictitious flywheel, eq. (6) [kg·m²]. It only scales the
+            flywheel's coordinate: the robot's closed-loop motion does not depend on it.
         gamma: γ, feedback gain of eq. (18) [1/(J·s)]; a float or a
-            :class:`~pvfc.PiecewiseConstant` of time. Its sign picks the sense in which the field
-            is followed; near the equilibrium ē_β decays at 2γβĒ (Theorem 1).
+            :class:`~pvfc.PiecewiseConstant` of time (kept as a schedule). Its sign picks the sense
+            in which the field is followed; near the equilibrium ē_β decays at 2γβĒ (Theorem 1).
         speed_gain: δ ≥ 0 of the speed regulation term (Section VI); 0 turns it off.
         desired_speed: ω_d, the multiple of V̄ the regulation drives q̄̇ to (eq. 46).
         friction_compensation: c ∈ Rⁿ, estimates of the joints' Coulomb friction for eq. (44)
@@ -248,34 +269,72 @@ class PVFCLaw:
         friction_smoothing: ε ≥ 0 replaces sgn(q̇) by tanh(q̇/ε) [rad/s]; 0 keeps the sign.
         gravity_compensation: add g(q) to τ; None turns it on when gravity does work on the robot.
         torque_limit: actuator limits |τᵢ| ≤ Lᵢ the law respects: None, ``"urdf"`` (the URDF's
-            ``effort``) or one limit per joint [N·m or N]; see :meth:`saturate`.
+            ``effort``) or one limit per joint [N·m or N]; see :meth:`PVFCLaw.saturate`.
+    """
+
+    energy: float
+    flywheel_inertia: float = 1.0
+    gamma: float | PiecewiseConstant = 1.0
+    speed_gain: float = 0.0
+    desired_speed: float = 1.0
+    friction_compensation: ArrayLike | None = None
+    friction_smoothing: float = 0.0
+    gravity_compensation: bool | None = None
+    torque_limit: ArrayLike | str | None = None
+
+    def __post_init__(self) -> None:
+        checked = {
+            name: finite_number(name, getattr(self, name))
+            for name in ("flywheel_inertia", "energy", "desired_speed", "speed_gain")
+        }
+        if not checked["flywheel_inertia"] > 0.0:
+            raise InvalidParameterError(
+                f"flywheel_inertia = {checked['flywheel_inertia']}; expected M_F > 0 (eq. 6)"
+            )
+        if not checked["energy"] > 0.0:
+            raise InvalidParameterError(f"energy = {checked['energy']}; expected Ē > 0 (eq. 9)")
+        if not checked["speed_gain"] >= 0.0:
+            raise InvalidParameterError(
+                f"speed_gain = {checked['speed_gain']}; expected δ >= 0 (a damping coefficient)"
+            )
+        gamma = as_schedule(self.gamma)
+        for value in gamma.values:
+            finite_number("gamma", value)
+        if isinstance(self.torque_limit, str) and self.torque_limit != "urdf":
+            raise InvalidParameterError(
+                f"torque_limit = {self.torque_limit!r}; expected None, 'urdf' or one limit per joint"
+            )
+        for name, number in checked.items():
+            object.__setattr__(self, name, number)  # the checked floats (an int or numpy scalar given)
+        object.__setattr__(self, "gamma", gamma)
+
+    @property
+    def schedule(self) -> PiecewiseConstant:
+        """γ as a schedule of time (what ``gamma`` holds once checked)."""
+        return as_schedule(self.gamma)
+
+
+class PVFCLaw:
+    """The passive velocity field control law for a robot and a velocity field (pure, frozen; module docstring).
+
+    Args:
+        robot: the controller's model of the robot.
+        field: the desired velocity field V(q[, t]), a :class:`~pvfc.fields.VelocityField`.
+        gains: the law's gains as one value (:class:`PVFCGains`); or, instead, its fields as
+            keyword arguments (``energy=…, flywheel_inertia=…, gamma=…`` …), not both.
+
+    Every gain is read from :attr:`gains`; the law cannot be changed after construction (a new
+    gain is a new law), so nothing built from it goes stale.
     """
 
     def __init__(
         self,
         robot: Robot,
         field: VelocityField,
-        *,
-        flywheel_inertia: float = 1.0,
-        energy: float,
-        gamma: float | PiecewiseConstant = 1.0,
-        speed_gain: float = 0.0,
-        desired_speed: float = 1.0,
-        friction_compensation: ArrayLike | None = None,
-        friction_smoothing: float = 0.0,
-        gravity_compensation: bool | None = None,
-        torque_limit: ArrayLike | str | None = None,
+        gains: PVFCGains | None = None,
+        **settings: Unpack[GainSettings],
     ):
-        flywheel_inertia = finite_number("flywheel_inertia", flywheel_inertia)
-        energy = finite_number("energy", energy)
-        desired_speed = finite_number("desired_speed", desired_speed)
-        speed_gain = finite_number("speed_gain", speed_gain)
-        if not flywheel_inertia > 0.0:
-            raise InvalidParameterError(f"flywheel_inertia = {flywheel_inertia}; expected M_F > 0 (eq. 6)")
-        if not energy > 0.0:
-            raise InvalidParameterError(f"energy = {energy}; expected Ē > 0 (eq. 9)")
-        if not speed_gain >= 0.0:
-            raise InvalidParameterError(f"speed_gain = {speed_gain}; expected δ >= 0 (a damping coefficient)")
+        gains = gains_from(gains, settings)
         if not isinstance(field, VelocityField):
             raise InvalidParameterError(
                 f"field = {field!r}; expected a pvfc.fields.VelocityField "
@@ -288,29 +347,72 @@ class PVFCLaw:
             )
         self.robot = robot
         self.field = field
-        self.flywheel_inertia = flywheel_inertia
-        self.energy = energy
-        self.gamma = as_schedule(gamma)
-        for value in self.gamma.values:
-            finite_number("gamma", value)
-        self.speed_gain = speed_gain
-        self.desired_speed = desired_speed
-        self.friction = FrictionCompensation.for_robot(robot, friction_compensation, friction_smoothing)
-        self.gravity_compensation = (
-            robot.gravity_does_work if gravity_compensation is None else bool(gravity_compensation)
+        self.gains = gains
+        self._friction = FrictionCompensation.for_robot(
+            robot, gains.friction_compensation, gains.friction_smoothing
         )
-        if isinstance(torque_limit, str):
-            if torque_limit != "urdf":
+        gravity = gains.gravity_compensation
+        self._gravity_compensation = robot.gravity_does_work if gravity is None else bool(gravity)
+        limit = robot.effort_limit if isinstance(gains.torque_limit, str) else gains.torque_limit
+        self._torque_limit = None if limit is None else robot.check_vector(limit, "torque_limit").copy()
+        if self._torque_limit is not None:
+            if not np.all(self._torque_limit > 0.0):
                 raise InvalidParameterError(
-                    f"torque_limit = {torque_limit!r}; expected None, 'urdf' or one limit per joint"
+                    f"torque_limit = {self._torque_limit.tolist()}; expected every limit > 0"
                 )
-            torque_limit = robot.effort_limit
-        self.torque_limit = None if torque_limit is None else robot.check_vector(torque_limit, "torque_limit")
-        if self.torque_limit is not None and not np.all(self.torque_limit > 0.0):
-            raise InvalidParameterError(
-                f"torque_limit = {self.torque_limit.tolist()}; expected every limit > 0"
-            )
+            self._torque_limit.setflags(write=False)
+        self._gamma = gains.schedule  # γ(t) of the hot path: the gains' own schedule, not a copy
         self._no_compensation = np.zeros(robot.nv)
+        self._frozen = True
+
+    def __setattr__(self, name: str, value: object) -> None:
+        if getattr(self, "_frozen", False):
+            raise FrozenInstanceError(
+                f"PVFCLaw is frozen: {name} cannot be set after construction; build a new law, e.g. "
+                f"PVFCLaw(robot, field, dataclasses.replace(law.gains, {name}=...))"
+            )
+        object.__setattr__(self, name, value)
+
+    # ------------------------------------------------------------------ the gains, read from law.gains
+    @property
+    def energy(self) -> float:
+        """Ē, eq. (9) [J]."""
+        return float(self.gains.energy)
+
+    @property
+    def flywheel_inertia(self) -> float:
+        """M_F, eq. (6) [kg·m²]."""
+        return float(self.gains.flywheel_inertia)
+
+    @property
+    def gamma(self) -> PiecewiseConstant:
+        """γ(t), eq. (18)."""
+        return self._gamma
+
+    @property
+    def speed_gain(self) -> float:
+        """δ of the speed regulation (Section VI)."""
+        return float(self.gains.speed_gain)
+
+    @property
+    def desired_speed(self) -> float:
+        """ω_d of eq. (46)."""
+        return float(self.gains.desired_speed)
+
+    @property
+    def friction(self) -> FrictionCompensation | None:
+        """The friction compensation of eq. (44), checked against the robot, or None."""
+        return self._friction
+
+    @property
+    def gravity_compensation(self) -> bool:
+        """Whether g(q) is added to τ (the gains' None resolved for this robot)."""
+        return self._gravity_compensation
+
+    @property
+    def torque_limit(self) -> np.ndarray | None:
+        """|τᵢ| ≤ limitᵢ [N·m or N] (read-only; ``"urdf"`` resolved), or None."""
+        return self._torque_limit
 
     # ------------------------------------------------------------------ the law
     def _state(
@@ -366,12 +468,13 @@ class PVFCLaw:
             )
         M = pin.crba(model, data, q_pin)
         C = pin.computeCoriolisMatrix(model, data, q_pin, v)
-        friction = None if self.friction is None else self.friction.torque(v)
-        gravity = pin.computeGeneralizedGravity(model, data, q_pin) if self.gravity_compensation else None
+        friction = None if self._friction is None else self._friction.torque(v)
+        gravity = pin.computeGeneralizedGravity(model, data, q_pin) if self._gravity_compensation else None
         compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
         rows = np.empty(
             (LAW_ROWS, robot.nv + 1)
         )  # filled by the kernel (numba returns a new array more slowly)
+        gains = self.gains
         field_energy = self._kernel(
             M,
             C,
@@ -380,11 +483,11 @@ class PVFCLaw:
             v,
             self._no_compensation if compensation is None else compensation,
             flywheel_velocity,
-            self.flywheel_inertia,
-            self.energy,
-            self.gamma(t),
-            self.speed_gain,
-            self.desired_speed,
+            gains.flywheel_inertia,
+            gains.energy,
+            self._gamma(t),
+            gains.speed_gain,
+            gains.desired_speed,
             rows,
         )
         if not field_energy < self.energy:  # the kernel's nan, or Ē ≤ ½VᵀMV: say which
@@ -519,6 +622,24 @@ class PVFCLaw:
         V = self.field.value(q, t)
         field_energy = 0.5 * float(V @ self.robot.mass_matrix(q) @ V)
         return self._flywheel_on_field(q, V, field_energy, t)  # a NaN field is named as such
+
+
+def gains_from(gains: PVFCGains | None, settings: GainSettings) -> PVFCGains:
+    """``gains``, or the :class:`PVFCGains` of the keyword ``settings``; both at once is refused."""
+    if gains is None:
+        if "energy" not in settings:
+            raise TypeError(
+                "missing the required keyword argument 'energy' (Ē, eq. 9), or gains=PVFCGains(...)"
+            )
+        return PVFCGains(**settings)
+    if not isinstance(gains, PVFCGains):
+        raise InvalidParameterError(f"gains = {gains!r}; expected a pvfc.PVFCGains")
+    if settings:
+        raise InvalidParameterError(
+            f"gains and {', '.join(sorted(settings))} given together; expected gains=PVFCGains(...) "
+            "or the gains as keyword arguments, not both"
+        )
+    return gains
 
 
 def check_time(t: float) -> None:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Unpack
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -12,7 +14,7 @@ from ..model.robot import Robot
 from .batch import torque_batch
 from .controller import ControlAction, Controller
 from .fixed_rate import EnergyLedger, FixedRateFlywheel
-from .law import AugmentedQuantities, PVFCLaw, TorqueParts, TorqueTerms
+from .law import AugmentedQuantities, GainSettings, PVFCGains, PVFCLaw, TorqueParts, TorqueTerms, gains_from
 from .schedule import PiecewiseConstant
 
 __all__ = ["PVFC"]
@@ -28,16 +30,9 @@ class PVFC(Controller):
     Args:
         robot: the controller's model of the robot.
         field: the desired velocity field V(q[, t]).
-        flywheel_inertia: M_F > 0, eq. (6) [kg·m²].
-        energy: Ē > 0, eq. (9) [J].
-        gamma: γ of eq. (18) [1/(J·s)], a number or a schedule.
-        speed_gain: δ ≥ 0 of the speed regulation (Section VI).
-        desired_speed: ω_d of eq. (46).
-        friction_compensation: c ∈ Rⁿ of eq. (44) [N·m], or None.
-        friction_smoothing: ε ≥ 0 of tanh(q̇/ε) [rad/s].
-        gravity_compensation: add g(q); None: when gravity does work.
-        torque_limit: None, ``"urdf"`` or one limit per joint [N·m or N]. Each of these is the
-            law's setting: :class:`~pvfc.control.law.PVFCLaw` says more.
+        gains: the law's gains as one value, :class:`~pvfc.PVFCGains` (Ē, M_F, γ, δ, ω_d, the
+            compensation and the torque limits); or, instead, its fields as keyword arguments:
+            ``PVFC(robot, field, energy=…, flywheel_inertia=…, gamma=…)`` (not both).
         flywheel_velocity: the flywheel's velocity at the start of :meth:`step` [rad/s].
         flywheel_update: how :meth:`step` advances the flywheel between samples:
             ``"energy-consistent"`` (the flywheel pays exactly the work the held torque did,
@@ -51,6 +46,10 @@ class PVFC(Controller):
             (:func:`~pvfc.control.fixed_rate.lag_response`), which is what a drive whose output is
             held over the sample applies. A continuous drive's torque also varies within the
             sample; that part of its work (second order in the period) no sampled payment sees.
+        **settings: the fields of :class:`~pvfc.PVFCGains` (``energy`` [J, required without
+            ``gains``], ``flywheel_inertia`` [kg·m²], ``gamma`` [1/(J·s)], ``speed_gain``,
+            ``desired_speed``, ``friction_compensation`` [N·m], ``friction_smoothing`` [rad/s],
+            ``gravity_compensation``, ``torque_limit``).
     """
 
     state_names = ("flywheel",)
@@ -60,45 +59,32 @@ class PVFC(Controller):
         robot: Robot,
         field: VelocityField,
         *,
-        flywheel_inertia: float = 1.0,
-        energy: float,
-        gamma: float | PiecewiseConstant = 1.0,
-        speed_gain: float = 0.0,
-        desired_speed: float = 1.0,
-        friction_compensation: ArrayLike | None = None,
-        friction_smoothing: float = 0.0,
-        gravity_compensation: bool | None = None,
+        gains: PVFCGains | None = None,
         flywheel_velocity: float = 0.0,
-        torque_limit: ArrayLike | str | None = None,
         flywheel_update: str = "energy-consistent",
         actuation_delay: int = 0,
         actuation_lag: float = 0.0,
+        **settings: Unpack[GainSettings],
     ):
         if isinstance(field, SuspendedCurveField) and field.dimension == robot.nv + 1:
             raise InvalidParameterError(
                 "a SuspendedCurveField lives on (q, s), the robot's joints and the curve parameter: "
                 "drive it with pvfc.SuspendedPVFC(robot, field, ...)"
             )
-        self.law = PVFCLaw(
-            robot,
-            field,
-            flywheel_inertia=flywheel_inertia,
-            energy=energy,
-            gamma=gamma,
-            speed_gain=speed_gain,
-            desired_speed=desired_speed,
-            friction_compensation=friction_compensation,
-            friction_smoothing=friction_smoothing,
-            gravity_compensation=gravity_compensation,
-            torque_limit=torque_limit,
-        )
+        self.law = PVFCLaw(robot, field, gains_from(gains, settings))
         self.flywheel = FixedRateFlywheel(
             self.law, flywheel_velocity, flywheel_update, actuation_delay, actuation_lag
         )
         self.robot = robot
-        self.energy = self.law.energy
+        self.energy = self.law.energy  # the frozen law's: cannot go stale
         self.state_inertia = np.array([self.law.flywheel_inertia])
+        self.state_inertia.setflags(write=False)  # M_F's home is the gains; this is a read-only view of it
         self.switch_times = self.law.gamma.switch_times
+
+    @property
+    def gains(self) -> PVFCGains:
+        """The law's gains (:class:`~pvfc.PVFCGains`), their one home."""
+        return self.law.gains
 
     # ------------------------------------------------------------------ the law's settings
     @property

@@ -25,6 +25,9 @@ energy changes by exactly τ_s(s_{k+1} − s_k): the suspension adds no energy i
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import Unpack
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -37,8 +40,8 @@ from ..model.suspended import PARAMETER_JOINT, suspended_robot
 from .controller import ControlAction, Controller
 from .energy import EnergySuggestion, suggest_energy
 from .fixed_rate import EnergyLedger
+from .law import GainSettings, PVFCGains, gains_from
 from .pvfc_controller import PVFC
-from .schedule import PiecewiseConstant
 
 __all__ = ["SuspendedPVFC", "suspended_robot"]
 
@@ -49,11 +52,12 @@ class SuspendedPVFC(Controller):
     """PVFC on (q, s) for a :class:`~pvfc.fields.SuspendedCurveField` (module docstring).
 
     The controller state is the curve parameter (its position s and velocity ṡ) and the flywheel:
-    ``state_names = ("curve_parameter", "flywheel")``, the state vector [s, ṡ, ẋ_F]. The other
-    keyword arguments (``flywheel_inertia``, ``energy``, ``gamma``, ``speed_gain``,
-    ``desired_speed``, ``friction_compensation``, ``friction_smoothing``,
-    ``gravity_compensation``, ``torque_limit``, ``flywheel_velocity``, ``flywheel_update``) are
-    :class:`~pvfc.PVFC`'s, for the robot's n joints: s has no friction and no torque limit.
+    ``state_names = ("curve_parameter", "flywheel")``, the state vector [s, ṡ, ẋ_F]. ``gains`` (a
+    :class:`~pvfc.PVFCGains`) or its fields as keyword arguments (``flywheel_inertia``,
+    ``energy``, ``gamma``, ``speed_gain``, ``desired_speed``, ``friction_compensation``,
+    ``friction_smoothing``, ``gravity_compensation``, ``torque_limit``), ``flywheel_velocity`` and
+    ``flywheel_update`` are :class:`~pvfc.PVFC`'s, for the robot's n joints: s has no friction
+    and no torque limit (the law's gains are these, with s's entries added).
 
     Args:
         robot: the controller's model of the robot.
@@ -72,17 +76,10 @@ class SuspendedPVFC(Controller):
         *,
         parameter_inertia: float = 1.0,
         curve_parameter: float | None = None,
-        flywheel_inertia: float = 1.0,
-        energy: float,
-        gamma: float | PiecewiseConstant = 1.0,
-        speed_gain: float = 0.0,
-        desired_speed: float = 1.0,
-        friction_compensation: ArrayLike | None = None,
-        friction_smoothing: float = 0.0,
-        gravity_compensation: bool | None = None,
-        torque_limit: ArrayLike | str | None = None,
+        gains: PVFCGains | None = None,
         flywheel_velocity: float = 0.0,
         flywheel_update: str = "energy-consistent",
+        **settings: Unpack[GainSettings],
     ):
         if not isinstance(field, SuspendedCurveField):
             raise InvalidParameterError(
@@ -101,6 +98,8 @@ class SuspendedPVFC(Controller):
         self.curve_parameter = (
             None if curve_parameter is None else finite_number("curve_parameter", curve_parameter)
         )
+        gains = gains_from(gains, settings)
+        torque_limit, friction_compensation = gains.torque_limit, gains.friction_compensation
         if isinstance(torque_limit, str) and torque_limit == "urdf":
             torque_limit = robot.effort_limit
         if torque_limit is not None and not isinstance(torque_limit, str):
@@ -109,20 +108,16 @@ class SuspendedPVFC(Controller):
             friction_compensation = np.r_[
                 robot.check_vector(friction_compensation, "friction_compensation"), 0.0
             ]
-        # the unchanged law and flywheel, on the suspended system
+        # the unchanged law and flywheel, on the suspended system: the same gains, s given no
+        # friction and no torque limit
+        suspended_gains = replace(
+            gains, torque_limit=torque_limit, friction_compensation=friction_compensation
+        )
         self.pvfc = PVFC(
             self.suspended,
             field,
-            flywheel_inertia=flywheel_inertia,
-            energy=energy,
-            gamma=gamma,
-            speed_gain=speed_gain,
-            desired_speed=desired_speed,
-            friction_compensation=friction_compensation,
-            friction_smoothing=friction_smoothing,
-            gravity_compensation=gravity_compensation,
+            gains=suspended_gains,
             flywheel_velocity=flywheel_velocity,
-            torque_limit=torque_limit,
             flywheel_update=flywheel_update,
         )
         self.law = self.pvfc.law
