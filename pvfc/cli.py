@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import atexit
-import inspect
 import os
 import shutil
 import sys
@@ -22,14 +21,12 @@ import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from . import __version__
 from .arguments import check_environment
 from .errors import OutputError, PVFCError
-
-if TYPE_CHECKING:
-    from .experiments import ScenarioOutput
+from .experiments.registry import OPTIONS, REGISTRY, Scenario
 
 DEFAULT_FOLDER = Path("pvfc-out")
 
@@ -47,16 +44,42 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _main(argv: list[str] | None) -> int:
-    from .experiments import SCENARIOS
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(_named_scenario(argv))
+    args = parser.parse_args(argv)
+    if args.command == "sweep":
+        return _guarded(lambda: _sweep(args))
+    if args.command == "list":
+        return _guarded(_list, environment=False)
+    scenario = REGISTRY[args.scenario]
+    values = _scenario_values(parser, args, scenario)
+    return _guarded(lambda: _run(args, scenario, values))
 
+
+def build_parser(scenario: str | None = None) -> argparse.ArgumentParser:
+    """The ``pvfc`` parser; ``run``'s scenario flags are :data:`~pvfc.experiments.registry.OPTIONS`.
+
+    With ``scenario`` (``pvfc run SCENARIO --help``), ``run``'s help shows that scenario's
+    summary and only the flags it takes; every flag is parsed either way, so one that the
+    scenario does not take is refused by name (:func:`_scenario_values`), not as unknown.
+    """
     parser = argparse.ArgumentParser(
         prog="pvfc", description="Passive Velocity Field Control (Li & Horowitz 1999)"
     )
     parser.add_argument("--version", action="version", version=f"pvfc {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("run", help="run a scenario")
+    _add_run(commands, scenario)
+    commands.add_parser("list", help="list the scenarios")
+    _add_sweep(commands)
+    return parser
+
+
+def _add_run(commands: Any, chosen: str | None) -> None:
+    run = commands.add_parser(
+        "run", help="run a scenario", description=None if chosen is None else REGISTRY[chosen].summary
+    )
     run.add_argument(
-        "scenario", nargs="?", default="two-task", choices=sorted(SCENARIOS), help="default: two-task"
+        "scenario", nargs="?", default="two-task", choices=sorted(REGISTRY), help="default: two-task"
     )
     run.add_argument("--out", type=Path, help=f"arrays as .npz (default {DEFAULT_FOLDER}/SCENARIO.npz)")
     run.add_argument(
@@ -64,38 +87,28 @@ def _main(argv: list[str] | None) -> int:
     )
     run.add_argument("--no-plot", action="store_true", help="skip the figures")
     run.add_argument("--html", type=Path, help="write the meshcat animation as a standalone HTML page")
-    run.add_argument("--duration", type=float, help="simulated time [s]")
-    run.add_argument("--mode", choices=("adaptive", "sampled"), help="integration mode (default adaptive)")
-    run.add_argument("--rate", type=float, dest="control_rate", help="sampled mode's controller rate [Hz]")
-    run.add_argument("--energy", type=float, help="Ē [J]")
-    run.add_argument(
-        "--flywheel-update",
-        choices=("energy-consistent", "explicit"),
-        help="sampled mode: how the flywheel is advanced between samples (default energy-consistent)",
-    )
-    run.add_argument(
-        "--plant",
-        choices=("pinocchio", "mujoco", "arm", "exact"),
-        help="two-task: pinocchio (default) or mujoco (sampled mode); Section VI: arm (default: friction, "
-        "mismatch, limits) or exact",
-    )
-    run.add_argument("--speed", type=float, help="outage: the commanded contouring speed ω_d [rad/s]")
-    run.add_argument(
-        "--setting",
-        choices=("paper", "hardware"),
-        help="Section VI: the paper's plant (default) or with a direct-drive arm's sensing, delay and actuators",
-    )
-    run.add_argument(
-        "--desired-speed",
-        type=float,
-        help="panda-circle, ur5-circle: the commanded contouring speed ω_d [rad/s]",
-    )
-    run.add_argument("--config", type=Path, help="custom: a TOML scenario file")
-    run.add_argument("--urdf", help="custom: a URDF file to drive")
+    for option in OPTIONS:
+        takers = [name for name, entry in REGISTRY.items() if option in entry.options]
+        if chosen is not None and chosen not in takers:
+            help_text = argparse.SUPPRESS
+        elif chosen is not None or len(takers) == len(REGISTRY):
+            help_text = option.help
+        else:
+            help_text = f"{option.help} [{', '.join(takers)}]"
+        run.add_argument(
+            option.flag,
+            dest=option.keyword,
+            type=option.type,
+            choices=option.choices,
+            metavar=option.metavar,
+            help=help_text,
+        )
     run.add_argument(
         "--no-progress", action="store_true", help="hide the progress bar (shown only on a terminal anyway)"
     )
-    commands.add_parser("list", help="list the scenarios")
+
+
+def _add_sweep(commands: Any) -> None:
     sweep = commands.add_parser("sweep", help="run a scenario over a grid of settings, on Dask")
     sweep.add_argument(
         "config", type=Path, help="the sweep file (TOML): scenario, [settings], [grid], [random]"
@@ -125,61 +138,40 @@ def _main(argv: list[str] | None) -> int:
     sweep.add_argument(
         "--no-progress", action="store_true", help="hide the progress bar (shown only on a terminal anyway)"
     )
-    args = parser.parse_args(argv)
 
-    if args.command == "sweep":
-        return _guarded(lambda: _sweep(args))
 
-    if args.command == "list":
+def _named_scenario(argv: list[str]) -> str | None:
+    """The scenario ``pvfc run SCENARIO --help`` asks about (only its help reads it), if any."""
+    if "run" not in argv or not {"-h", "--help"} & set(argv):
+        return None
+    return next((word for word in argv[argv.index("run") + 1 :] if word in REGISTRY), None)
 
-        def scenarios() -> int:
-            for name, fn in sorted(SCENARIOS.items()):
-                print(f"{name:20s} {(inspect.getdoc(fn) or '').splitlines()[0]}")
-            return 0
 
-        return _guarded(scenarios, environment=False)
-
-    scenario = SCENARIOS[args.scenario]
-    accepted = inspect.signature(scenario).parameters
-    options = {
-        key: value
-        for key, value in {
-            "duration": args.duration,
-            "mode": args.mode,
-            "control_rate": args.control_rate,
-            "energy": args.energy,
-            "flywheel_update": args.flywheel_update,
-            "plant": args.plant,
-            "speed": args.speed,
-            "desired_speed": args.desired_speed,
-            "config": args.config,
-            "urdf": args.urdf,
-            "setting": _section_vi_setting(args.setting),
-        }.items()
-        if value is not None
-    }
-    unknown = sorted(
-        set(options)
-        - set(accepted)
-        - ({"duration", "mode", "control_rate"} if "overrides" in accepted else set())
-    )
-    if (
-        args.setting is not None
-        and args.scenario not in ("contour-push", "contour-speed", "outage")
-        and "setting" not in unknown
-    ):
-        unknown.append("setting")  # two-task's setting is its own (pvfc.experiments.two_task.TWO_TASK)
+def _scenario_values(
+    parser: argparse.ArgumentParser, args: argparse.Namespace, scenario: Scenario
+) -> dict[str, Any]:
+    """The values of the scenario's flags that were given; a flag it does not take is a usage error."""
+    given = {option: getattr(args, option.keyword) for option in OPTIONS}
+    given = {option: value for option, value in given.items() if value is not None}
+    unknown = [option.flag for option in given if option not in scenario.options]
     if unknown:
-        parser.error(f"scenario {args.scenario!r} does not take {', '.join('--' + u for u in unknown)}")
-    default_mode = accepted["mode"].default if "mode" in accepted else None
-    if args.control_rate is not None and (args.mode or default_mode) == "adaptive":
+        parser.error(f"scenario {scenario.name!r} does not take {', '.join(unknown)}")
+    values = {option.keyword: value for option, value in given.items()}
+    if values.get("control_rate") is not None and values.get("mode", scenario.mode) == "adaptive":
         parser.error(
-            f"--rate sets the sampled mode's controller rate; {args.scenario!r} runs in adaptive mode "
+            f"--rate sets the sampled mode's controller rate; {scenario.name!r} runs in adaptive mode "
             "(add --mode sampled)"
         )
-    if args.scenario == "custom" and "config" not in options and "urdf" not in options:
-        parser.error("custom needs --urdf PATH or --config FILE.toml")
-    return _guarded(lambda: _run(args, scenario, options))
+    if scenario.needs_one_of and not any(option.keyword in values for option in scenario.needs_one_of):
+        needs = " or ".join(f"{option.flag} {option.metavar}" for option in scenario.needs_one_of)
+        parser.error(f"{scenario.name} needs {needs}")
+    return values
+
+
+def _list() -> int:
+    for name, entry in sorted(REGISTRY.items()):
+        print(f"{name:20s} {entry.summary}")
+    return 0
 
 
 def _guarded(command: Callable[[], int], environment: bool = True) -> int:
@@ -280,14 +272,14 @@ def _sweep(args: argparse.Namespace) -> int:
     return 0
 
 
-def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], options: dict[str, Any]) -> int:
+def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -> int:
     """Run one scenario and write what it made; every failure is a PVFCError with what went wrong."""
-    name = _output_name(args)
+    name = scenario.output_name(values)
     out = _npz_path(args.out, name)
     figures = _folder_path(args.plot, DEFAULT_FOLDER / name, "--plot")
     html = None if args.html is None else _file_path(args.html, ".html", "--html")
     started = time.perf_counter()
-    output = scenario(progress=False if args.no_progress else None, **options)
+    output = scenario.run(values, progress=False if args.no_progress else None)
     elapsed = time.perf_counter() - started
     output.name = name
     out = output.save(out)
@@ -302,21 +294,6 @@ def _run(args: argparse.Namespace, scenario: Callable[..., ScenarioOutput], opti
         for path in output.plot(figures):
             print(f"  figure: {path}")
     return 0
-
-
-def _section_vi_setting(name: str | None) -> object:
-    if name is None:
-        return None
-    from .experiments.section_vi import SETTINGS
-
-    return SETTINGS[name]
-
-
-def _output_name(args: argparse.Namespace) -> str:
-    """The scenario's name for its files; a custom run is named after its URDF or scenario file."""
-    from .experiments.custom import custom_name
-
-    return custom_name(args.config, args.urdf) if args.scenario == "custom" else str(args.scenario)
 
 
 def _npz_path(given: Path | None, name: str) -> Path:

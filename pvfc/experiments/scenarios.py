@@ -1,28 +1,17 @@
-"""The named scenarios of ``pvfc run``."""
+"""The named scenarios of ``pvfc run``, as functions (read from :data:`~pvfc.experiments.registry.REGISTRY`)."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from .custom import custom
-from .figure_eight import figure_eight, panda_figure_eight
 from .output import ScenarioOutput
-from .section_vi import contour_push, contour_speed, outage
-from .task_circle import panda_circle, ur5_circle
-from .two_task import two_task
+from .registry import REGISTRY
 
 __all__ = ["SCENARIOS"]
 
 
-#: Scenario name → function; each takes keyword options and returns a ScenarioOutput.
+#: Scenario name → function; each takes keyword options and returns a ScenarioOutput. Importing
+#: this module imports every scenario's module; :mod:`pvfc.experiments.registry` imports none.
 SCENARIOS: dict[str, Callable[..., ScenarioOutput]] = {
-    "two-task": two_task,
-    "contour-push": contour_push,
-    "contour-speed": contour_speed,
-    "outage": outage,
-    "panda-circle": panda_circle,
-    "ur5-circle": ur5_circle,
-    "figure-eight": figure_eight,
-    "panda-figure-eight": panda_figure_eight,
-    "custom": custom,
+    name: entry.function() for name, entry in REGISTRY.items()
 }

@@ -1,28 +1,32 @@
 """Every ``pvfc run`` scenario as a function of named settings, for sweeps.
 
 A setting has a dotted name (``plant.inertia_scale``, ``controller.gamma``, ``desired_speed``,
-``initial.q``…) and a default; :data:`SWEEPABLE` gives, per scenario, the names it knows and a
-runner that takes a complete ``{name: value}`` mapping and returns the scenario's metrics (the
-numbers ``pvfc run`` prints for it). Per-joint settings (``plant.coulomb``,
+``initial.q``…) and a default; a scenario's :class:`Sweepable` (built by the function its
+:data:`~pvfc.experiments.registry.REGISTRY` entry names; :func:`sweepable`, and
+:data:`SWEEPABLE` for the scenarios that need no file) gives the names it knows and a runner
+that takes a complete ``{name: value}`` mapping and returns the scenario's metrics (the numbers
+``pvfc run`` prints for it). Per-joint settings (``plant.coulomb``,
 ``plant.inertia_scale``) accept one number for every joint.
 """
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from ..control import PiecewiseConstant
 from ..errors import InvalidParameterError
+from . import registry
+from .registry import Sweepable
 from .scenario_file import (
     ARRAY_TABLES,
     MAX_CONTROL_RATE,
     MAX_DURATION,
     TABLES,
     check_scenario,
-    check_value,
     choice,
     flag,
     nearest,
@@ -31,38 +35,20 @@ from .scenario_file import (
     per_joint,
 )
 
-__all__ = ["SWEEPABLE", "Sweepable", "sweepable"]
+__all__ = [
+    "SWEEPABLE",
+    "Sweepable",
+    "contour_push_study",
+    "contour_speed_study",
+    "custom_study",
+    "outage_study",
+    "panda_circle_study",
+    "sweepable",
+    "two_task_study",
+    "ur5_circle_study",
+]
 
-
-@dataclass(frozen=True)
-class Sweepable:
-    """A scenario's settings (name → default) and how to run it at a complete set of them.
-
-    ``checks`` gives, per setting, what its value must be (a finite number ≥ 0, one of some
-    names…; :mod:`pvfc.experiments.scenario_file`'s checks); ``validate`` checks a complete set
-    as a whole (two settings that must agree). Both run in :meth:`complete`, so a sweep refuses a
-    bad value by name before any case runs.
-    """
-
-    defaults: Mapping[str, Any]
-    run: Callable[[Mapping[str, Any]], dict[str, float]]
-    checks: Mapping[str, Callable[[Any], None]] = field(default_factory=dict)
-    validate: Callable[[Mapping[str, Any], str], None] | None = None
-
-    def complete(self, settings: Mapping[str, Any], scenario: str) -> dict[str, Any]:
-        """The defaults overridden by ``settings``, checked; an unknown name gets the nearest valid one."""
-        for name in settings:
-            if name not in self.defaults:
-                raise InvalidParameterError(
-                    f"scenario {scenario!r} has no setting {name!r}{nearest(name, self.defaults)}"
-                )
-        complete = {**self.defaults, **settings}
-        for name, value in complete.items():
-            if name in self.checks and not (value is None and self.defaults[name] is None):
-                check_value(name, value, self.checks[name], f"scenario {scenario!r}")
-        if self.validate is not None:
-            self.validate(complete, scenario)
-        return complete
+SWEEPABLE: dict[str, Sweepable]  # scenario name → its settings and runner (module __getattr__, below)
 
 
 # ---------------------------------------------------------------------------- Section VI
@@ -364,27 +350,61 @@ def _custom(config: str | Path) -> Sweepable:
     return Sweepable(defaults, run, validate=validate)
 
 
-#: scenario name → its settings and runner (``custom`` needs its file: :func:`sweepable`)
-SWEEPABLE: dict[str, Sweepable] = {
-    "two-task": Sweepable(_two_task_defaults(), _two_task, _TWO_TASK_CHECKS),
-    "contour-push": Sweepable(_section_vi_defaults(None), _contour_push, _section_vi_checks()),
-    "contour-speed": Sweepable(_section_vi_defaults(2.0), _contour_speed, _section_vi_checks()),
-    "outage": Sweepable(_section_vi_defaults(1.0), _outage, _section_vi_checks()),
-    "panda-circle": Sweepable(_TASK_DEFAULTS, _task_circle("panda"), _TASK_CHECKS),
-    "ur5-circle": Sweepable(_TASK_DEFAULTS, _task_circle("ur5"), _TASK_CHECKS),
-}
+@functools.cache
+def two_task_study() -> Sweepable:
+    """Section V's settings (:data:`~pvfc.experiments.two_task.TWO_TASK`) and runner."""
+    return Sweepable(_two_task_defaults(), _two_task, _TWO_TASK_CHECKS)
+
+
+@functools.cache
+def contour_push_study() -> Sweepable:
+    """Section VI's settings, for Figs. 9–10's pushes."""
+    return Sweepable(_section_vi_defaults(None), _contour_push, _section_vi_checks())
+
+
+@functools.cache
+def contour_speed_study() -> Sweepable:
+    """Section VI's settings at one ω_d (default 2 rad/s), PVFC against DCCL."""
+    return Sweepable(_section_vi_defaults(2.0), _contour_speed, _section_vi_checks())
+
+
+@functools.cache
+def outage_study() -> Sweepable:
+    """Section VI's settings at ω_d (default 1 rad/s), the torques cut for 1 s."""
+    return Sweepable(_section_vi_defaults(1.0), _outage, _section_vi_checks())
+
+
+@functools.cache
+def panda_circle_study() -> Sweepable:
+    """The Panda's circle: ω_d, Ē, the run's length and mode."""
+    return Sweepable(_TASK_DEFAULTS, _task_circle("panda"), _TASK_CHECKS)
+
+
+@functools.cache
+def ur5_circle_study() -> Sweepable:
+    """The UR5's circle: ω_d, Ē, the run's length and mode."""
+    return Sweepable(_TASK_DEFAULTS, _task_circle("ur5"), _TASK_CHECKS)
+
+
+def custom_study(config: str | Path) -> Sweepable:
+    """A custom scenario file's settings: any ``table.key`` of its tables, defaults from the file."""
+    return _custom(config)
 
 
 def sweepable(scenario: str, config: str | Path | None = None) -> Sweepable:
-    """The scenario's settings and runner; ``custom`` needs ``config``, its TOML scenario file."""
-    if scenario == "custom":
-        if config is None:
-            raise InvalidParameterError(
-                "a sweep of the custom scenario needs its scenario file: config = PATH"
-            )
-        return _custom(config)
-    if scenario not in SWEEPABLE:
-        raise InvalidParameterError(
-            f"unknown scenario {scenario!r}{nearest(scenario, [*SWEEPABLE, 'custom'])}"
-        )
-    return SWEEPABLE[scenario]
+    """The scenario's settings and runner; ``custom`` needs ``config``, its TOML scenario file.
+
+    Read from the scenario's :data:`~pvfc.experiments.registry.REGISTRY` entry (its ``study``).
+    """
+    return registry.scenario(scenario, choices=registry.swept()).sweepable(config)
+
+
+def __getattr__(name: str) -> Any:
+    """:data:`SWEEPABLE`, built when first read (building imports the scenarios' modules)."""
+    if name == "SWEEPABLE":
+        return {
+            scenario: entry.sweepable()
+            for scenario, entry in registry.REGISTRY.items()
+            if entry.study is not None and not entry.study_file
+        }
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
