@@ -23,7 +23,7 @@ from ..errors import (
     URDFError,
 )
 from ..model.robot import Robot
-from ..simulation import ForceWindow, Outage, format_energy_report, push, simulate
+from ..simulation import ForceWindow, Outage, SimulationResult, format_energy_report, push, simulate
 from ..viz.plotting import run_figures
 from .output import ScenarioOutput, run_scene
 from .scenario_file import ARRAY_TABLES, SIMULATION_DEFAULTS, TABLES, check_scenario, read_scenario_file
@@ -103,12 +103,7 @@ def _run_spec(
     q0 = np.array(initial.get("q", middle + _circle_offset(field_, robot)), dtype=float)
     v0 = np.array(initial.get("v", np.zeros(robot.nv)), dtype=float)
     sim = {**SIMULATION_DEFAULTS, **spec.get("simulation", {})}
-    energy = ctrl.get("energy", "auto")
-    if energy == "auto":
-        span = np.where(np.isfinite(robot.upper - robot.lower), robot.upper - robot.lower, 2 * math.pi)
-        energy = suggest_energy(
-            robot, field_, middle - 0.5 * span, middle + 0.5 * span, margin=2.0, samples=500
-        ).energy
+    energy = _energy(ctrl.get("energy", "auto"), robot, field_, middle)
     controller = PVFC(
         robot,
         field_,
@@ -137,6 +132,36 @@ def _run_spec(
         progress=progress,
         meta={"scenario": "custom", "robot": robot.name, "energy": float(energy)},
     )
+    metrics, summary = _report(result, robot, field_, energy, controller.flywheel_update)
+    return ScenarioOutput(
+        name=custom_name(config, urdf),
+        result=result,
+        metrics=metrics,
+        summary=summary,
+        plot=lambda folder: run_figures(
+            result, folder, title=f"PVFC on {robot.name}", joint_names=robot.joint_names
+        ),
+        scene=run_scene(robot, result),
+    )
+
+
+def _energy(energy: Any, robot: Robot, field_: VelocityField, middle: np.ndarray) -> float:
+    """Ē [J] of ``[controller] energy``: the number given, or for ``"auto"`` the suggested one.
+
+    ``"auto"``: :func:`~pvfc.suggest_energy` over the joints' ranges (2π wide where unlimited).
+    """
+    if energy != "auto":
+        return float(energy)
+    span = np.where(np.isfinite(robot.upper - robot.lower), robot.upper - robot.lower, 2 * math.pi)
+    return suggest_energy(
+        robot, field_, middle - 0.5 * span, middle + 0.5 * span, margin=2.0, samples=500
+    ).energy
+
+
+def _report(
+    result: SimulationResult, robot: Robot, field_: VelocityField, energy: float, flywheel_update: str
+) -> tuple[dict[str, float], list[str]]:
+    """The run's metrics and summary lines: the energy balance (eq. 23), |β| (eq. 34), the contour error."""
     residual = np.abs(result.energy - result.energy[0] - result.external_work - result.control_work)
     metrics = {
         "energy": float(energy),
@@ -152,21 +177,12 @@ def _run_spec(
         f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
     ]
     if "energy_report" in result.meta:
-        summary += format_energy_report(result.meta["energy_report"], controller.flywheel_update)
+        summary += format_energy_report(result.meta["energy_report"], flywheel_update)
     if result.contour_error is not None:
         tail = result.t > 0.8 * result.t[-1]
         metrics["final_contour_error"] = float(np.abs(result.contour_error[tail]).max())
         summary.append(f"  contour error over the last 20 %: {metrics['final_contour_error']:.3e} rad")
-    return ScenarioOutput(
-        name=custom_name(config, urdf),
-        result=result,
-        metrics=metrics,
-        summary=summary,
-        plot=lambda folder: run_figures(
-            result, folder, title=f"PVFC on {robot.name}", joint_names=robot.joint_names
-        ),
-        scene=run_scene(robot, result),
-    )
+    return metrics, summary
 
 
 def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: str) -> Robot:

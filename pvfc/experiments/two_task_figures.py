@@ -18,14 +18,24 @@ VIRIDIS = colormaps["viridis"]
 __all__ = ["two_task_figures"]
 
 
+#: the paper's external force window [s]
+FORCE = (8.0, 12.0)
+
+
 def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     """Figs. 5–8 of Section V: the field with q₂ vs q₁, stick figures, energy, normalized link-2 velocity."""
     folder = Path(folder)
-    t, q, v = result.t, result.q, result.v
-    force = (8.0, 12.0)
-    paths = []
+    return [
+        _field_and_path(result, field, folder),
+        _stick_figures(result, robot, folder),
+        _energy(result, folder),
+        _normalized_velocity(result, field, folder),
+    ]
 
-    # Fig. 5: velocity field and the path q2 vs q1 (both mod 2π)
+
+def _field_and_path(result, field, folder: Path) -> Path:
+    """Fig. 5: velocity field and the path q2 vs q1 (both mod 2π)."""
+    t, q, force = result.t, result.q, FORCE
     fig, ax = subplots(figsize=(6, 6))
     grid = np.linspace(0, TWO_PI, 21)
     Q1, Q2 = np.meshgrid(grid, grid)
@@ -44,9 +54,12 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     ax.set(xlim=(0, TWO_PI), ylim=(0, TWO_PI), xlabel="q₁ [rad] (mod 2π)", ylabel="q₂ [rad] (mod 2π)")
     ax.set_title("Fig. 5: two-task velocity field and q₂ vs q₁")
     ax.legend(loc="upper left", fontsize=8)
-    paths.append(save_figure(fig, folder, "fig5_field_and_path.png"))
+    return save_figure(fig, folder, "fig5_field_and_path.png")
 
-    # Fig. 6: stick figures in three intervals, coloured by time (one colour bar per interval)
+
+def _stick_figures(result, robot, folder: Path) -> Path:
+    """Fig. 6: stick figures in three intervals, coloured by time (one colour bar per interval)."""
+    t, q, force = result.t, result.q, FORCE
     fig, axes = subplots(1, 3, figsize=(13, 4.4))
     intervals = (
         (0.0, force[0], "(a) t < 8 s: Task 1"),
@@ -67,21 +80,29 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
         )
         fig.colorbar(ScalarMappable(times, VIRIDIS), ax=ax, shrink=0.8, label="t [s]")
     fig.suptitle("Fig. 6: stick figures of the arm, every 0.25 s (colour: time)")
-    paths.append(save_figure(fig, folder, "fig6_stick_figures.png"))
+    return save_figure(fig, folder, "fig6_stick_figures.png")
 
-    # Fig. 7: total energy and external energy input + initial energy
+
+def _energy(result, folder: Path) -> Path:
+    """Fig. 7: total energy and external energy input + initial energy."""
+    t = result.t
     fig, ax = subplots(figsize=(7, 3.5))
     ax.plot(t, result.energy, label="augmented kinetic energy k̄")
     ax.plot(t, result.energy[0] + result.external_work, "--", label="k̄(0) + ∫τ_eᵀq̇ dt")
-    ax.axvspan(*force, color="tab:red", alpha=0.1, label="external force")
+    ax.axvspan(*FORCE, color="tab:red", alpha=0.1, label="external force")
     ax.set(xlabel="t [s]", ylabel="energy [J]", title="Fig. 7: total energy and external energy input")
     ax.legend(fontsize=8)
-    paths.append(save_figure(fig, folder, "fig7_energy.png"))
+    return save_figure(fig, folder, "fig7_energy.png")
 
-    # Fig. 8: normalized link-2 velocity vs q2, with ±V2, coloured by time. A transient (in the
-    # standard run, the switch to Task 2 at t ≈ 23 s) drives q̇₂/|β| far off the band, to about
-    # −18 rad/s: the y-axis is set by the band and the bulk of the samples, and the samples beyond
-    # it are drawn at its edge and counted in the legend.
+
+def _normalized_velocity(result, field, folder: Path) -> Path:
+    """Fig. 8: normalized link-2 velocity vs q2, with ±V2, coloured by time.
+
+    A transient (in the standard run, the switch to Task 2 at t ≈ 23 s) drives q̇₂/|β| far off
+    the band, to about −18 rad/s: the y-axis is set by the band and the bulk of the samples, and
+    the samples beyond it are drawn at its edge and counted in the legend.
+    """
+    t, q, v = result.t, result.q, result.v
     fig, ax = subplots(figsize=(7.5, 4.2))
     q2 = np.remainder(q[:, 1], TWO_PI)
     normalized = v[:, 1] / result.beta
@@ -118,5 +139,4 @@ def two_task_figures(result, robot, field, folder: str | Path) -> list[Path]:
     )
     fig.colorbar(dots, ax=ax, label="t [s]")
     fig.legend(*ax.get_legend_handles_labels(), loc="outside lower center", ncol=2, fontsize=7)
-    paths.append(save_figure(fig, folder, "fig8_normalized_velocity.png"))
-    return paths
+    return save_figure(fig, folder, "fig8_normalized_velocity.png")

@@ -327,28 +327,69 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
     The layout and the types are checked here; the values against the scenario's settings in
     :meth:`SweepConfig.cases`, before any case runs.
     """
-    if isinstance(path_or_table, Mapping):
-        table, source, folder = dict(path_or_table), "sweep", Path.cwd()
-    elif isinstance(path_or_table, str | Path):
-        path = Path(path_or_table)
-        source, folder = str(path), path.parent
-        if path.is_dir():
-            raise InvalidParameterError(f"sweep file {source!r} is a folder; expected a TOML file")
-        try:
-            table = tomllib.loads(path.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise ResourceNotFoundError(f"sweep file {source!r} does not exist") from None
-        except (OSError, UnicodeDecodeError) as err:
-            raise InvalidParameterError(f"sweep file {source!r} cannot be read: {err}") from None
-        except tomllib.TOMLDecodeError as err:
-            raise InvalidParameterError(f"sweep file {source!r} is not valid TOML: {err}") from None
-    else:
-        raise InvalidParameterError(
-            f"sweep config = {path_or_table!r}; expected a TOML file's path or its parsed table"
-        )
+    table, source, folder = _read_table(path_or_table)
     for key in table:
         if key not in _TOP_LEVEL:
             raise InvalidParameterError(f"{source}: unknown key {key!r}{nearest(str(key), _TOP_LEVEL)}")
+    scenario, config = _scenario(source, table, folder)
+    for name in _TABLES:
+        _table(source, table, name)
+    settings = _flatten(source, "settings", _table(source, table, "settings"))
+    grid = _grid(source, table)
+    draws, seed, ranges = _random(source, table)
+    for first, second in (("settings", "grid"), ("settings", "random"), ("grid", "random")):
+        names = {"settings": settings, "grid": grid, "random": ranges}
+        both = sorted(set(names[first]) & set(names[second]))
+        if both:
+            raise InvalidParameterError(
+                f"{source}: {both[0]!r} is in both [{first}] and [{second}]; give each setting in one place"
+            )
+    metric, axes = _plot(source, table, grid)
+    max_cases, retry_failed, worker_timeout = _how_it_runs(source, table)
+    return SweepConfig(
+        scenario=scenario,
+        config=config,
+        settings=settings,
+        grid=grid,
+        random=ranges,
+        draws=draws,
+        seed=seed,
+        plot_metric=metric,
+        plot_axes=axes,
+        source=source,
+        max_cases=max_cases,
+        retry_failed=retry_failed,
+        worker_timeout=worker_timeout,
+    )
+
+
+def _read_table(path_or_table: str | Path | Mapping[str, Any]) -> tuple[dict[str, Any], str, Path]:
+    """The sweep's table, the name its messages give it, and the folder its ``config`` is relative to."""
+    if isinstance(path_or_table, Mapping):
+        return dict(path_or_table), "sweep", Path.cwd()
+    if not isinstance(path_or_table, str | Path):
+        raise InvalidParameterError(
+            f"sweep config = {path_or_table!r}; expected a TOML file's path or its parsed table"
+        )
+    path = Path(path_or_table)
+    source = str(path)
+    if path.is_dir():
+        raise InvalidParameterError(f"sweep file {source!r} is a folder; expected a TOML file")
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8")), source, path.parent
+    except FileNotFoundError:
+        raise ResourceNotFoundError(f"sweep file {source!r} does not exist") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise InvalidParameterError(f"sweep file {source!r} cannot be read: {err}") from None
+    except tomllib.TOMLDecodeError as err:
+        raise InvalidParameterError(f"sweep file {source!r} is not valid TOML: {err}") from None
+
+
+def _scenario(source: str, table: dict[str, Any], folder: Path) -> tuple[str, Path | None]:
+    """``scenario`` and ``config`` (the custom scenario's file, relative to the sweep file's folder).
+
+    The name is checked against the registry, with the scenario's settings, in :meth:`SweepConfig.cases`.
+    """
     if "scenario" not in table:
         raise InvalidParameterError(
             f"{source}: no scenario; expected scenario = NAME (a `pvfc run` scenario)"
@@ -363,18 +404,23 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
         raise InvalidParameterError(
             f'{source}: config = {config!r} is for scenario = "custom"; scenario {scenario!r} takes no file'
         )
-    config_path = (
-        None if config is None else (Path(config) if Path(config).is_absolute() else folder / config)
-    )
-    for name in _TABLES:
-        _table(source, table, name)
-    settings = _flatten(source, "settings", _table(source, table, "settings"))
+    if config is None:
+        return scenario, None
+    return scenario, Path(config) if Path(config).is_absolute() else folder / config
+
+
+def _grid(source: str, table: dict[str, Any]) -> dict[str, Any]:
     grid = _flatten(source, "grid", _table(source, table, "grid"))
     for name, values in grid.items():
         if not isinstance(values, list) or not values:
             raise InvalidParameterError(
                 f"{source}: [grid] {name} = {values!r}; expected a non-empty list of values"
             )
+    return grid
+
+
+def _random(source: str, table: dict[str, Any]) -> tuple[int, int, dict[str, tuple[float, float]]]:
+    """``[random]``: the number of draws, the seed, and each drawn setting's [low, high)."""
     random = _flatten(source, "random", _table(source, table, "random"))
     draws, seed = random.pop("n", None), random.pop("seed", None)
     if random:
@@ -401,13 +447,11 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
                 f"{source}: [random] {name} = {bounds!r}; expected [low, high], finite numbers with low < high"
             )
         ranges[name] = (float(bounds[0]), float(bounds[1]))
-    for first, second in (("settings", "grid"), ("settings", "random"), ("grid", "random")):
-        names = {"settings": settings, "grid": grid, "random": ranges}
-        both = sorted(set(names[first]) & set(names[second]))
-        if both:
-            raise InvalidParameterError(
-                f"{source}: {both[0]!r} is in both [{first}] and [{second}]; give each setting in one place"
-            )
+    return 0 if draws is None else draws, 0 if seed is None else seed, ranges
+
+
+def _plot(source: str, table: dict[str, Any], grid: Mapping[str, Any]) -> tuple[str | None, tuple[str, ...]]:
+    """``[plot]``: the metric and the one or two [grid] settings it is plotted against."""
     plot = _table(source, table, "plot")
     unknown_plot = sorted(set(plot) - {"metric", "axes"})
     if unknown_plot:
@@ -433,6 +477,11 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
             raise InvalidParameterError(
                 f"{source}: [plot] axes: {name!r} is not a [grid] setting{nearest(name, grid)}"
             )
+    return metric, tuple(axes)
+
+
+def _how_it_runs(source: str, table: dict[str, Any]) -> tuple[int, bool, float]:
+    """``[sweep]``: the case cap, whether failed cases rerun, and the worker timeout [s]."""
     run = _table(source, table, "sweep")
     unknown_run = sorted(set(run) - set(_SWEEP_KEYS))
     if unknown_run:
@@ -448,22 +497,7 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
         raise InvalidParameterError(
             f"{source}: [sweep] retry_failed = {retry_failed!r}; expected true or false"
         )
-    worker_timeout = check_worker_timeout(run.get("worker_timeout", WORKER_TIMEOUT), source)
-    return SweepConfig(
-        scenario=scenario,
-        config=config_path,
-        settings=settings,
-        grid=grid,
-        random=ranges,
-        draws=0 if draws is None else draws,
-        seed=0 if seed is None else seed,
-        plot_metric=metric,
-        plot_axes=tuple(axes),
-        source=source,
-        max_cases=max_cases,
-        retry_failed=retry_failed,
-        worker_timeout=worker_timeout,
-    )
+    return max_cases, retry_failed, check_worker_timeout(run.get("worker_timeout", WORKER_TIMEOUT), source)
 
 
 def check_worker_timeout(value: Any, source: str = "sweep") -> float:
