@@ -23,12 +23,15 @@ import pinocchio as pin
 from pvfc.fields import Curve, NearestPointField, SuspendedCurveField
 from pvfc.fields import figure_eight as figure_eight_curve
 
+from ..arguments import finite_number
 from ..control import PVFC, SuspendedPVFC
+from ..errors import PVFCError
 from ..model.robot import Robot
 from ..robots import scara
 from ..simulation import SimulationResult, format_energy_report, push, simulate
 from .figure_eight_figures import figure_eight_figures, panda_figure_eight_figures
 from .output import ScenarioOutput, prefixed, run_scene
+from .two_task import run_length
 
 __all__ = ["EightSetting", "figure_eight", "lobe_visits", "panda_figure_eight", "wrong_turns"]
 
@@ -108,7 +111,11 @@ def figure_eight(
     """The SCARA on a joint-space figure eight: suspended PVFC against the plain nearest-point field.
 
     Ē defaults to :meth:`~pvfc.SuspendedPVFC.suggest_energy` over the eight's box ± 0.3 rad.
+    ``duration``, ``mode`` and ``control_rate`` are checked first
+    (:func:`~pvfc.experiments.two_task.run_length`).
     """
+    duration, control_rate = run_length("figure-eight", duration, mode, control_rate)
+    energy = _energy("figure-eight", energy)
     setting = EIGHT
     robot = scara()
     center = np.array(setting.center)
@@ -185,7 +192,10 @@ def panda_figure_eight(
     """The Panda's hand on a horizontal figure eight (12 × 6 cm half-extents), suspended PVFC.
 
     Ē defaults to twice the peak of ½V̄ᵀM̄V̄ within ±0.3 rad of the start, over every s.
+    ``duration``, ``mode`` and ``control_rate`` are checked first, before the Panda is loaded.
     """
+    duration, control_rate = run_length("panda-figure-eight", duration, mode, control_rate)
+    energy = _energy("panda-figure-eight", energy)
     robot = Robot.from_example_robot_data(
         "panda", locked_joints=["panda_finger_joint1", "panda_finger_joint2"]
     )
@@ -245,6 +255,16 @@ def panda_figure_eight(
         ),
         extras={"hand_position": hand_path, "curve_points": curve.points()},
     )
+
+
+def _energy(scenario: str, energy: object) -> float | None:
+    """Ē as given [J]: None (found from the field), or finite and > 0; refused naming the scenario."""
+    if energy is None:
+        return None
+    try:
+        return finite_number("energy", energy, positive=True, unit="J")
+    except PVFCError as err:
+        raise type(err)(f"{scenario}: {err}") from None
 
 
 def _judge(

@@ -17,11 +17,14 @@ import pinocchio as pin
 
 from pvfc.fields import CircleContour, TaskSpaceField
 
+from ..arguments import finite_number
 from ..control import PVFC, suggest_energy
+from ..errors import InvalidParameterError, PVFCError
 from ..model.robot import Robot
 from ..simulation import simulate
 from .output import ScenarioOutput, run_scene
 from .task_circle_figures import task_figures
+from .two_task import run_length
 
 __all__ = ["ARMS", "ArmSetting", "panda_circle", "task_circle", "ur5_circle"]
 
@@ -59,7 +62,18 @@ def task_circle(
     energy: float | None = None,
     progress: bool | None = None,
 ) -> ScenarioOutput:
-    """An arm's tool on a horizontal circle, PVFC with gravity compensation and speed regulation."""
+    """An arm's tool on a horizontal circle, PVFC with gravity compensation and speed regulation.
+
+    ``duration``, ``mode`` and ``control_rate`` are checked first (:func:`~pvfc.experiments.two_task.run_length`),
+    before the arm is loaded and its Ē found.
+    """
+    if not isinstance(arm, str) or arm not in ARMS:
+        raise InvalidParameterError(f"task_circle: arm = {arm!r}; expected one of {sorted(ARMS)}")
+    name = f"{arm}-circle"
+    duration, control_rate = run_length(name, duration, mode, control_rate)
+    desired_speed = _prefixed(name, lambda: finite_number("desired_speed", desired_speed, unit="rad/s"))
+    if energy is not None:
+        energy = _prefixed(name, lambda: finite_number("energy", energy, positive=True, unit="J"))
     setting = ARMS[arm]
     robot = Robot.from_example_robot_data(
         setting.example_robot_data, locked_joints=list(setting.locked_joints)
@@ -72,7 +86,7 @@ def task_circle(
     contour = CircleContour(tool.translation - (RADIUS, 0.0, 0.0), RADIUS, normal=(0.0, 0.0, 1.0), speed=1.0)
     field = TaskSpaceField(robot, setting.frame, contour, orientation=tool.rotation, posture=ready)
     suggestion = suggest_energy(robot, field, ready - REGION, ready + REGION, margin=2.0, samples=300)
-    energy = suggestion.energy if energy is None else float(energy)
+    energy = suggestion.energy if energy is None else energy
     controller = PVFC(
         robot,
         field,
@@ -135,6 +149,14 @@ def task_circle(
         scene=run_scene(robot, result, name=robot.name, frame=setting.frame, path=circle),
         extras={"tool_position": field.frame_positions(result.q), "contour_points": circle},
     )
+
+
+def _prefixed(scenario: str, check: Callable[[], float]) -> float:
+    """``check()``, its error told which scenario."""
+    try:
+        return check()
+    except PVFCError as err:
+        raise type(err)(f"{scenario}: {err}") from None
 
 
 def _arm_scenario(arm: str, doc: str) -> Callable[..., ScenarioOutput]:

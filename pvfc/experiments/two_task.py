@@ -9,14 +9,52 @@ import numpy as np
 
 from pvfc.fields import TwoTaskField
 
+from ..arguments import at_least_one_period, finite_number
 from ..control import PVFC, PiecewiseConstant
-from ..errors import InvalidParameterError
+from ..errors import InvalidParameterError, PVFCError
 from ..model.robot import Robot
-from ..simulation import ForceWindow, Plant, SimulationResult, format_energy_report, simulate
+from ..simulation import MODES, ForceWindow, Plant, SimulationResult, format_energy_report, simulate
 from .output import ScenarioOutput, comparison_scene
+from .scenario_file import MAX_CONTROL_RATE, MAX_DURATION, MAX_STEPS
 from .two_task_figures import two_task_figures
 
-__all__ = ["TWO_TASK", "TwoTaskSetting", "two_task", "two_task_metrics"]
+__all__ = ["TWO_TASK", "TwoTaskSetting", "run_length", "two_task", "two_task_metrics"]
+
+
+def run_length(scenario: str, duration: object, mode: object, control_rate: object) -> tuple[float, float]:
+    """A scenario's (duration [s], control_rate [Hz]), checked by name before anything is built.
+
+    The same bounds as Section VI's runs and scenario files: a duration finite, > 0 and at most
+    :data:`~pvfc.experiments.scenario_file.MAX_DURATION`; ``mode`` one of
+    :data:`~pvfc.simulation.MODES`; in sampled mode a control rate finite, > 0 and at most
+    :data:`~pvfc.experiments.scenario_file.MAX_CONTROL_RATE`, at least one period and at most
+    :data:`~pvfc.experiments.scenario_file.MAX_STEPS` controller steps. Beyond them a run would not
+    end in any useful time, or not fit in memory: refused rather than left to hang.
+    """
+    try:
+        length = finite_number("duration", duration, positive=True, unit="s")
+        if length > MAX_DURATION:
+            raise InvalidParameterError(
+                f"duration = {length:g} s; expected at most {MAX_DURATION:g} s (a longer run would not "
+                "end in any useful time)"
+            )
+        if not isinstance(mode, str) or mode not in MODES:
+            raise InvalidParameterError(f"mode = {mode!r}; expected one of {MODES}")
+        rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
+        if mode == "sampled":
+            if rate > MAX_CONTROL_RATE:
+                raise InvalidParameterError(
+                    f"control_rate = {rate:g} Hz; expected at most {MAX_CONTROL_RATE:g} Hz"
+                )
+            at_least_one_period(length, rate)
+            if length * rate > MAX_STEPS:
+                raise InvalidParameterError(
+                    f"duration = {length:g} s at control_rate = {rate:g} Hz is {length * rate:.3g} "
+                    f"controller steps; expected at most {MAX_STEPS:.3g}"
+                )
+    except PVFCError as err:  # the same error, told which scenario
+        raise type(err)(f"{scenario}: {err}") from None
+    return length, rate
 
 
 @dataclass(frozen=True)
@@ -56,7 +94,13 @@ def two_task(
     ``plant="mujoco"`` steps the same URDF in MuJoCo instead (sampled mode only). ``duration`` and
     ``energy`` override the ``setting``'s.
     """
-    duration = setting.duration if duration is None else duration
+    if not isinstance(setting, TwoTaskSetting):
+        raise InvalidParameterError(
+            f"two-task: setting = {setting!r}; expected a TwoTaskSetting (e.g. pvfc.experiments.two_task.TWO_TASK)"
+        )
+    duration, control_rate = run_length(
+        "two-task", setting.duration if duration is None else duration, mode, control_rate
+    )
     energy = setting.energy if energy is None else energy
     from pvfc.robots import scara
 

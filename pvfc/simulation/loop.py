@@ -23,6 +23,8 @@ Work integrals recorded along every run (each ∫ ... dt, [J]):
 
 from __future__ import annotations
 
+import math
+import os
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
@@ -39,10 +41,16 @@ from .hardware import HardwarePlant
 from .plant import ContinuousPlant, PinocchioPlant, Plant
 from .result import SimulationResult
 
-__all__ = ["MODES", "simulate"]
+__all__ = ["MAX_CONTROL_STEPS", "MAX_RECORD_BYTES", "MODES", "simulate"]
 
 MODES = ("adaptive", "sampled")
 _SEGMENT_LENGTH = 1.0  # [s] adaptive integration is also cut here, to report progress
+#: the most memory a run's record may take while it is made [bytes] (and at most half the machine's):
+#: a longer run is refused before anything is allocated, naming its duration, rate and size
+MAX_RECORD_BYTES = 4 * 2**30
+#: the most controller steps a sampled run may take: beyond it (hours of computing at tens of µs a
+#: step) a run would not end in any useful time, and is refused rather than left to hang
+MAX_CONTROL_STEPS = 10**9
 
 
 class _Samples(NamedTuple):
@@ -128,6 +136,7 @@ def simulate(
         raise InvalidParameterError(
             f"{type(plant).__name__} steps itself at a fixed rate: use mode='sampled'"
         )
+    _check_record_size(controller, mode, duration, output_rate, control_rate)
     for window in forces:
         window.check(robot.nv)
     if forces and isinstance(plant, HardwarePlant):
@@ -181,6 +190,55 @@ def simulate(
     return result
 
 
+def _check_record_size(
+    controller: Controller, mode: str, duration: float, output_rate: float, control_rate: float
+) -> None:
+    """Refuse a run whose record would not fit in memory, or a sampled run of more than :data:`MAX_CONTROL_STEPS`.
+
+    Checked before the run starts: the record is made as it runs.
+
+    The record holds, per sample, t, q, q̇, τ, τ_e (n each), the controller state and its torque,
+    three works, k̄, β and the contour's two; while it is made the adaptive mode keeps it about four
+    times over (the integrator's output, the stacked arrays, the result) and the sampled mode one
+    Python row per sample (about 1 kB besides the numbers). The adaptive mode also keeps its
+    segments' ends (one per :data:`_SEGMENT_LENGTH`).
+    """
+    n, m, p = controller.robot.nv, len(controller.state_names), len(controller.state_position_names)
+    numbers = 1 + 4 * n + p + 2 * m + 3 + 2 + 2
+    if mode == "sampled":
+        steps = duration * control_rate  # a float, inf past 1.8e308: compared before it is rounded
+        if steps > MAX_CONTROL_STEPS:
+            raise InvalidParameterError(
+                f"duration = {duration:g} s at control_rate = {control_rate:g} Hz is {steps:.3g} "
+                f"controller steps; expected at most {MAX_CONTROL_STEPS:.3g}: a shorter duration or a "
+                "lower control_rate"
+            )
+        every = max(1, round(min(control_rate / output_rate, 2.0 * steps + 1.0)))
+        samples: float = round(steps) // every + 2
+        needed: float = samples * (8 * numbers * 2 + 1000)
+        rate = f"output_rate = {output_rate:g} Hz (control_rate = {control_rate:g} Hz: one sample in {every})"
+    else:
+        samples = duration * output_rate + 1.0  # a float: it may be beyond any int's use
+        needed = samples * 8 * numbers * 4 + 100.0 * (duration / _SEGMENT_LENGTH + 1.0)
+        rate = f"output_rate = {output_rate:g} Hz"
+    limit = MAX_RECORD_BYTES
+    try:
+        limit = min(limit, os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
+    except (AttributeError, OSError, ValueError):  # not on this platform: the fixed cap alone
+        pass
+    if needed > limit:
+        segments = (
+            f" and {math.ceil(duration / _SEGMENT_LENGTH):.3g} integration segments of {_SEGMENT_LENGTH:g} s"
+            if mode == "adaptive"
+            else ""
+        )
+        raise InvalidParameterError(
+            f"duration = {duration:g} s at {rate} is {float(samples):.3g} recorded samples{segments}, about "
+            f"{needed / 2**30:.3g} GiB of memory; expected at most {limit / 2**30:.3g} GiB: a shorter "
+            "duration or a lower output_rate"
+        )
+
+
 def _initial_state(velocity: float | ArrayLike, names: tuple[str, ...]) -> np.ndarray:
     """The controller state's initial velocity, one per state coordinate.
 
@@ -208,6 +266,17 @@ def _clamp(t: float, start: float, end: float) -> float:
     """T moved just inside (start, end), so modes switching at the ends are seen on the right side."""
     tiny = 1e-12 * max(1.0, abs(end))
     return min(max(t, start + tiny), end - tiny)
+
+
+def _merged(ranges: Any) -> list[tuple[int, int]]:
+    """Closed integer ranges (lo, hi), sorted and merged where they overlap; empty ones dropped."""
+    merged: list[tuple[int, int]] = []
+    for lo, hi in sorted(r for r in ranges if r[0] <= r[1]):
+        if merged and lo <= merged[-1][1] + 1:
+            merged[-1] = (merged[-1][0], max(merged[-1][1], hi))
+        else:
+            merged.append((lo, hi))
+    return merged
 
 
 def _pieces(start: float, end: float, edges: list[float]) -> list[tuple[float, float]]:
@@ -354,7 +423,8 @@ class _Loop:
         bar: tqdm,
     ) -> _Samples:
         steps = int(round(duration * control_rate))
-        every = max(1, int(round(control_rate / output_rate)))
+        # a sample in more than steps records only the first and last (and keeps inf out of round())
+        every = max(1, int(round(min(control_rate / output_rate, steps + 1.0))))
         dt = 1.0 / control_rate
         controller, plant = self.controller, self.plant
         controller.reset(state0)
@@ -367,22 +437,24 @@ class _Loop:
         gravity = self.plant_gravity
         potential0 = plant.potential_energy(q) if gravity else 0.0
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
-        # the periods a force window touches, found once: the others skip the window logic
-        touched = {
-            k
-            for window in self.forces
-            for k in range(
+        # the periods a force window touches, as ranges of k found once (a set of every k would grow
+        # with a long window): the others skip the window logic
+        touched = _merged(
+            (
                 max(0, int(window.start * control_rate) - 1),
-                min(steps, int(window.end * control_rate) + 1) + 1,
+                min(steps, int(min(window.end, duration) * control_rate) + 1),
             )
-        }
+            for window in self.forces
+            if window.start <= duration
+        )
+        touch = 0  # the first range not yet left behind
         record = []
         state_energy = controller.state_energy
         stored0 = state_energy(controller.state)
         zero, no_state = self._zero_torque, self._zero_state
         for k in range(steps + 1):
             t = k / control_rate
-            recorded = k % every == 0
+            recorded = k % every == 0 or k == steps  # the run's end too, where it is not on the grid
             q_measured, v_measured = plant.measure(q, v, dt)  # the controller sees only what is sensed
             controller.settle(
                 q_measured
@@ -415,7 +487,9 @@ class _Loop:
             if k == steps:
                 break
             # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
-            if k not in touched:
+            while touch < len(touched) and touched[touch][1] < k:
+                touch += 1
+            if touch == len(touched) or k < touched[touch][0]:
                 q_next, v, friction_piece, actuator_work = plant.step(q, v, tau, dt, substeps)
                 friction_work += friction_piece
                 mechanical_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
