@@ -122,6 +122,7 @@ def check_urdf(source: URDFSource, validation: str = "strict") -> tuple[yourdfpy
     check_validation(validation)
     name = source.name
     root = urdf_tree(source)
+    _check_raw_attributes(name, source.xml)
     _check_joint_types(name, root)
     _check_numbers(name, root)
     try:
@@ -201,13 +202,39 @@ def check_name(name: str, what: str, value: str | None) -> None:
         raise URDFError(name, f"{what} {value!r}", "the name holds a control character (a newline, a tab...)")
 
 
+#: urdfdom reads a lone number strictly (a trailing space or newline fails, and the inertial or
+#: the joint's limit is then 0 or refused) and splits a vector on spaces only (a tab, a newline or
+#: a no-break space between components reads as 0): so a lone number is refused padded, and a
+#: vector's components may be separated by spaces (U+0020) only, any number of them
+_PADDING = re.compile(r"\s")
+_NOT_A_SPACE = re.compile(r"[^\S ]")
+
+
 def finite_numbers(
-    name: str, where: str, element: etree._Element, attribute: str, count: int
+    name: str, where: str, element: etree._Element, attribute: str, count: int, *, urdf: bool = False
 ) -> list[float] | None:
-    """The ``count`` finite numbers of an attribute (None when it is absent), else a URDFError naming it."""
+    """The ``count`` finite numbers of an attribute (None when it is absent), else a URDFError naming it.
+
+    With ``urdf``, also the spacing urdfdom reads right: a lone number without whitespace around
+    it, a vector's components separated by spaces only.
+    """
     text = element.get(attribute)
     if text is None:
         return None
+    if urdf and count == 1 and _PADDING.search(text):
+        raise URDFError(
+            name,
+            where,
+            f"{attribute}={text!r}; expected a number with no space, tab or newline around it "
+            "(urdfdom reads a padded number as 0)",
+        )
+    if urdf and count > 1 and _NOT_A_SPACE.search(text):
+        raise URDFError(
+            name,
+            where,
+            f"{attribute}={text!r}; expected {count} numbers separated by spaces only (urdfdom reads "
+            "components split by a tab, a newline or another blank as 0)",
+        )
     items = text.split()
     values = [float(item) for item in items] if all(_NUMBER.fullmatch(item) for item in items) else []
     if len(values) != count or not all(math.isfinite(v) for v in values):
@@ -219,7 +246,37 @@ def finite_numbers(
 def _check_numbers(name: str, root: etree._Element) -> None:
     for owner, path, element in _elements(root):
         for attribute, count in _NUMBERS.get(element.tag, ()):
-            finite_numbers(name, f"{owner} {path}", element, attribute, count)
+            finite_numbers(name, f"{owner} {path}", element, attribute, count, urdf=True)
+
+
+#: a comment, CDATA section or processing instruction of the raw text (not markup to scan)
+_NOT_MARKUP = re.compile(r"<!--.*?-->|<!\[CDATA\[.*?\]\]>|<\?.*?\?>", re.DOTALL)
+#: a start tag of an element whose attributes urdfdom reads, up to its end
+_TAG = re.compile(r"<(" + "|".join(sorted({*_NUMBERS, "link", "joint", "parent", "child"})) + r")(\s[^>]*)?>")
+_ATTRIBUTE = re.compile(r"""([^\s=]+)\s*=\s*(?:"([^"]*)"|'([^']*)')""")
+
+
+def _check_raw_attributes(name: str, xml: str) -> None:
+    """Refuse a tab, newline or carriage return written as such inside an attribute urdfdom reads.
+
+    An XML parser (lxml here) turns each into a space, as the XML standard says, so the checks on
+    the parsed tree see spaces; urdfdom's parser keeps them, and reads a number split by one as 0
+    and a name holding one as another name. Written as ``&#9;`` they reach the tree, and the
+    checks there refuse them.
+    """
+    text = _NOT_MARKUP.sub("", xml)
+    for tag in _TAG.finditer(text):
+        for attribute in _ATTRIBUTE.finditer(tag.group(2) or ""):
+            value = attribute.group(2) if attribute.group(2) is not None else attribute.group(3)
+            if any(blank in value for blank in "\t\n\r"):
+                line = xml.count("\n", 0, xml.find(tag.group(0))) + 1 if tag.group(0) in xml else 0
+                where = f"<{tag.group(1)}> on line {line}" if line else f"<{tag.group(1)}>"
+                raise URDFError(
+                    name,
+                    where,
+                    f"{attribute.group(1)}={value!r} holds a tab or a line break; expected spaces only "
+                    "(an XML reader sees a space there, urdfdom the tab or line break itself)",
+                )
 
 
 def _check_tree(name: str, robot: yourdfpy.Robot) -> None:
