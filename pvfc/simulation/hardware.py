@@ -31,11 +31,10 @@ from typing import Any
 
 import numpy as np
 
-from pvfc.fields.field import compiled
-
 from ..arguments import brief, finite_number, positive_integer
 from ..control.fixed_rate import MAX_DELAY_SAMPLES, lag_response
 from ..errors import InvalidParameterError, NonFiniteError
+from ..jit import compiled
 from .plant import Plant, PlantStep, _step_inputs
 
 __all__ = ["EFFECTS", "LAG_HOLDS", "Actuation", "HardwarePlant", "Sensing"]
