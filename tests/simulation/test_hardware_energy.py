@@ -15,8 +15,8 @@ import pytest
 from conftest import load_robot
 
 import pvfc
+import pvfc.jit as jit_module
 from pvfc.fields import JointCircleField
-from pvfc.fields import field as field_module
 from pvfc.simulation import Actuation, HardwarePlant, PinocchioPlant, Sensing, format_energy_report, simulate
 from pvfc.simulation.energy_report import EFFECT_LINES
 from pvfc.simulation.hardware import EFFECTS
@@ -196,7 +196,7 @@ def test_the_compiled_kernels_equal_the_interpreted_ones(monkeypatch):
 
     compiled = run()
     monkeypatch.setenv("PVFC_JIT", "0")
-    monkeypatch.setattr(field_module, "_COMPILED", {})
+    monkeypatch.setattr(jit_module, "_COMPILED", {})
     interpreted = run()
     np.testing.assert_array_equal(interpreted[0], compiled[0])  # the same arithmetic: the same bits
     np.testing.assert_allclose(interpreted[1], compiled[1], rtol=1e-12, atol=0.0)
