@@ -72,6 +72,9 @@ def test_a_duration_that_would_hang_or_cannot_run_is_refused(scenario, duration,
         scenario(duration=duration, progress=False)
 
 
-def test_a_run_too_short_for_a_recorded_sample_says_so():
-    with pytest.raises(InvalidParameterError, match="no sample"):
-        section_vi.contour_speed(speeds=(1.0,), duration=0.001, progress=False)
+def test_a_run_of_one_millisecond_is_judged_on_its_last_sample_not_a_nan():
+    """The sampled loop records a run's end (t = duration) however short it is, so the window
+    (settle, duration] always holds a sample: the figures are finite, never a NaN."""
+    output = section_vi.contour_speed(speeds=(1.0,), duration=0.001, progress=False)
+    rows = [line for line in output.summary if line.strip().startswith(("PVFC", "DCCL"))]
+    assert len(rows) == 2 and not any("nan" in row for row in rows)
