@@ -30,10 +30,13 @@ accounted in :class:`EnergyLedger` on its own, so a run's report shows where ene
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -44,7 +47,19 @@ from ..arguments import finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from .law import COMPENSATION_ROW, COUPLING_ROW, LAW_ROWS, REGULATION_ROW, TOTAL_ROW, PVFCLaw, TorqueParts
 
-__all__ = ["MAX_DELAY_SAMPLES", "UPDATES", "EnergyLedger", "FixedRateFlywheel", "lag_response"]
+__all__ = [
+    "ACCOUNT_SLOTS",
+    "MAX_DELAY_SAMPLES",
+    "PAYMENT_SHARE",
+    "UPDATES",
+    "EnergyLedger",
+    "FixedRateFlywheel",
+    "PaymentKernels",
+    "applied_rows",
+    "lag_response",
+    "ledger_of",
+    "payment_kernels",
+]
 
 UPDATES = ("energy-consistent", "explicit")
 PAYMENT_SHARE = 0.5  # of the flywheel's energy one sample may spend, predicted
@@ -181,12 +196,12 @@ class FixedRateFlywheel:
                 f"flywheel_velocity = {flywheel_velocity:g}: its energy ½M_Fẋ_F² is beyond float range "
                 f"(M_F = {self.law.flywheel_inertia:g}); expected a smaller velocity [rad/s]"
             )
-        # the flywheel's state and its account in one array the kernels update (slots: _VELOCITY …)
-        account = np.zeros(_SLOTS)
-        account[_VELOCITY] = float(flywheel_velocity)
-        account[_INERTIA] = self.law.flywheel_inertia
-        account[_CONSISTENT], account[_REGULATED] = self._consistent, self._regulated
-        account[_COMPENSATED] = self._compensated
+        # the flywheel's state and its account in one array the kernels update (slots: VELOCITY_SLOT …)
+        account = np.zeros(ACCOUNT_SLOTS)
+        account[VELOCITY_SLOT] = float(flywheel_velocity)
+        account[INERTIA_SLOT] = self.law.flywheel_inertia
+        account[CONSISTENT_SLOT], account[REGULATED_SLOT] = self._consistent, self._regulated
+        account[COMPENSATED_SLOT] = self._compensated
         self._account = account
         self._ledger = EnergyLedger()
         self._initial_flywheel_energy = self._flywheel_energy()
@@ -195,33 +210,25 @@ class FixedRateFlywheel:
         # the lag's state, its output at the end of the last sample (the rows, the friction part)
         self._lagged: tuple[np.ndarray, np.ndarray | None] | None = None
 
+    @functools.cached_property
+    def _kernels(self) -> PaymentKernels:
+        """The payment's compiled kernels, found at the first sample (numba is imported then, not at construction)."""
+        return payment_kernels()
+
     @property
     def flywheel_velocity(self) -> float:
         """ẋ_F [rad/s]."""
-        return float(self._account[_VELOCITY])
+        return float(self._account[VELOCITY_SLOT])
 
     @property
     def last_flywheel_torque(self) -> float:
         """τ̄[-1] of the last sample held [N·m]."""
-        return float(self._account[_LAST_TORQUE])
+        return float(self._account[LAST_TORQUE_SLOT])
 
     @property
     def ledger(self) -> EnergyLedger:
         """The energy ledger, brought up to date from the account."""
-        account, ledger = self._account, self._ledger
-        ledger.regulation = float(account[_REGULATION])
-        ledger.friction_compensation = float(account[_FRICTION_COMPENSATION])
-        ledger.gravity_compensation = float(account[_GRAVITY_COMPENSATION])
-        ledger.debt, ledger.max_debt = float(account[_DEBT]), float(account[_MAX_DEBT])
-        ledger.scaled_samples, ledger.samples = int(account[_SCALED_SAMPLES]), int(account[_SAMPLES])
-        # with a debt d the flywheel is at rest while it owes d: the sum is then d, made and not repaid
-        ledger.coupling = float(
-            account[_COUPLING_WORK]
-            + self._flywheel_energy()
-            - self._initial_flywheel_energy
-            - account[_REGULATION_FLYWHEEL]
-        )
-        return ledger
+        return ledger_of(self._account, self._initial_flywheel_energy, self._ledger)
 
     def _flywheel_energy(self) -> float:
         return 0.5 * self.law.flywheel_inertia * self.flywheel_velocity**2
@@ -238,9 +245,7 @@ class FixedRateFlywheel:
                 f"measured q = {np.asarray(q).tolist()}; expected {self._held_q.size} finite positions"
             )
         self._holding = False
-        compiled(_settle_kernel)(
-            measured, self._held_q, self._held_torques, self._held_friction, self._account
-        )
+        self._kernels.settle(measured, self._held_q, self._held_torques, self._held_friction, self._account)
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle the previous sample, then the robot torque τ ∈ Rⁿ to hold for the next dt [N·m]."""
@@ -251,19 +256,20 @@ class FixedRateFlywheel:
         q = law.robot.check_vector(q, "q")  # the measurement, checked once for the settling and the law
         if self._holding:
             self._holding = False
-            compiled(_settle_kernel)(q, self._held_q, self._held_torques, self._held_friction, self._account)
+            self._kernels.settle(q, self._held_q, self._held_torques, self._held_friction, self._account)
         v = law.robot.check_vector(v, "v")
-        sample = law.evaluate_checked(q, v, float(self._account[_VELOCITY]), t)
+        sample = law.evaluate_checked(q, v, float(self._account[VELOCITY_SLOT]), t)
         rows = sample.rows
+        scale = None
         if self._plain:  # one kernel: the flywheel affords the sample (scale 1), or the general path
-            scale = compiled(_hold_kernel)(q, rows, dt, self._account, self._held_q)
+            scale = self._kernels.hold(q, rows, dt, self._account, self._held_q)
             if scale == 1.0:
                 self._held_torques = rows
                 self._held_friction = self._no_friction if sample.friction is None else sample.friction
                 self._holding = True
                 command: np.ndarray = rows[TOTAL_ROW, :-1]
                 return command
-        return self._hold(q, dt, rows, sample.friction, sample.gravity)
+        return self._hold(q, dt, rows, sample.friction, sample.gravity, scale)
 
     def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
         """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.
@@ -305,21 +311,18 @@ class FixedRateFlywheel:
         rows: np.ndarray,
         friction: np.ndarray | None,
         gravity: np.ndarray | None,
+        scale: float | None = None,
     ) -> np.ndarray:
-        """Scale the law's torque ``rows`` to what the flywheel affords, saturate it, and hold it."""
+        """Scale the law's torque ``rows`` to what the flywheel affords (``scale``, if priced already), saturate it, hold it."""
         law = self.law
         account = self._account
-        vF = float(account[_VELOCITY])
         torques = rows  # the law's rows (COUPLING_ROW …), regulation 0 where off
-        coupling_F, regulation_F, tau_F = (
-            float(torques[row, -1]) for row in (COUPLING_ROW, REGULATION_ROW, TOTAL_ROW)
-        )
-        scale = self._affordable(coupling_F, regulation_F, dt) if self._consistent else 1.0
+        if scale is None:
+            scale = self._kernels.affordable(rows, dt, account)  # 1 for the explicit update
         if scale < 1.0 or law.torque_limit is not None:
             if scale < 1.0:
-                account[_SCALED_SAMPLES] += 1
-            torques = self._applied(rows, friction, gravity, scale)
-            tau_F = float(torques[TOTAL_ROW, -1])
+                account[SCALED_SAMPLES_SLOT] += 1
+            torques = applied_rows(law, rows, friction, gravity, scale, self._regulated)
         command = torques[TOTAL_ROW, :-1]
         paid = torques
         if self.delay_samples:  # the actuators apply the command of d samples ago: pay for that one
@@ -331,7 +334,6 @@ class FixedRateFlywheel:
                     np.zeros_like(torques),
                     None if friction is None else np.zeros_like(friction),
                 )
-            tau_F = float(paid[TOTAL_ROW, -1])
         if self.lag:  # the drives' first-order lag: pay its exact mean over the sample (lag_response)
             decay, mean = lag_response(self.lag, dt)
             before, before_friction = self._lagged or (np.zeros_like(paid), None)
@@ -346,136 +348,246 @@ class FixedRateFlywheel:
                 self._lagged = (state, state_friction)
             else:
                 self._lagged = (state, None)
-            tau_F = float(paid[TOTAL_ROW, -1])
-        self._held_q[:] = q
+        self._kernels.held(q, paid, dt, account, self._held_q)  # Euler's prediction from the torque paid
         self._held_torques = paid
         self._held_friction = self._no_friction if friction is None else friction
-        account[_PREDICTED] = vF + dt * tau_F / law.flywheel_inertia
-        account[_HELD_PERIOD], account[_LAST_TORQUE] = dt, tau_F
         self._holding = True
         return command
 
-    def _applied(
-        self, rows: np.ndarray, friction: np.ndarray | None, gravity: np.ndarray | None, scale: float
-    ) -> np.ndarray:
-        """The law's ``rows`` as applied (the rare path: scaled or within torque limits).
 
-        Coupling and regulation scaled by what the flywheel affords, then all of τ̄ saturated as
-        :meth:`PVFCLaw.saturate` does (:meth:`PVFCLaw.limit`).
-        """
-        coupling, regulation = rows[COUPLING_ROW], rows[REGULATION_ROW]
-        parts = TorqueParts(
-            scale * coupling, scale * regulation if self._regulated else None, friction, gravity
-        )
-        tau_bar, saturation, compensation = self.law.limit(parts)
-        applied = np.zeros_like(rows)
-        applied[COUPLING_ROW] = saturation * parts.coupling
-        if parts.regulation is not None:
-            applied[REGULATION_ROW] = saturation * parts.regulation
-        if compensation is not None:
-            applied[COMPENSATION_ROW, :-1] = compensation
-        applied[TOTAL_ROW] = tau_bar
-        return applied
+def ledger_of(account: np.ndarray, initial_energy: float, ledger: EnergyLedger | None = None) -> EnergyLedger:
+    """The :class:`EnergyLedger` of a flywheel's ``account`` (:data:`VELOCITY_SLOT` …), started at ``initial_energy`` [J].
 
-    def _affordable(self, tau_F: float, regulation_F: float, dt: float) -> float:
-        """The scale ≤ 1 at which the coming sample's predicted payment fits the flywheel's energy.
+    Fills ``ledger`` (or a new one). The scalar flywheel and each run of the batch read it here.
+    """
+    ledger = EnergyLedger() if ledger is None else ledger
+    ledger.regulation = float(account[REGULATION_SLOT])
+    ledger.friction_compensation = float(account[FRICTION_COMPENSATION_SLOT])
+    ledger.gravity_compensation = float(account[GRAVITY_COMPENSATION_SLOT])
+    ledger.debt, ledger.max_debt = float(account[DEBT_SLOT]), float(account[MAX_DEBT_SLOT])
+    ledger.scaled_samples, ledger.samples = int(account[SCALED_SAMPLES_SLOT]), int(account[SAMPLES_SLOT])
+    # with a debt d the flywheel is at rest while it owes d: the sum is then d, made and not repaid
+    velocity = float(account[VELOCITY_SLOT])
+    flywheel_energy = 0.5 * float(account[INERTIA_SLOT]) * velocity**2
+    ledger.coupling = float(
+        account[COUPLING_WORK_SLOT] + flywheel_energy - initial_energy - account[REGULATION_FLYWHEEL_SLOT]
+    )
+    return ledger
 
-        ``tau_F`` and ``regulation_F``: the flywheel entries of the coupling and regulation torques.
 
-        The payment predicted is the flywheel's energy change under the coupling's own torque,
-        ``−τ_F (ẋ_F + ½dt τ_F/M_F) dt`` (= ``τ_cᵀq̇ dt`` to first order): a flywheel about to pass
-        through zero pays its last bit of energy and is paid back within the same sample, so
-        it must not be held at zero by a first-order estimate.
-        """
-        mid_velocity = self.flywheel_velocity + 0.5 * dt * tau_F / self.law.flywheel_inertia
-        payment = -tau_F * mid_velocity * dt
-        if payment <= 0.0:
-            return 1.0
-        available = PAYMENT_SHARE * (self._flywheel_energy() - float(self._account[_DEBT]))
-        available += regulation_F * self.flywheel_velocity * dt  # 0 without regulation
-        if payment <= available:
-            return 1.0
-        return max(0.0, available) / payment
+def applied_rows(
+    law: PVFCLaw,
+    rows: np.ndarray,
+    friction: np.ndarray | None,
+    gravity: np.ndarray | None,
+    scale: float,
+    regulated: bool,
+) -> np.ndarray:
+    """The law's ``rows`` (one state) as applied: the rare path, scaled by what the flywheel affords or within torque limits.
+
+    Coupling and regulation scaled by ``scale``, then all of τ̄ saturated as
+    :meth:`PVFCLaw.saturate` does (:meth:`PVFCLaw.limit`); the compensation row is the
+    compensation as applied (clipped); ``regulated``: whether the regulation row is the law's (δ ≠ 0).
+    The scalar flywheel and the batch call it.
+    """
+    coupling, regulation = rows[COUPLING_ROW], rows[REGULATION_ROW]
+    parts = TorqueParts(scale * coupling, scale * regulation if regulated else None, friction, gravity)
+    tau_bar, saturation, compensation = law.limit(parts)
+    applied = np.zeros_like(rows)
+    applied[COUPLING_ROW] = saturation * parts.coupling
+    if parts.regulation is not None:
+        applied[REGULATION_ROW] = saturation * parts.regulation
+    if compensation is not None:
+        applied[COMPENSATION_ROW, :-1] = compensation
+    applied[TOTAL_ROW] = tau_bar
+    return applied
 
 
 # the slots of FixedRateFlywheel's account: its state, its ledger's sums, the held sample's scalars
 # and the settings its kernels read
-_VELOCITY, _LAST_TORQUE, _PREDICTED, _HELD_PERIOD = 0, 1, 2, 3  # ẋ_F, τ̄_F held, Euler's ẋ_F, dt
-_COUPLING_WORK, _REGULATION_FLYWHEEL = 4, 5  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt
-_REGULATION, _FRICTION_COMPENSATION, _GRAVITY_COMPENSATION = 6, 7, 8  # the ledger's entries
-_DEBT, _MAX_DEBT, _SCALED_SAMPLES, _SAMPLES = 9, 10, 11, 12
-_INERTIA, _CONSISTENT, _REGULATED, _COMPENSATED = 13, 14, 15, 16  # M_F and the update's switches
-_SLOTS = 17
+VELOCITY_SLOT, LAST_TORQUE_SLOT, PREDICTED_SLOT, HELD_PERIOD_SLOT = (
+    0,
+    1,
+    2,
+    3,
+)  # ẋ_F, τ̄_F held, Euler's ẋ_F, dt
+COUPLING_WORK_SLOT, REGULATION_FLYWHEEL_SLOT = 4, 5  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt
+REGULATION_SLOT, FRICTION_COMPENSATION_SLOT, GRAVITY_COMPENSATION_SLOT = 6, 7, 8  # the ledger's entries
+DEBT_SLOT, MAX_DEBT_SLOT, SCALED_SAMPLES_SLOT, SAMPLES_SLOT = 9, 10, 11, 12
+INERTIA_SLOT, CONSISTENT_SLOT, REGULATED_SLOT, COMPENSATED_SLOT = (
+    13,
+    14,
+    15,
+    16,
+)  # M_F and the update's switches
+ACCOUNT_SLOTS = 17
 
 
 def _settle_kernel(
     q: np.ndarray, q_held: np.ndarray, torques: np.ndarray, friction: np.ndarray, account: np.ndarray
 ) -> None:
-    """Pay the held sample's work up to the measured q: the module docstring's update, in ``account``.
+    """THE payment: the held sample's work up to the measured q, paid from the flywheel's account (module docstring).
 
-    Each row of ``torques`` times [q − q_held; 0] is its work (the flywheel column does none on the
-    robot): the coupling's is what the flywheel pays (energy-consistent) or what the explicit update
-    misses; the regulation's, the compensation's and the friction part's go to the ledger. A
-    flywheel that cannot pay moves as Euler says, on credit (the debt). A kernel
+    ``torques`` are the held sample's rows as applied (the law's layout, :data:`~pvfc.control.law.COUPLING_ROW`
+    …), ``friction`` the compensation's friction part ∈ Rⁿ, ``account`` the flywheel's slots
+    (:data:`VELOCITY_SLOT` …). Each row times [q − q_held; 0] is its work (the flywheel column does
+    none on the robot): the coupling's is what the flywheel pays (energy-consistent) or what the
+    explicit update misses; the regulation's, the compensation's and the friction part's go to the
+    ledger. A flywheel that cannot pay moves as Euler says, on credit (the debt). The scalar
+    flywheel calls it, and the batch's :func:`_settle_rows` row by row. A kernel
     (:func:`pvfc.jit.compiled`).
     """
+    n = q.shape[0]
     coupling_work = regulation_work = compensation_work = friction_work = 0.0
-    for i in range(q.shape[0]):
+    for i in range(n):
         dq = q[i] - q_held[i]
-        coupling_work += torques[0, i] * dq
-        regulation_work += torques[1, i] * dq
-        compensation_work += torques[2, i] * dq
+        coupling_work += torques[COUPLING_ROW, i] * dq
+        regulation_work += torques[REGULATION_ROW, i] * dq
+        compensation_work += torques[COMPENSATION_ROW, i] * dq
         friction_work += friction[i] * dq
-    account[_SAMPLES] += 1.0
-    account[_COUPLING_WORK] += coupling_work
-    velocity, predicted, inertia = account[_VELOCITY], account[_PREDICTED], account[_INERTIA]
+    account[SAMPLES_SLOT] += 1.0
+    account[COUPLING_WORK_SLOT] += coupling_work
+    velocity, predicted, inertia = account[VELOCITY_SLOT], account[PREDICTED_SLOT], account[INERTIA_SLOT]
     flywheel_share = 0.0
-    if account[_REGULATED]:
-        flywheel_share = torques[1, q.shape[0]] * velocity * account[_HELD_PERIOD]
-        account[_REGULATION_FLYWHEEL] += flywheel_share
-        account[_REGULATION] += regulation_work + flywheel_share
-    if account[_COMPENSATED]:
-        account[_FRICTION_COMPENSATION] += friction_work
-        account[_GRAVITY_COMPENSATION] += compensation_work - friction_work
-    if not account[_CONSISTENT]:
-        account[_VELOCITY] = predicted
+    if account[REGULATED_SLOT]:
+        flywheel_share = torques[REGULATION_ROW, n] * velocity * account[HELD_PERIOD_SLOT]
+        account[REGULATION_FLYWHEEL_SLOT] += flywheel_share
+        account[REGULATION_SLOT] += regulation_work + flywheel_share
+    if account[COMPENSATED_SLOT]:
+        account[FRICTION_COMPENSATION_SLOT] += friction_work
+        account[GRAVITY_COMPENSATION_SLOT] += compensation_work - friction_work
+    if not account[CONSISTENT_SLOT]:
+        account[VELOCITY_SLOT] = predicted
         return
-    tank = 0.5 * inertia * velocity * velocity - account[_DEBT] - coupling_work + flywheel_share  # exact
+    tank = 0.5 * inertia * velocity * velocity - account[DEBT_SLOT] - coupling_work + flywheel_share  # exact
     sign = math.copysign(1.0, predicted if predicted != 0.0 else velocity)
     if tank >= 0.0:
-        account[_VELOCITY] = sign * math.sqrt(2.0 * tank / inertia)
-        account[_DEBT] = 0.0
+        account[VELOCITY_SLOT] = sign * math.sqrt(2.0 * tank / inertia)
+        account[DEBT_SLOT] = 0.0
     else:
         # the flywheel cannot pay (it is at rest and the held torque's second-order work went the
         # wrong way): it moves as the Euler step says, on credit, and repays from its next gains:
         # otherwise a flywheel at rest could never start
-        account[_VELOCITY] = predicted
-        account[_DEBT] = 0.5 * inertia * predicted * predicted - tank
-        account[_MAX_DEBT] = max(account[_MAX_DEBT], account[_DEBT])
+        account[VELOCITY_SLOT] = predicted
+        account[DEBT_SLOT] = 0.5 * inertia * predicted * predicted - tank
+        account[MAX_DEBT_SLOT] = max(account[MAX_DEBT_SLOT], account[DEBT_SLOT])
+
+
+def _affordable_kernel(torques: np.ndarray, dt: float, account: np.ndarray) -> float:
+    """THE affordable scale: the s ≤ 1 at which the coming sample's predicted payment fits the flywheel's energy.
+
+    From the flywheel entries of the law's coupling and regulation rows (``torques``, the law's
+    layout) and the ``account``. The payment predicted is the flywheel's energy change under the
+    coupling's own torque, ``−τ_F (ẋ_F + ½dt τ_F/M_F) dt`` (= ``τ_cᵀq̇ dt`` to first order): a
+    flywheel about to pass through zero pays its last bit of energy and is paid back within the
+    same sample, so it must not be held at zero by a first-order estimate. It may spend
+    :data:`PAYMENT_SHARE` of its energy less its debt, plus the regulation's own share. 1 for the
+    explicit update. The scalar flywheel calls it (through :func:`_hold_kernel` and on its
+    general path), the batch row by row (:func:`_affordable_rows`). A kernel (:func:`pvfc.jit.compiled`).
+    """
+    if not account[CONSISTENT_SLOT]:
+        return 1.0
+    n = torques.shape[1] - 1
+    velocity, inertia = account[VELOCITY_SLOT], account[INERTIA_SLOT]
+    coupling_F = torques[COUPLING_ROW, n]
+    payment = -coupling_F * (velocity + 0.5 * dt * coupling_F / inertia) * dt
+    if payment <= 0.0:
+        return 1.0
+    available = PAYMENT_SHARE * (0.5 * inertia * velocity * velocity - account[DEBT_SLOT])
+    available += torques[REGULATION_ROW, n] * velocity * dt  # 0 without regulation
+    if payment <= available:
+        return 1.0
+    return float(max(0.0, available) / payment)
+
+
+def _held_kernel(
+    q: np.ndarray, torques: np.ndarray, dt: float, account: np.ndarray, q_held: np.ndarray
+) -> None:
+    """Hold the sample ``torques`` (as applied) taken at q: q into ``q_held``; Euler's prediction, the period and τ̄_F into ``account``.
+
+    A kernel (:func:`pvfc.jit.compiled`), called by the scalar flywheel and the batch's :func:`_held_rows`.
+    """
+    n = q.shape[0]
+    for i in range(n):
+        q_held[i] = q[i]
+    tau_F = torques[TOTAL_ROW, n]
+    account[PREDICTED_SLOT] = account[VELOCITY_SLOT] + dt * tau_F / account[INERTIA_SLOT]
+    account[HELD_PERIOD_SLOT], account[LAST_TORQUE_SLOT] = dt, tau_F
 
 
 def _hold_kernel(
     q: np.ndarray, rows: np.ndarray, dt: float, account: np.ndarray, q_held: np.ndarray
 ) -> float:
-    """Hold the law's sample ``rows`` at q when the flywheel affords it; returns the scale it affords.
+    """Hold the law's sample ``rows`` at q when the flywheel affords it (:func:`_affordable_kernel`); returns the scale.
 
-    The scale is :meth:`FixedRateFlywheel._affordable`'s; at 1 the sample is held (q copied into
-    ``q_held``, Euler's prediction and the period in ``account``), below 1 nothing is touched and
-    the caller takes the general path. A kernel (:func:`pvfc.jit.compiled`).
+    At 1 the sample is held (:func:`_held_kernel`); below 1 nothing is touched and the caller takes
+    the general path. A kernel (:func:`pvfc.jit.compiled`).
     """
-    n = q.shape[0]
-    velocity, inertia = account[_VELOCITY], account[_INERTIA]
-    tau_F = rows[3, n]
-    if account[_CONSISTENT]:
-        coupling_F = rows[0, n]
-        payment = -coupling_F * (velocity + 0.5 * dt * coupling_F / inertia) * dt
-        if payment > 0.0:
-            available = PAYMENT_SHARE * (0.5 * inertia * velocity * velocity - account[_DEBT])
-            available += rows[1, n] * velocity * dt  # 0 without regulation
-            if payment > available:
-                return float(max(0.0, available) / payment)
-    for i in range(n):
-        q_held[i] = q[i]
-    account[_PREDICTED] = velocity + dt * tau_F / inertia
-    account[_HELD_PERIOD], account[_LAST_TORQUE] = dt, tau_F
-    return 1.0
+    scale = _affordable_kernel(rows, dt, account)
+    if scale == 1.0:
+        _held_kernel(q, rows, dt, account, q_held)
+    return scale
+
+
+def _settle_rows(
+    Q: np.ndarray, q_held: np.ndarray, torques: np.ndarray, friction: np.ndarray, accounts: np.ndarray
+) -> None:
+    """:func:`_settle_kernel` at each of N runs: ``torques`` (N, LAW_ROWS, n + 1), ``friction`` (N, n), ``accounts`` (N, ACCOUNT_SLOTS)."""
+    for r in range(Q.shape[0]):
+        _settle_kernel(Q[r], q_held[r], torques[r], friction[r], accounts[r])
+
+
+def _affordable_rows(torques: np.ndarray, dt: float, accounts: np.ndarray, scale: np.ndarray) -> None:
+    """``scale`` ← :func:`_affordable_kernel` at each of N runs."""
+    for r in range(torques.shape[0]):
+        scale[r] = _affordable_kernel(torques[r], dt, accounts[r])
+
+
+def _held_rows(
+    Q: np.ndarray, torques: np.ndarray, dt: float, accounts: np.ndarray, q_held: np.ndarray
+) -> None:
+    """:func:`_held_kernel` at each of N runs."""
+    for r in range(Q.shape[0]):
+        _held_kernel(Q[r], torques[r], dt, accounts[r], q_held[r])
+
+
+class PaymentKernels(NamedTuple):
+    """The payment's compiled kernels: each row function once, called by the scalar flywheel and by the batch's loops."""
+
+    settle: Callable[..., None]
+    affordable: Callable[..., float]
+    held: Callable[..., None]
+    hold: Callable[..., float]
+    settle_rows: Callable[..., None]
+    affordable_rows: Callable[..., None]
+    held_rows: Callable[..., None]
+
+
+def payment_kernels() -> PaymentKernels:
+    """The payment's kernels, compiled (as :func:`pvfc.control.law.law_kernels`, the row functions' names first).
+
+    numba compiles a kernel's callees from its module's globals, so each row function's name is
+    bound to its compiled form before its callers are compiled (the plain function with
+    ``PVFC_JIT=0``). Their sources are :data:`PAYMENT_ROWS`: a test that replaces one sees the
+    scalar flywheel and the batch follow.
+    """
+    module = globals()
+    for name, source in PAYMENT_ROWS.items():
+        module[name] = compiled(source)
+    return PaymentKernels(
+        module["_settle_kernel"],
+        module["_affordable_kernel"],
+        module["_held_kernel"],
+        compiled(_hold_kernel),
+        compiled(_settle_rows),
+        compiled(_affordable_rows),
+        compiled(_held_rows),
+    )
+
+
+#: the payment's row functions by name: their sources (the names may be bound to their compiled forms)
+PAYMENT_ROWS: dict[str, Callable[..., Any]] = {
+    "_settle_kernel": _settle_kernel,
+    "_affordable_kernel": _affordable_kernel,
+    "_held_kernel": _held_kernel,
+}

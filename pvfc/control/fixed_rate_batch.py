@@ -9,34 +9,50 @@ that the flywheel velocities and the ledgers equal N single :class:`FixedRateFly
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 from typing import NamedTuple
 
 import numpy as np
 
-from pvfc.jit import compiled
-
 from ..errors import DimensionError, NonFiniteError
-from .batch import _split_torque_batch, _states, common_law, per_row, real_array
-from .fixed_rate import PAYMENT_SHARE, EnergyLedger
-from .law import PVFCLaw, saturation_scale
+from .batch import _evaluate_batch, _states, common_law, per_row, real_array
+from .fixed_rate import (
+    ACCOUNT_SLOTS,
+    COMPENSATED_SLOT,
+    CONSISTENT_SLOT,
+    DEBT_SLOT,
+    INERTIA_SLOT,
+    LAST_TORQUE_SLOT,
+    REGULATED_SLOT,
+    SAMPLES_SLOT,
+    SCALED_SAMPLES_SLOT,
+    VELOCITY_SLOT,
+    EnergyLedger,
+    PaymentKernels,
+    applied_rows,
+    ledger_of,
+    payment_kernels,
+)
+from .law import TOTAL_ROW, PVFCLaw
 
 __all__ = ["FixedRateFlywheels"]
 
 
 class _Held(NamedTuple):
     q: np.ndarray  # (N, n) where the samples were taken
-    coupling_robot: np.ndarray  # (N, n) as applied
-    regulation: np.ndarray | None  # (N, n + 1) as applied
-    compensation: np.ndarray | None  # (N, n) friction + gravity as applied
-    friction: np.ndarray | None  # (N, n)
-    v_predicted: np.ndarray  # (N,)
-    dt: float
+    torques: np.ndarray  # (N, LAW_ROWS, n + 1): each run's rows as applied (the law's layout)
+    friction: np.ndarray  # (N, n), zeros when off
 
 
 class FixedRateFlywheels:
     """The flywheels of N PVFC runs at one rate (energy-consistent update).
+
+    Each run's flywheel is an account of the scalar flywheel's layout (a row of :attr:`accounts`,
+    slots :data:`~pvfc.control.fixed_rate.VELOCITY_SLOT` …), settled, priced and held by the same
+    row kernels as :class:`~pvfc.control.fixed_rate.FixedRateFlywheel`'s
+    (:func:`~pvfc.control.fixed_rate.payment_kernels`), in one compiled loop over the runs.
 
     Args:
         laws: one law for every run, or one per run sharing robot, field and compensation.
@@ -58,33 +74,55 @@ class FixedRateFlywheels:
                 "(the first non-finite one)"
             )
         N = velocities.size
-        # what settle() updates, as rows of three arrays its kernel writes in place; the attributes are views
-        self._flywheel = np.zeros((3, N))  # velocity, debt, max debt
-        self._flywheel[0] = velocities
-        self._account = np.zeros((3, N))  # Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the regulation's work
-        self._compensations = np.zeros((2, N))  # the friction and gravity compensation's work
-        self.M_F = np.broadcast_to(np.asarray(self.parameters.flywheel_inertia, dtype=float), (N,)).copy()
         self._rows = per_row(self.parameters, N)  # the law's parameters per run, found once
+        energy, flywheel_inertia, speed_gain, _ = self._rows
+        law = self.law
+        #: (N, ACCOUNT_SLOTS): each run's flywheel state and ledger, the scalar flywheel's layout
+        self.accounts = np.zeros((N, ACCOUNT_SLOTS))
+        self.accounts[:, VELOCITY_SLOT] = velocities
+        self.accounts[:, INERTIA_SLOT] = flywheel_inertia
+        self.accounts[:, CONSISTENT_SLOT] = 1.0
+        self.accounts[:, REGULATED_SLOT] = speed_gain != 0.0
+        self.accounts[:, COMPENSATED_SLOT] = law.friction is not None or law.gravity_compensation
+        self.M_F = self.accounts[:, INERTIA_SLOT].copy()
         self._initial_energy = self._energy()
-        self.scaled_samples = np.zeros(N, dtype=int)
-        self.samples = 0
-        self.last_flywheel_torque = np.zeros(N)
         self._held: _Held | None = None
+
+    @functools.cached_property
+    def _kernels(self) -> PaymentKernels:
+        """The payment's compiled kernels, found at the first sample (numba is imported then, not at construction)."""
+        return payment_kernels()
 
     @property
     def velocity(self) -> np.ndarray:
         """Each flywheel's velocity ẋ_F [rad/s] (a copy: the state is updated in place)."""
-        velocity: np.ndarray = self._flywheel[0].copy()
+        velocity: np.ndarray = self.accounts[:, VELOCITY_SLOT].copy()
         return velocity
 
     @property
     def debt(self) -> np.ndarray:
         """What each flywheel owes [J] (a copy)."""
-        debt: np.ndarray = self._flywheel[1].copy()
+        debt: np.ndarray = self.accounts[:, DEBT_SLOT].copy()
         return debt
 
+    @property
+    def last_flywheel_torque(self) -> np.ndarray:
+        """τ̄[-1] of each run's last sample held [N·m] (a copy)."""
+        torque: np.ndarray = self.accounts[:, LAST_TORQUE_SLOT].copy()
+        return torque
+
+    @property
+    def scaled_samples(self) -> np.ndarray:
+        """Samples of each run whose torque was scaled down because its flywheel could not pay."""
+        return self.accounts[:, SCALED_SAMPLES_SLOT].astype(int)
+
+    @property
+    def samples(self) -> int:
+        """Samples settled (the same for every run)."""
+        return int(self.accounts[0, SAMPLES_SLOT]) if len(self.accounts) else 0
+
     def _energy(self) -> np.ndarray:
-        energy: np.ndarray = 0.5 * self.M_F * self._flywheel[0] ** 2
+        energy: np.ndarray = 0.5 * self.M_F * self.accounts[:, VELOCITY_SLOT] ** 2
         return energy
 
     def settle(self, Q: np.ndarray) -> None:
@@ -95,163 +133,61 @@ class FixedRateFlywheels:
         if Q.shape != self._held.q.shape:  # checked before the kernel that indexes both reads them
             raise DimensionError(f"settle: Q has shape {Q.shape}; the held sample's is {self._held.q.shape}")
         held, self._held = self._held, None
-        self.samples += 1
-        none = np.zeros((0, Q.shape[1]))  # a part that is off: no rows
-        compiled(_settle_rows)(
-            Q,
-            held.q,
-            held.coupling_robot,
-            none if held.regulation is None else held.regulation,
-            none if held.compensation is None else held.compensation,
-            none if held.friction is None else held.friction,
-            held.v_predicted,
-            held.dt,
-            self.M_F,
-            self._flywheel,
-            self._account,
-            self._compensations,
-        )
+        self._kernels.settle_rows(Q, held.q, held.torques, held.friction, self.accounts)
 
     def step(self, Q: np.ndarray, V: np.ndarray, dt: float, t: float = 0.0) -> np.ndarray:
         """Settle, then each run's robot torque to hold for dt: (N, n) [N·m]."""
         Q, V = real_array("step", "Q", Q), real_array("step", "V", V)
-        velocity = self._flywheel[0]
+        accounts = self.accounts
+        velocity = accounts[:, VELOCITY_SLOT].copy()
         shape = (velocity.size, self.law.robot.nv)
         # shapes first (the kernels index by them), then one sum finds a non-finite entry; _states
         # says which, by name and row
         if Q.shape != shape or V.shape != shape or not math.isfinite(float(Q.sum()) + float(V.sum())):
             _states(self.law, Q, V, velocity, where="FixedRateFlywheels.step")
         self.settle(Q)
-        coupling, regulation, friction, gravity = _split_torque_batch(
-            self.law, self.parameters, Q, V, velocity, t, self._rows
-        )
-        scale = self._affordable(coupling, regulation, dt)
+        velocity = accounts[:, VELOCITY_SLOT].copy()
+        sample = _evaluate_batch(self.law, self.parameters, Q, V, velocity, t, self._rows)
+        torques = sample.rows  # the batch's own array: scaled and saturated in place
+        scale = np.empty(len(torques))
+        self._kernels.affordable_rows(torques, dt, accounts, scale)
         scaled = scale < 1.0
-        if scaled.any():
-            coupling = coupling * scale[:, None]
-            regulation = None if regulation is None else regulation * scale[:, None]
-            self.scaled_samples += scaled
-        active = coupling if regulation is None else coupling + regulation
-        compensation = friction if gravity is None else (gravity if friction is None else friction + gravity)
-        tau_bar = active.copy() if compensation is not None else active
-        if compensation is not None:
-            tau_bar[:, :-1] += compensation
+        accounts[:, SCALED_SAMPLES_SLOT] += scaled
         limit = self.law.torque_limit
-        if limit is not None:  # saturation as PVFCLaw.saturate: one factor per row, compensation clipped
-            for row in np.flatnonzero((np.abs(tau_bar[:, :-1]) > limit).any(axis=1)):
-                comp = None if compensation is None else compensation[row]
-                factor, clipped = saturation_scale(active[row, :-1], comp, limit)
-                coupling[row] *= factor
-                if regulation is not None:
-                    regulation[row] *= factor
-                tau_bar[row] = factor * active[row]
-                if clipped is not None:
-                    tau_bar[row, :-1] += clipped
-        applied = None
-        if compensation is not None:
-            applied = tau_bar[:, :-1] - coupling[:, :-1] - (0.0 if regulation is None else regulation[:, :-1])
-        tau_F = tau_bar[:, -1].copy()
-        v_predicted = velocity + dt * tau_F / self.M_F
-        self._held = _Held(Q.copy(), coupling[:, :-1], regulation, applied, friction, v_predicted, dt)
-        self.last_flywheel_torque = tau_F
-        return tau_bar[:, :-1]
+        if scaled.any() or limit is not None:
+            self._apply(torques, sample.friction, sample.gravity, scale, limit)
+        friction = np.zeros_like(Q) if sample.friction is None else sample.friction
+        held_q = np.empty_like(Q)
+        self._kernels.held_rows(Q, torques, dt, accounts, held_q)
+        self._held = _Held(held_q, torques, friction)
+        return torques[:, TOTAL_ROW, :-1]
 
-    def _affordable(self, coupling: np.ndarray, regulation: np.ndarray | None, dt: float) -> np.ndarray:
-        """Each row's scale ≤ 1 at which its predicted payment fits its flywheel (FixedRateFlywheel._affordable)."""
-        scale = np.empty(len(coupling))
-        regulation_F = coupling[:, -1] * 0.0 if regulation is None else regulation[:, -1]
-        compiled(_affordable_rows)(coupling[:, -1], regulation_F, self._flywheel, self.M_F, dt, scale)
-        return scale
+    def _apply(
+        self,
+        torques: np.ndarray,
+        friction: np.ndarray | None,
+        gravity: np.ndarray | None,
+        scale: np.ndarray,
+        limit: np.ndarray | None,
+    ) -> None:
+        """The rows the flywheel cannot pay for in full, or over a torque limit, as applied (:func:`applied_rows`)."""
+        over = np.zeros(len(torques), dtype=bool)
+        if limit is not None:
+            scaled_total = torques[:, TOTAL_ROW, :-1]
+            over = (np.abs(scaled_total) > limit).any(axis=1)
+        for row in np.flatnonzero((scale < 1.0) | over):
+            torques[row] = applied_rows(
+                self.law,
+                torques[row],
+                None if friction is None else friction[row],
+                None if gravity is None else gravity[row],
+                float(scale[row]),
+                bool(self.accounts[row, REGULATED_SLOT]),
+            )
 
     def ledgers(self) -> list[EnergyLedger]:
-        """Each run's :class:`EnergyLedger`, its ``coupling`` entry brought up to date."""
-        coupling_work, regulation_flywheel, regulation = self._account
-        coupling = coupling_work + self._energy() - self._initial_energy - regulation_flywheel
-        friction_compensation, gravity_compensation = self._compensations
-        velocity, debt, max_debt = self._flywheel
+        """Each run's :class:`EnergyLedger` (:func:`~pvfc.control.fixed_rate.ledger_of`)."""
         return [
-            EnergyLedger(
-                coupling=float(coupling[i]),
-                regulation=float(regulation[i]),
-                friction_compensation=float(friction_compensation[i]),
-                gravity_compensation=float(gravity_compensation[i]),
-                debt=float(debt[i]),
-                max_debt=float(max_debt[i]),
-                scaled_samples=int(self.scaled_samples[i]),
-                samples=self.samples,
-            )
-            for i in range(velocity.size)
+            ledger_of(account, float(energy))
+            for account, energy in zip(self.accounts, self._initial_energy, strict=True)
         ]
-
-
-def _settle_rows(
-    Q: np.ndarray,
-    q_held: np.ndarray,
-    coupling: np.ndarray,
-    regulation: np.ndarray,
-    compensation: np.ndarray,
-    friction: np.ndarray,
-    v_predicted: np.ndarray,
-    dt: float,
-    M_F: np.ndarray,
-    flywheel: np.ndarray,
-    ledger: np.ndarray,
-    compensations: np.ndarray,
-) -> None:
-    """:meth:`FixedRateFlywheel.settle` at each row, in place: one kernel (:func:`pvfc.jit.compiled`).
-
-    ``flywheel`` rows: velocity, debt, max debt; ``ledger``: Σ τ_cᵀΔq, Σ τ_reg,F ẋ_F dt, the
-    regulation's work; ``compensations``: the friction and gravity compensation's work. A part
-    that is off (regulation, compensation, friction) has no rows.
-    """
-    N, n = Q.shape
-    for r in range(N):
-        coupling_work = regulation_work = compensation_work = friction_work = 0.0
-        for i in range(n):
-            dq = Q[r, i] - q_held[r, i]
-            coupling_work += coupling[r, i] * dq
-            if regulation.shape[0]:
-                regulation_work += regulation[r, i] * dq
-            if compensation.shape[0]:
-                compensation_work += compensation[r, i] * dq
-            if friction.shape[0]:
-                friction_work += friction[r, i] * dq
-        velocity, predicted, inertia = flywheel[0, r], v_predicted[r], M_F[r]
-        ledger[0, r] += coupling_work
-        share = 0.0
-        if regulation.shape[0]:
-            share = regulation[r, n] * velocity * dt
-            ledger[1, r] += share
-            ledger[2, r] += regulation_work + share
-        if compensation.shape[0]:
-            compensations[0, r] += friction_work
-            compensations[1, r] += compensation_work - friction_work
-        tank = 0.5 * inertia * velocity * velocity - flywheel[1, r] - coupling_work + share
-        sign = math.copysign(1.0, predicted if predicted != 0.0 else velocity)
-        if tank >= 0.0:
-            flywheel[0, r] = sign * math.sqrt(2.0 * tank / inertia)
-            flywheel[1, r] = 0.0
-        else:  # it cannot pay: it moves as the Euler step says, on credit (FixedRateFlywheel.settle)
-            flywheel[0, r] = predicted
-            flywheel[1, r] = 0.5 * inertia * predicted * predicted - tank
-        flywheel[2, r] = max(flywheel[2, r], flywheel[1, r])
-
-
-def _affordable_rows(
-    tau_F: np.ndarray,
-    regulation_F: np.ndarray,
-    flywheel: np.ndarray,
-    M_F: np.ndarray,
-    dt: float,
-    scale: np.ndarray,
-) -> None:
-    """``scale`` ← each row's :meth:`FixedRateFlywheel._affordable`, from its coupling's and regulation's flywheel torque.
-
-    ``flywheel`` rows: velocity, debt (as :func:`_settle_rows`). A kernel (:func:`pvfc.jit.compiled`).
-    """
-    for r in range(tau_F.shape[0]):
-        velocity = flywheel[0, r]
-        payment = -tau_F[r] * (velocity + 0.5 * dt * tau_F[r] / M_F[r]) * dt
-        available = PAYMENT_SHARE * (0.5 * M_F[r] * velocity * velocity - flywheel[1, r])
-        available += regulation_F[r] * velocity * dt  # 0 without regulation
-        scale[r] = 1.0 if payment <= 0.0 or payment <= available else max(0.0, available) / payment

@@ -74,3 +74,56 @@ def test_every_path_of_the_law_follows_its_one_row_kernel(interpreted, options):
         np.testing.assert_array_equal(after[name], 2.0 * before[name], err_msg=name)
     # 2 states × 4 scalar calls, 2 batch rows, 1 step, 2 batch-flywheel rows
     assert len(calls) == 8 + 2 + 1 + 2
+
+
+def test_the_scalar_and_the_batch_flywheel_follow_the_one_payment_rule(interpreted):
+    """The payment's row functions (pvfc.control.fixed_rate.PAYMENT_ROWS), marked: both flywheels follow."""
+    import pvfc.control.fixed_rate as fixed_rate
+
+    Q, V, F = STATES
+
+    def run():
+        scalar = [controller(flywheel_velocity=f) for f in F]
+        flywheels = FixedRateFlywheels(controller().law, F.copy())
+        taus = []
+        for k in range(3):
+            taus.append(
+                (
+                    np.array([c.step(q + 0.01 * k, v, 1e-3) for c, q, v in zip(scalar, Q, V, strict=True)]),
+                    flywheels.step(Q + 0.01 * k, V, 1e-3).copy(),
+                )
+            )
+        return taus, np.array([c.flywheel_velocity for c in scalar]), flywheels.velocity
+
+    taus, scalar_velocity, batch_velocity = run()
+    calls = {"settle": 0, "affordable": 0}
+    settle, affordable = (
+        fixed_rate.PAYMENT_ROWS["_settle_kernel"],
+        fixed_rate.PAYMENT_ROWS["_affordable_kernel"],
+    )
+
+    def marked_settle(q, q_held, torques, friction, account):
+        settle(q, q_held, torques, friction, account)
+        account[fixed_rate.VELOCITY_SLOT] += 1.0  # the mark: every settled flywheel gains 1 rad/s
+        calls["settle"] += 1
+
+    def marked_affordable(torques, dt, account):
+        calls["affordable"] += 1
+        return 0.5 * affordable(torques, dt, account)  # the mark: half of what it affords
+
+    patched = dict(
+        fixed_rate.PAYMENT_ROWS, _settle_kernel=marked_settle, _affordable_kernel=marked_affordable
+    )
+    interpreted.setattr(fixed_rate, "PAYMENT_ROWS", patched)
+    for name, function in patched.items():
+        interpreted.setattr(fixed_rate, name, function)
+    marked_taus, marked_scalar, marked_batch = run()
+    # the scalar flywheels and the batch agree with each other under the mark, and both changed
+    for (scalar_tau, batch_tau), (before, _) in zip(marked_taus, taus, strict=True):
+        np.testing.assert_allclose(scalar_tau, batch_tau, rtol=1e-9, atol=1e-12)
+        assert not np.allclose(scalar_tau, before)
+    np.testing.assert_allclose(marked_scalar, marked_batch, rtol=1e-9)
+    assert not np.allclose(marked_scalar, scalar_velocity)
+    np.testing.assert_allclose(scalar_velocity, batch_velocity, rtol=1e-9)
+    # 2 runs × (2 settles, 3 prices), each once in the scalar flywheels and once in the batch
+    assert calls == {"settle": 2 * 2 * 2, "affordable": 2 * 3 * 2}
