@@ -8,12 +8,13 @@ A robot comes from a URDF (:meth:`Robot.from_urdf`), a xacro file (:meth:`Robot.
 MJCF file (:meth:`Robot.from_mjcf`), a Pinocchio model (:meth:`Robot.from_pinocchio`) or
 example-robot-data (:meth:`Robot.from_example_robot_data`); each is validated the same way: the
 description's syntax, each link's and each moving body's inertia, and M(q) at sampled
-configurations.
+configurations. Each constructor names its description and hands it, with its keywords as one
+:class:`~pvfc.model.loading.LoadOptions`, to :meth:`Robot.load` (the loading itself is
+:mod:`pvfc.model.loading`); meshes and visual geometry are :mod:`pvfc.model.visuals`'.
 """
 
 from __future__ import annotations
 
-import copy
 import math
 import os
 from collections.abc import Mapping, Sequence
@@ -21,23 +22,24 @@ from typing import Any
 
 import numpy as np
 import pinocchio as pin
-from lxml import etree
 from numpy.typing import ArrayLike
 
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
 from .inertia_checks import body_findings, check_model_values, check_validation, massless_joints, report
-from .loaders import (
-    example_robot,
-    expand_xacro,
-    floating_root_joints,
-    mjcf_model,
-    mjcf_reference,
-    parents,
-    urdf_model,
-    weld_floating_root,
+from .loading import (
+    Description,
+    ExampleRobotDescription,
+    LoadOptions,
+    LockedJoints,
+    MJCFDescription,
+    PinocchioDescription,
+    URDFDescription,
+    XacroDescription,
+    load_model,
 )
-from .mesh_paths import MeshFolders, confine_meshes, default_mesh_dirs, mesh_owner, resolve_mesh_path
-from .urdf_validation import URDFSource, check_urdf, read_urdf, urdf_tree
+from .mesh_paths import MeshFolders
+from .urdf_validation import URDFSource
+from .visuals import RobotVisuals
 
 _FLOAT = np.dtype(np.float64)
 
@@ -49,8 +51,6 @@ MASS_MATRIX_RTOL = 1e-12
 MASS_MATRIX_SAMPLES = 3
 #: Where unbounded or huge limits are replaced by ±π when configurations are sampled [rad or m].
 SAMPLING_BOUND = 1e6
-
-LockedJoints = Sequence[str] | Mapping[str, float] | None
 
 
 class Robot:
@@ -110,14 +110,21 @@ class Robot:
         self.source = source
         self.description = description or (source.name if source is not None else f"model '{self.name}'")
         self.package_dirs = tuple(package_dirs)
-        directory = source.directory if source is not None else None
-        if mesh_dirs is None:
-            mesh_dirs = default_mesh_dirs(directory, package_dirs or None)
-        self.mesh_dirs = MeshFolders.of(self.description, directory, self.package_dirs, mesh_dirs).allowed
+        self.mesh_dirs = RobotVisuals.allowed_dirs(self.description, source, self.package_dirs, mesh_dirs)
         self.full_model = full_model if full_model is not None else model
         self.locked_configuration = locked_configuration
         self.locked_joint_ids = tuple(int(i) for i in locked_joint_ids)
-        self._tree: etree._Element | None = None
+        #: the meshes and visual geometry (:mod:`pvfc.model.visuals`), apart from the dynamics
+        self.visuals = RobotVisuals(
+            self.name,
+            self.description,
+            source,
+            self.package_dirs,
+            self.mesh_dirs,
+            self.full_model,
+            self.locked_joint_ids,
+            locked_configuration,
+        )
         where = self.description
         if model.nv == 0:
             held = " or locked" if self.locked_joint_ids else ""
@@ -138,6 +145,16 @@ class Robot:
 
     # ------------------------------------------------------------------ construction
     @classmethod
+    def load(cls, description: Description, options: LoadOptions | None = None) -> Robot:
+        """The robot of any description (see :mod:`pvfc.model.loading`), loaded with ``options``.
+
+        Every ``from_*`` constructor comes here: :func:`~pvfc.model.loading.load_model` reads,
+        validates and reduces the description, and the constructor checks its dynamics.
+        """
+        loaded = load_model(description, options if options is not None else LoadOptions())
+        return cls(loaded.model, **loaded.keywords())
+
+    @classmethod
     def from_urdf(
         cls,
         path_or_xml: str | os.PathLike[str] | bytes,
@@ -148,6 +165,7 @@ class Robot:
         fixed_base: bool = False,
         validation: str = "strict",
         allowed_mesh_dirs: Sequence[str] = (),
+        options: LoadOptions | None = None,
     ) -> Robot:
         """Load a fixed-base robot from a URDF file path or a URDF XML string.
 
@@ -168,10 +186,12 @@ class Robot:
                 positive definite).
             allowed_mesh_dirs: folders besides the URDF's own and the package folders that mesh
                 paths may resolve into (see :mod:`pvfc.model.mesh_paths`).
+            options: the keywords above as one :class:`~pvfc.model.loading.LoadOptions`, instead
+                of them (InvalidParameterError when both are given); every ``from_*`` takes it.
         """
-        source = read_urdf(path_or_xml)
-        return cls._from_source(
-            source,
+        keywords = LoadOptions.of(
+            options,
+            "from_urdf",
             locked_joints=locked_joints,
             package_dirs=package_dirs,
             name=name,
@@ -179,6 +199,7 @@ class Robot:
             validation=validation,
             allowed_mesh_dirs=allowed_mesh_dirs,
         )
+        return cls.load(URDFDescription(path_or_xml), keywords)
 
     @classmethod
     def from_xacro(
@@ -193,6 +214,7 @@ class Robot:
         fixed_base: bool = False,
         validation: str = "strict",
         allowed_mesh_dirs: Sequence[str] = (),
+        options: LoadOptions | None = None,
     ) -> Robot:
         """Load a robot from a ``.urdf.xacro`` file, expanded by the ``xacro`` package with ``args``.
 
@@ -220,9 +242,9 @@ class Robot:
         environment, and ``$(find)`` falls back to ROS's package index. Use it only for a xacro
         you would run as a script.
         """
-        source = expand_xacro(path, args, package_dirs, trusted=trusted)
-        return cls._from_source(
-            source,
+        keywords = LoadOptions.of(
+            options,
+            "from_xacro",
             locked_joints=locked_joints,
             package_dirs=package_dirs,
             name=name,
@@ -230,38 +252,7 @@ class Robot:
             validation=validation,
             allowed_mesh_dirs=allowed_mesh_dirs,
         )
-
-    @classmethod
-    def _from_source(
-        cls,
-        source: URDFSource,
-        *,
-        locked_joints: LockedJoints,
-        package_dirs: Sequence[str] | None,
-        name: str | None,
-        fixed_base: bool,
-        validation: str,
-        allowed_mesh_dirs: Sequence[str],
-    ) -> Robot:
-        check_validation(validation)
-        if fixed_base:
-            source = weld_floating_root(source)
-        _, findings = check_urdf(source, validation)
-        model = urdf_model(source)
-        search = list(package_dirs) if package_dirs is not None else _default_package_dirs(source)
-        mesh_dirs = default_mesh_dirs(source.directory, package_dirs) + [
-            os.fspath(d) for d in allowed_mesh_dirs
-        ]
-        return cls._with_locked_joints(
-            model,
-            locked_joints,
-            name=name,
-            source=source,
-            package_dirs=search,
-            validation=validation,
-            mesh_dirs=mesh_dirs,
-            reported_links=[link for finding in findings for link in finding.links],
-        )
+        return cls.load(XacroDescription(path, args, trusted), keywords)
 
     @classmethod
     def from_mjcf(
@@ -272,6 +263,7 @@ class Robot:
         name: str | None = None,
         fixed_base: bool = False,
         validation: str = "strict",
+        options: LoadOptions | None = None,
     ) -> Robot:
         """Load a robot from a MuJoCo MJCF file (or its XML text), through Pinocchio's MJCF parser.
 
@@ -281,19 +273,15 @@ class Robot:
         The robot has no :attr:`source` (no URDF visuals); the other arguments are
         :meth:`from_urdf`'s.
         """
-        check_validation(validation)
-        model, text, reported = mjcf_model(path_or_xml, validation)
-        welded = floating_root_joints(model) if fixed_base else []
-        return cls._with_locked_joints(
-            model,
-            locked_joints,
-            welded=welded,
-            reference=mjcf_reference(model),
+        keywords = LoadOptions.of(
+            options,
+            "from_mjcf",
+            locked_joints=locked_joints,
             name=name,
-            description=text.name,
+            fixed_base=fixed_base,
             validation=validation,
-            reported_links=reported,
         )
+        return cls.load(MJCFDescription(path_or_xml), keywords)
 
     @classmethod
     def from_pinocchio(
@@ -304,6 +292,7 @@ class Robot:
         name: str | None = None,
         fixed_base: bool = False,
         validation: str = "strict",
+        options: LoadOptions | None = None,
     ) -> Robot:
         """A robot from a ``pinocchio.Model`` or ``pinocchio.RobotWrapper`` you already have (not modified).
 
@@ -311,15 +300,15 @@ class Robot:
         model's neutral configuration): the base at the world's origin. The model gets the
         same checks as a loaded one (bodies, M(q)); the other arguments are :meth:`from_urdf`'s.
         """
-        check_validation(validation)
-        inner = model if isinstance(model, pin.Model) else getattr(model, "model", None)
-        if not isinstance(inner, pin.Model):
-            raise InvalidParameterError(
-                f"from_pinocchio takes a pinocchio.Model or RobotWrapper; got {type(model).__name__}"
-            )
-        inner = inner.copy()
-        welded = floating_root_joints(inner) if fixed_base else []
-        return cls._with_locked_joints(inner, locked_joints, welded=welded, name=name, validation=validation)
+        keywords = LoadOptions.of(
+            options,
+            "from_pinocchio",
+            locked_joints=locked_joints,
+            name=name,
+            fixed_base=fixed_base,
+            validation=validation,
+        )
+        return cls.load(PinocchioDescription(model), keywords)
 
     @classmethod
     def from_example_robot_data(
@@ -330,6 +319,7 @@ class Robot:
         fixed_base: bool = False,
         validation: str = "strict",
         allowed_mesh_dirs: Sequence[str] = (),
+        options: LoadOptions | None = None,
     ) -> Robot:
         """Load a robot shipped by example-robot-data, e.g. ``"panda"``, ``"ur5"``, ``"talos"``.
 
@@ -341,73 +331,15 @@ class Robot:
         ``talos_legs`` keeps the legs only, as its loader does. SDF-only robots (Cassie) are
         refused. The other arguments are :meth:`from_urdf`'s.
         """
-        robot = example_robot(name)
-        where = f"example-robot-data '{name}'"
-        if robot.urdf is None:
-            raise URDFError(
-                where,
-                "description",
-                "is an SDF model (Cassie's legs are closed kinematic loops, which a tree model of "
-                "independent joints cannot hold); pvfc loads URDF, xacro and MJCF",
-            )
-        if robot.free_flyer and not fixed_base:
-            raise URDFError(
-                where,
-                "root joint",
-                "is a floating base; pass fixed_base=True to weld the base in place (and locked_joints= "
-                "to hold the joints you do not drive)",
-            )
-        locked = _merge_locked(robot.locked, locked_joints)
-        return cls.from_urdf(
-            robot.urdf,
-            locked_joints=locked,
-            package_dirs=list(robot.package_dirs),
-            name=name,
+        keywords = LoadOptions.of(
+            options,
+            "from_example_robot_data",
+            locked_joints=locked_joints,
             fixed_base=fixed_base,
             validation=validation,
             allowed_mesh_dirs=allowed_mesh_dirs,
         )
-
-    @classmethod
-    def _with_locked_joints(
-        cls,
-        model: pin.Model,
-        locked_joints: LockedJoints,
-        *,
-        welded: Sequence[int] = (),
-        reference: np.ndarray | None = None,
-        **kwargs: Any,
-    ) -> Robot:
-        """The robot with ``locked_joints`` held at their positions and the ``welded`` joints at ``reference``."""
-        if not locked_joints and not welded:
-            return cls(model, **kwargs)
-        positions = (
-            dict(locked_joints)
-            if isinstance(locked_joints, Mapping)
-            else dict.fromkeys(locked_joints or (), 0.0)
-        )
-        where = kwargs.get("description") or (kwargs["source"].name if kwargs.get("source") else model.name)
-        q_ref = np.array(reference if reference is not None else pin.neutral(model), dtype=float)
-        ids = [int(i) for i in welded]
-        for joint_name, position in positions.items():
-            if not model.existJointName(joint_name):
-                moving = [model.names[j] for j in range(1, model.njoints)]
-                raise URDFError(where, f"locked joint '{joint_name}'", f"does not exist; joints are {moving}")
-            joint_id = model.getJointId(joint_name)
-            joint = model.joints[joint_id]
-            if joint.nq == 2 and joint.nv == 1:
-                q_ref[joint.idx_q : joint.idx_q + 2] = (math.cos(position), math.sin(position))
-            elif joint.nq == 1:
-                q_ref[joint.idx_q] = position
-            else:
-                raise URDFError(
-                    where,
-                    f"locked joint '{joint_name}'",
-                    f"has {joint.nq} coordinates; only 1-DoF joints lock at a position",
-                )
-            ids.append(joint_id)
-        reduced = pin.buildReducedModel(model, sorted(set(ids)), q_ref)
-        return cls(reduced, full_model=model, locked_configuration=q_ref, locked_joint_ids=ids, **kwargs)
+        return cls.load(ExampleRobotDescription(name), keywords)
 
     def _build_coordinate_maps(self, where: str) -> None:
         direct_q, direct_v, wrapped_q, wrapped_v, names = [], [], [], [], [""] * self.model.nv
@@ -555,20 +487,10 @@ class Robot:
             description=self.description,
         )
 
-    # ------------------------------------------------------------------ meshes
+    # ------------------------------------------------------------------ meshes (see pvfc.model.visuals)
     def mesh_folders(self) -> MeshFolders:
         """Where this robot's mesh paths are searched, and the folders they must resolve inside."""
-        directory = self.source.directory if self.source is not None else None
-        return MeshFolders(self.description, directory, self.package_dirs, self.mesh_dirs)
-
-    def _source_tree(self) -> etree._Element:
-        if self.source is None:
-            raise InvalidParameterError(
-                f"robot '{self.name}' was not built from a URDF: it has no visual geometry"
-            )
-        if self._tree is None:
-            self._tree = urdf_tree(self.source)
-        return self._tree
+        return self.visuals.mesh_folders()
 
     def resolve_mesh(self, filename: str, must_exist: bool = True) -> str:
         """The confined real path of a ``<mesh filename>`` of this robot's URDF.
@@ -576,8 +498,7 @@ class Robot:
         URDFError naming the link and the path when it resolves outside :attr:`mesh_dirs` (or,
         with ``must_exist``, is not there).
         """
-        owner = mesh_owner(self._source_tree(), filename)
-        return resolve_mesh_path(filename, self.mesh_folders(), owner, must_exist)
+        return self.visuals.resolve_mesh(filename, must_exist)
 
     def visual_model(self) -> pin.GeometryModel:
         """The URDF's ``<visual>`` geometry on this model (locked joints removed, meshes resolved).
@@ -586,26 +507,7 @@ class Robot:
         every ``<visual>`` and ``<collision>`` mesh must resolve inside :attr:`mesh_dirs`
         (:class:`~pvfc.errors.URDFError` otherwise), and Pinocchio loads exactly the paths checked.
         """
-        tree = copy.deepcopy(self._source_tree())  # raises when there is no URDF; rewritten below
-        confine_meshes(tree, self.mesh_folders(), must_exist=("visual",))
-        try:
-            geometry = pin.buildGeomFromUrdfString(
-                self.full_model,
-                etree.tostring(tree, encoding="unicode"),
-                pin.GeometryType.VISUAL,
-                package_dirs=list(self.package_dirs),
-            )
-        except (RuntimeError, ValueError) as err:
-            raise URDFError(
-                self.description,
-                "visual",
-                f"could not be loaded (package_dirs {list(self.package_dirs)}): {err}",
-            ) from None
-        if self.locked_joint_ids:
-            _, geometry = pin.buildReducedModel(
-                self.full_model, geometry, list(self.locked_joint_ids), self.locked_configuration
-            )
-        return geometry
+        return self.visuals.visual_model()
 
     # ------------------------------------------------------------------ coordinates
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:
@@ -800,22 +702,6 @@ class Robot:
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, nv={self.nv}, joints={list(self.joint_names)})"
-
-
-def _default_package_dirs(source: URDFSource) -> list[str]:
-    return [] if source.directory is None else parents(source.directory)
-
-
-def _merge_locked(base: Sequence[str], locked_joints: LockedJoints) -> LockedJoints:
-    """``locked_joints`` plus the joints in ``base`` (held at 0 unless ``locked_joints`` says otherwise)."""
-    if not base:
-        return locked_joints
-    merged = dict.fromkeys(base, 0.0)
-    if isinstance(locked_joints, Mapping):
-        merged.update(locked_joints)
-    else:
-        merged.update(dict.fromkeys(locked_joints or (), 0.0))
-    return merged
 
 
 def _vector_text(q: np.ndarray, shown: int = 12) -> str:

@@ -1,0 +1,71 @@
+"""Loading through one function: ``LoadOptions`` as one frozen value, the descriptions, and the visuals apart."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import pvfc
+from pvfc.model.loading import LoadOptions, MJCFDescription, PinocchioDescription, URDFDescription
+from pvfc.robots import urdf_path
+
+ARM = str(urdf_path("rrpc_arm"))
+MJCF = """<mujoco model="slider"><worldbody><body name="b"><joint name="j" type="hinge" axis="0 0 1"/>
+<inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body></worldbody></mujoco>"""
+
+
+def test_options_are_frozen_and_copy_what_they_are_given():
+    locked = {"telescope": 0.1}
+    options = LoadOptions(locked_joints=locked, package_dirs=["/a"])
+    locked["telescope"] = 0.5  # the caller's dict changes; the options do not
+    assert options.locked_joints == {"telescope": 0.1}
+    assert options.package_dirs == ("/a",)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        options.fixed_base = True  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        options.locked_joints["telescope"] = 0.2  # type: ignore[index]
+
+
+def test_options_load_the_robot_the_keywords_load():
+    by_keywords = pvfc.Robot.from_urdf(ARM, locked_joints={"telescope": 0.1}, name="arm")
+    by_options = pvfc.Robot.from_urdf(ARM, options=LoadOptions(locked_joints={"telescope": 0.1}, name="arm"))
+    by_load = pvfc.Robot.load(URDFDescription(ARM), LoadOptions(locked_joints={"telescope": 0.1}, name="arm"))
+    q = np.array([0.3, -0.2, 1.1])
+    for robot in (by_options, by_load):
+        assert robot.name == by_keywords.name == "arm"
+        assert robot.joint_names == by_keywords.joint_names == ("waist", "shoulder", "wrist_roll")
+        np.testing.assert_array_equal(robot.mass_matrix(q), by_keywords.mass_matrix(q))
+        np.testing.assert_array_equal(robot.locked_configuration, by_keywords.locked_configuration)
+
+
+def test_options_and_keywords_together_are_refused_by_name():
+    with pytest.raises(
+        pvfc.InvalidParameterError, match=r"from_urdf: options= and the keywords \['fixed_base'\]"
+    ):
+        pvfc.Robot.from_urdf(ARM, fixed_base=True, options=LoadOptions())
+    with pytest.raises(pvfc.InvalidParameterError, match="expected a pvfc.model.LoadOptions"):
+        pvfc.Robot.from_urdf(ARM, options={"fixed_base": True})  # type: ignore[arg-type]
+    # a keyword at its default beside options is no conflict
+    assert pvfc.Robot.from_urdf(ARM, validation="strict", options=LoadOptions(name="x")).name == "x"
+
+
+def test_mesh_options_for_a_description_without_meshes_are_refused():
+    with pytest.raises(pvfc.InvalidParameterError, match="from_mjcf takes no package_dirs"):
+        pvfc.Robot.load(MJCFDescription(MJCF), LoadOptions(package_dirs=["/a"]))
+    robot = pvfc.Robot.from_urdf(ARM)
+    with pytest.raises(pvfc.InvalidParameterError, match="from_pinocchio takes no allowed_mesh_dirs"):
+        pvfc.Robot.load(PinocchioDescription(robot.model), LoadOptions(allowed_mesh_dirs=["/a"]))
+    assert pvfc.Robot.load(MJCFDescription(MJCF)).joint_names == ("j",)
+
+
+def test_visuals_are_the_robots_meshes_apart_from_its_dynamics():
+    robot = pvfc.Robot.from_urdf(ARM, locked_joints=["telescope"])
+    assert robot.visuals.mesh_dirs == robot.mesh_dirs
+    assert robot.visuals.locked_joint_ids == robot.locked_joint_ids
+    assert robot.visual_model().ngeoms == robot.visuals.visual_model().ngeoms
+    derived = robot.with_payload(1.0)
+    assert derived.visuals.mesh_dirs == robot.visuals.mesh_dirs
+    with pytest.raises(pvfc.InvalidParameterError, match="was not built from a URDF"):
+        pvfc.Robot.load(MJCFDescription(MJCF)).visual_model()
