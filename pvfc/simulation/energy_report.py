@@ -35,8 +35,10 @@ from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from ..control.fixed_rate import EnergyLedger
+    from .plant import Plant
+    from .result import SimulationResult
 
-__all__ = ["EFFECT_LINES", "REPORT_LINES", "energy_report", "format_energy_report"]
+__all__ = ["EFFECT_LINES", "REPORT_LINES", "energy_report", "format_energy_report", "run_energy_report"]
 
 #: report key → how the summary names it
 REPORT_LINES = {
@@ -100,6 +102,23 @@ def energy_report(
             report[f"effect_{name}"] = work
         report["effect_payment"] = report["plant_clipping"] - sum(effects.values())
     return {key: float(value) for key, value in report.items()}
+
+
+def run_energy_report(result: SimulationResult, ledger: EnergyLedger, plant: Plant) -> dict[str, float]:
+    """:func:`energy_report` of a recorded sampled run: k̄'s change and the works from ``result``.
+
+    The potential energy's change is the plant's between the run's first and last q; the
+    hardware effects are the plant's :meth:`~pvfc.simulation.Plant.effect_work` (none for an exact plant).
+    """
+    return energy_report(
+        ledger,
+        energy_change=float(result.energy[-1] - result.energy[0]),
+        external_work=float(result.external_work[-1]),
+        friction_work=float(result.friction_work[-1]),
+        control_work=float(result.control_work[-1]),
+        potential_change=plant.potential_energy(result.q[-1]) - plant.potential_energy(result.q[0]),
+        effects=plant.effect_work(),
+    )
 
 
 def format_energy_report(report: Mapping[str, float], update: str) -> list[str]:

@@ -373,6 +373,11 @@ class HardwarePlant(Plant):
         super().__post_init__()
         self.reset()
 
+    @property
+    def delays_torque(self) -> bool:
+        """True: :meth:`step`'s torque goes through the actuators' delay, lag and clipping as a command."""
+        return True
+
     @classmethod
     def around(
         cls, plant: Plant, sensing: Sensing = Sensing(), actuation: Actuation = Actuation()

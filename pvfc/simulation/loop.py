@@ -36,10 +36,10 @@ from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.controller import Controller
 from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
 from .disturbances import ForceWindow, Outage
-from .energy_report import energy_report
-from .hardware import HardwarePlant
+from .energy_report import run_energy_report
 from .plant import ContinuousPlant, PinocchioPlant, Plant
-from .result import SimulationResult
+from .result import SimulationResult, judged
+from .sampling import control_work, progress_bar
 
 __all__ = ["MAX_CONTROL_STEPS", "MAX_RECORD_BYTES", "MODES", "simulate"]
 
@@ -110,8 +110,75 @@ def simulate(
             runs longer than a second.
         meta: extra entries for ``result.meta``.
     """
+    plant = plant or PinocchioPlant(controller.robot)
+    run = _checked(
+        controller, plant, q0, v0, duration, flywheel_velocity, forces, mode, control_rate, output_rate,
+        rtol, atol, plant_substeps,
+    )  # fmt: skip
+    loop = _Loop(controller, plant, list(forces), list(outages))
+    with progress_bar(run.duration, f"simulating ({mode})", progress) as bar:
+        if mode == "adaptive":
+            samples = loop.run_adaptive(
+                run.q0, run.v0, run.state0, run.duration, run.output_rate, run.rtol, run.atol, bar
+            )
+        else:
+            samples = loop.run_sampled(
+                run.q0, run.v0, run.state0, run.duration, run.control_rate, run.output_rate,
+                run.plant_substeps, bar,
+            )  # fmt: skip
+    info: dict[str, Any] = {
+        **controller.describe(),
+        "mode": mode,
+        "robot": controller.robot.name,
+        "plant": plant.robot.name,
+        "duration": run.duration,
+        "output_rate": run.output_rate,
+    }
+    if mode == "sampled":
+        info.update(control_rate=run.control_rate, plant_substeps=run.plant_substeps)
+    else:
+        info.update(rtol=run.rtol, atol=run.atol)
+    info.update(meta or {})
+    # what the run is judged against (Ē of eq. 34, a contour) is declared beside the controller,
+    # optional: the loop itself never asks for it
+    result = judged(loop.result(samples, info), target_energy=controller.energy, contour=controller.contour)
+    ledger = controller.ledger
+    if mode == "sampled" and ledger is not None:
+        result.meta["energy_report"] = run_energy_report(result, ledger, plant)
+    return result
+
+
+class _Run(NamedTuple):
+    """A run's arguments, checked."""
+
+    q0: np.ndarray
+    v0: np.ndarray
+    state0: np.ndarray
+    duration: float
+    output_rate: float
+    control_rate: float
+    plant_substeps: int
+    rtol: float
+    atol: float
+
+
+def _checked(
+    controller: Controller,
+    plant: Plant,
+    q0: ArrayLike,
+    v0: ArrayLike,
+    duration: float,
+    flywheel_velocity: float | ArrayLike,
+    forces: Sequence[ForceWindow],
+    mode: str,
+    control_rate: float,
+    output_rate: float,
+    rtol: float,
+    atol: float,
+    plant_substeps: int,
+) -> _Run:
+    """:func:`simulate`'s arguments checked, in the order it has always checked them."""
     robot = controller.robot
-    plant = plant or PinocchioPlant(robot)
     if plant.robot.nv != robot.nv:
         raise DimensionError(
             f"plant '{plant.robot.name}' has {plant.robot.nv} joints; the controller's model has {robot.nv}"
@@ -139,55 +206,12 @@ def simulate(
     _check_record_size(controller, mode, duration, output_rate, control_rate)
     for window in forces:
         window.check(robot.nv)
-    if forces and isinstance(plant, HardwarePlant):
+    if forces and plant.delays_torque:
         raise InvalidParameterError(
-            "force windows on a HardwarePlant are not supported: its actuators would delay and lag the "
+            f"force windows on a {type(plant).__name__} are not supported: its actuators would delay and lag the "
             "environment's torque as if it were the controller's"
         )
-    loop = _Loop(controller, plant, list(forces), list(outages))
-    bar = tqdm(
-        total=duration,
-        desc=f"simulating ({mode})",
-        bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s simulated [{elapsed}<{remaining}]",
-        delay=1.0,
-        disable=None if progress is None else not progress,
-        leave=False,
-    )
-    try:
-        if mode == "adaptive":
-            samples = loop.run_adaptive(q0, v0, state0, duration, output_rate, rtol, atol, bar)
-        else:
-            samples = loop.run_sampled(
-                q0, v0, state0, duration, control_rate, output_rate, plant_substeps, bar
-            )
-    finally:
-        bar.close()
-    info: dict[str, Any] = {
-        **controller.describe(),
-        "mode": mode,
-        "robot": robot.name,
-        "plant": plant.robot.name,
-        "duration": duration,
-        "output_rate": output_rate,
-    }
-    if mode == "sampled":
-        info.update(control_rate=control_rate, plant_substeps=plant_substeps)
-    else:
-        info.update(rtol=rtol, atol=atol)
-    info.update(meta or {})
-    result = loop.result(samples, info)
-    ledger = controller.ledger
-    if mode == "sampled" and ledger is not None:
-        result.meta["energy_report"] = energy_report(
-            ledger,
-            energy_change=float(result.energy[-1] - result.energy[0]),
-            external_work=float(result.external_work[-1]),
-            friction_work=float(result.friction_work[-1]),
-            control_work=float(result.control_work[-1]),
-            potential_change=plant.potential_energy(result.q[-1]) - plant.potential_energy(result.q[0]),
-            effects=plant.effect_work(),
-        )
-    return result
+    return _Run(q0, v0, state0, duration, output_rate, control_rate, plant_substeps, rtol, atol)
 
 
 def _check_record_size(
@@ -476,12 +500,14 @@ class _Loop:
             if recorded:
                 if powered and k < steps:  # asked only for the record: it is the hot path
                     state_torque = controller.last_state_torque
-                control_work = mechanical_work + state_energy(state) - stored0
-                if gravity:
-                    control_work -= plant.potential_energy(q) - potential0
-                record.append(
-                    (t, q, v, state, tau, state_torque, (external_work, friction_work, control_work))
+                work = control_work(
+                    mechanical_work,
+                    state_energy(state),
+                    stored0,
+                    plant.potential_energy(q) if gravity else None,
+                    potential0 if gravity else None,
                 )
+                record.append((t, q, v, state, tau, state_torque, (external_work, friction_work, work)))
                 if k % (10 * every) == 0 and k:
                     bar.update(10 * every * dt)
             if k == steps:
@@ -525,9 +551,6 @@ class _Loop:
         positions, velocities = samples.state[:, : self.p], samples.state[:, self.p :]
         if self.m:
             energy = energy + 0.5 * (velocities**2) @ self.state_inertia
-        E = controller.energy
-        beta = np.sqrt(energy / E) if E else np.full(t.size, np.nan)
-        contour = controller.contour
         names = controller.state_names
         return SimulationResult(
             t=t,
@@ -539,11 +562,9 @@ class _Loop:
             external_work=samples.works[:, 0],
             friction_work=samples.works[:, 1],
             control_work=samples.works[:, 2],
-            beta=beta,
+            beta=np.full(t.size, np.nan),  # judged() fills it in, with the contour's figures
             state_velocity={name: velocities[:, i] for i, name in enumerate(names)},
             state_position={name: positions[:, i] for i, name in enumerate(controller.state_position_names)},
             state_torque={name: samples.state_torque[:, i] for i, name in enumerate(names)},
-            contour_error=None if contour is None else contour.contour_error(q),
-            contouring_speed=None if contour is None else contour.contouring_speed(q, v),
             meta=info,
         )

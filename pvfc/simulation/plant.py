@@ -123,6 +123,16 @@ class Plant(abc.ABC):
     def step(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, substeps: int = 1) -> PlantStep:
         """Advance (q, q̇) by ``dt`` under the generalized force ``tau`` held constant, in ``substeps`` steps."""
 
+    @property
+    def delays_torque(self) -> bool:
+        """Whether :meth:`step` passes its whole torque through actuator effects (delay, lag, clipping).
+
+        Such a plant would delay and lag an environment's torque added to the command as if it were
+        the controller's, so the loop refuses force windows on it. False by default: the torque
+        given is the torque applied (a :class:`~pvfc.simulation.HardwarePlant` says True).
+        """
+        return False
+
     def reset(self) -> None:  # noqa: B027 - a hook: plants without a history have nothing to forget
         """Forget any history (sensor filters, actuator state) before a run."""
 

@@ -5,14 +5,17 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import InvalidParameterError, ResourceNotFoundError
 from ..files import atomic_path
 
-__all__ = ["UNITS", "SimulationResult", "load_runs"]
+if TYPE_CHECKING:
+    from pvfc.fields import ContourField
+
+__all__ = ["UNITS", "SimulationResult", "beta", "contour_figures", "judged", "load_runs"]
 
 #: Units of the recorded arrays (a controller state named ``flywheel`` gives ``flywheel_velocity``
 #: and ``flywheel_torque``).
@@ -149,6 +152,42 @@ class SimulationResult:
         result = _from_arrays(arrays, meta, meta.pop("state_names", None))
         result.meta.setdefault("extras", sorted(arrays))
         return result
+
+
+def beta(energy: np.ndarray, target_energy: float | None) -> np.ndarray:
+    """|β| = √(k̄/Ē) at every sample, eq. (34): the multiple of the field the closed loop converges to.
+
+    Args:
+        energy: the augmented kinetic energy k̄ at each sample [J] (``result.energy``).
+        target_energy: Ē [J] of the controller whose closed loop converges to β·V(q), or None (or 0)
+            for one without: NaN at every sample.
+    """
+    if not target_energy:
+        return np.full(np.shape(energy)[0], np.nan)
+    figure: np.ndarray = np.sqrt(energy / target_energy)
+    return figure
+
+
+def contour_figures(
+    contour: ContourField | None, q: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The contour error and the contouring speed at every sample of (q, q̇), or (None, None) without a contour."""
+    if contour is None:
+        return None, None
+    return contour.contour_error(q), contour.contouring_speed(q, v)
+
+
+def judged(
+    result: SimulationResult, *, target_energy: float | None, contour: ContourField | None
+) -> SimulationResult:
+    """``result`` with β (eq. 34) and the contour figures filled in from its own arrays, in place.
+
+    What the run is judged against is the experiment's: Ē and the contour it meant the robot to
+    follow (for PVFC, the controller's own ``energy`` and ``contour``).
+    """
+    result.beta = beta(result.energy, target_energy)
+    result.contour_error, result.contouring_speed = contour_figures(contour, result.q, result.v)
+    return result
 
 
 def _read(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
