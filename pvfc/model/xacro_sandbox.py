@@ -538,6 +538,160 @@ def inside(path: str, folder: str) -> bool:
 _PACKAGE_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
 
 
+class _Hooks:
+    """The xacro functions an untrusted expansion replaces, one method a step, sharing the expansion's budgets.
+
+    Args:
+        source: what messages call the top-level file.
+        package_dirs: where ``$(find pkg)`` looks for ``<d>/pkg``, in order.
+        allowed: real paths of the folders included files and found packages must lie in.
+    """
+
+    def __init__(self, source: str, package_dirs: Sequence[str], allowed: Sequence[str]) -> None:
+        import xacro
+
+        self.xacro = xacro
+        self.source = source
+        self.package_dirs = package_dirs
+        self.allowed = allowed
+        self.calls = 0
+        self.nodes = 0
+        self.budget = Budget()
+        self.node_counts: dict[int, int] = {}
+        # xacro's own functions, taken before they are replaced: the hooks call them once checked
+        self.original_includes = xacro.get_include_files
+        self.original_parse = xacro.parse
+        self.original_call = xacro.handle_macro_call
+
+    def replacements(self) -> dict[str, Callable[..., Any]]:
+        """The replacement of each xacro module function, by name."""
+        return {
+            "safe_eval": self.safe_eval,
+            "eval_extension": self.eval_extension,
+            "get_include_files": self.get_include_files,
+            "parse": self.parse,
+            "handle_macro_call": self.handle_macro_call,
+        }
+
+    def current(self) -> str:
+        """The file being expanded (an included one, or the top-level file)."""
+        stack = self.xacro.filestack or []
+        return os.path.normpath(stack[-1]) if stack and stack[-1] else self.source
+
+    def refuse(self, element: str, problem: str) -> UnsafeDescriptionError:
+        return UnsafeDescriptionError(self.current(), element, f"{problem}; {_TRUSTED_HINT}")
+
+    def safe_eval(self, expression: str, symbols: Any, locals: Any = None) -> Any:
+        """A ``${...}`` expression, by :func:`evaluate` instead of Python's ``eval``."""
+        return evaluate(expression, symbols, self.current(), self.budget)
+
+    def eval_extension(self, text: str) -> Any:
+        """``$(arg)``, ``$(dirname)`` and ``$(find)`` resolved; ``$(env)``, ``$(optenv)``, ``$(eval)``, ``$(cwd)`` refused."""
+        words = text[2:-1].split()
+        command, arguments = (words[0], words[1:]) if words else ("", [])
+        if command == "arg" and len(arguments) == 1:
+            if arguments[0] not in self.xacro.substitution_args_context["arg"]:
+                raise URDFError(
+                    self.current(), text, f"argument '{arguments[0]}' is not set and has no default"
+                )
+            return self.xacro.substitution_args_context["arg"][arguments[0]]
+        if command == "dirname" and not arguments:
+            stack = self.xacro.filestack or []
+            if not stack or not stack[-1]:
+                raise URDFError(
+                    self.current(), text, "a xacro given as text has no folder; load it from its file"
+                )
+            return os.path.dirname(os.path.abspath(stack[-1]))
+        if command == "find" and len(arguments) == 1:
+            return self.find(text, arguments[0])
+        reasons = {
+            "env": "reads an environment variable",
+            "optenv": "reads an environment variable",
+            "eval": "evaluates Python (write the expression as ${...} instead)",
+            "cwd": "reads the working folder",
+        }
+        if command in reasons:
+            raise self.refuse(text, f"$({command} ...) {reasons[command]}, which an untrusted xacro may not")
+        raise URDFError(
+            self.current(),
+            text,
+            "unknown or malformed substitution; expected $(arg name), $(find pkg) or $(dirname)",
+        )
+
+    def find(self, text: str, package: str) -> str:
+        """``$(find package)``: ``<d>/package`` for the first ``d`` of ``package_dirs``, inside the allowed folders."""
+        if not _PACKAGE_NAME.fullmatch(package) or package in (".", ".."):
+            raise self.refuse(text, f"'{package}' is not a package name")
+        for folder in self.package_dirs:
+            candidate = os.path.join(folder, package)
+            if os.path.isdir(candidate):
+                real = os.path.realpath(candidate)
+                if not any(inside(real, root) for root in self.allowed):
+                    raise self.refuse(
+                        text,
+                        f"package '{package}' resolves to {real}, outside the allowed folders {list(self.allowed)} "
+                        "(the xacro's folder, its ROS package and package_dirs=[...]); pass package_dirs=[...] "
+                        "with the folder that holds it",
+                    )
+                return real
+        raise URDFError(
+            self.current(),
+            text,
+            f"no package '{package}' under {list(self.package_dirs)}; pass package_dirs=[...] with the folder "
+            "that holds it (an untrusted xacro does not consult ROS's package index)",
+        )
+
+    def get_include_files(self, filename_spec: str, symbols: Any) -> Iterator[str]:
+        """The files an ``<xacro:include>`` names, each inside the allowed folders and not already being included."""
+        filestack = self.xacro.filestack or []
+        if len(filestack) > MAX_INCLUDE_DEPTH:
+            raise URDFError(
+                self.current(), "<xacro:include>", f"includes nest deeper than {MAX_INCLUDE_DEPTH}"
+            )
+        for filename in self.original_includes(filename_spec, symbols):
+            real = os.path.realpath(filename)
+            element = f"<xacro:include filename={filename_spec!r}>"
+            if not any(inside(real, root) for root in self.allowed):
+                raise self.refuse(
+                    element,
+                    f"includes {real}, outside the folders an untrusted xacro may read {list(self.allowed)} (its "
+                    "own folder, its ROS package and package_dirs=[...])",
+                )
+            if any(entry and os.path.realpath(entry) == real for entry in self.xacro.filestack or []):
+                raise URDFError(
+                    self.current(), element, f"includes {real}, which is already being included (a cycle)"
+                )
+            yield filename
+
+    def parse(self, inp: Any, filename: str | None = None) -> Any:
+        """An included file read as any description is (regular, under the size cap, no DTD), then xacro's parse."""
+        if inp is None and filename is not None:
+            text = read_description(filename, "xacro")
+            parse_xml(text.text, text.name)  # refuses DTDs and malformed XML, names the file
+            return self.original_parse(text.text)
+        return self.original_parse(inp, filename)
+
+    def handle_macro_call(self, node: Any, macros: Any, symbols: Any) -> Any:
+        """A macro call, counted: at most :data:`MAX_MACRO_CALLS`, nested :data:`MAX_MACRO_DEPTH`, copying :data:`MAX_MACRO_NODES`."""
+        if not node.tagName.startswith("xacro:"):  # xacro asks of every element; only xacro:name calls
+            return self.original_call(node, macros, symbols)
+        self.calls += 1
+        if self.calls > MAX_MACRO_CALLS:
+            raise URDFError(self.current(), f"<{node.tagName}>", f"more than {MAX_MACRO_CALLS} macro calls")
+        if len(self.xacro.macrostack or []) > MAX_MACRO_DEPTH:
+            raise URDFError(
+                self.current(), f"<{node.tagName}>", f"macro calls nest deeper than {MAX_MACRO_DEPTH}"
+            )
+        self.nodes += _body_nodes(node, macros, symbols, self.node_counts)
+        if self.nodes > MAX_MACRO_NODES:
+            raise URDFError(
+                self.current(),
+                f"<{node.tagName}>",
+                f"macro calls copy more than {MAX_MACRO_NODES} XML nodes in all",
+            )
+        return self.original_call(node, macros, symbols)
+
+
 @contextlib.contextmanager
 def untrusted_xacro(source: str, package_dirs: Sequence[str], allowed: Sequence[str]) -> Iterator[None]:
     """Xacro's evaluation, substitutions, includes and parser replaced for the block (see the module docstring).
@@ -547,127 +701,9 @@ def untrusted_xacro(source: str, package_dirs: Sequence[str], allowed: Sequence[
         package_dirs: where ``$(find pkg)`` looks for ``<d>/pkg``, in order.
         allowed: real paths of the folders included files and found packages must lie in.
     """
-    import xacro
-
-    state = {"calls": 0, "nodes": 0}
-    budget = Budget()
-    node_counts: dict[int, int] = {}
-
-    def current() -> str:
-        stack = xacro.filestack or []
-        return os.path.normpath(stack[-1]) if stack and stack[-1] else source
-
-    def safe_eval(expression: str, symbols: Any, locals: Any = None) -> Any:
-        return evaluate(expression, symbols, current(), budget)
-
-    def refuse(element: str, problem: str) -> UnsafeDescriptionError:
-        return UnsafeDescriptionError(current(), element, f"{problem}; {_TRUSTED_HINT}")
-
-    def eval_extension(text: str) -> Any:
-        words = text[2:-1].split()
-        command, arguments = (words[0], words[1:]) if words else ("", [])
-        if command == "arg" and len(arguments) == 1:
-            if arguments[0] not in xacro.substitution_args_context["arg"]:
-                raise URDFError(current(), text, f"argument '{arguments[0]}' is not set and has no default")
-            return xacro.substitution_args_context["arg"][arguments[0]]
-        if command == "dirname" and not arguments:
-            stack = xacro.filestack or []
-            if not stack or not stack[-1]:
-                raise URDFError(current(), text, "a xacro given as text has no folder; load it from its file")
-            return os.path.dirname(os.path.abspath(stack[-1]))
-        if command == "find" and len(arguments) == 1:
-            return find(text, arguments[0])
-        reasons = {
-            "env": "reads an environment variable",
-            "optenv": "reads an environment variable",
-            "eval": "evaluates Python (write the expression as ${...} instead)",
-            "cwd": "reads the working folder",
-        }
-        if command in reasons:
-            raise refuse(text, f"$({command} ...) {reasons[command]}, which an untrusted xacro may not")
-        raise URDFError(
-            current(),
-            text,
-            "unknown or malformed substitution; expected $(arg name), $(find pkg) or $(dirname)",
-        )
-
-    def find(text: str, package: str) -> str:
-        if not _PACKAGE_NAME.fullmatch(package) or package in (".", ".."):
-            raise refuse(text, f"'{package}' is not a package name")
-        for folder in package_dirs:
-            candidate = os.path.join(folder, package)
-            if os.path.isdir(candidate):
-                real = os.path.realpath(candidate)
-                if not any(inside(real, root) for root in allowed):
-                    raise refuse(
-                        text,
-                        f"package '{package}' resolves to {real}, outside the allowed folders {list(allowed)} "
-                        "(the xacro's folder, its ROS package and package_dirs=[...]); pass package_dirs=[...] "
-                        "with the folder that holds it",
-                    )
-                return real
-        raise URDFError(
-            current(),
-            text,
-            f"no package '{package}' under {list(package_dirs)}; pass package_dirs=[...] with the folder that "
-            "holds it (an untrusted xacro does not consult ROS's package index)",
-        )
-
-    original_includes = xacro.get_include_files
-
-    def get_include_files(filename_spec: str, symbols: Any) -> Iterator[str]:
-        if len(xacro.filestack or []) > MAX_INCLUDE_DEPTH:
-            raise URDFError(current(), "<xacro:include>", f"includes nest deeper than {MAX_INCLUDE_DEPTH}")
-        for filename in original_includes(filename_spec, symbols):
-            real = os.path.realpath(filename)
-            element = f"<xacro:include filename={filename_spec!r}>"
-            if not any(inside(real, root) for root in allowed):
-                raise refuse(
-                    element,
-                    f"includes {real}, outside the folders an untrusted xacro may read {list(allowed)} (its own "
-                    "folder, its ROS package and package_dirs=[...])",
-                )
-            if any(entry and os.path.realpath(entry) == real for entry in xacro.filestack or []):
-                raise URDFError(
-                    current(), element, f"includes {real}, which is already being included (a cycle)"
-                )
-            yield filename
-
-    original_parse = xacro.parse
-
-    def parse(inp: Any, filename: str | None = None) -> Any:
-        if inp is None and filename is not None:
-            text = read_description(filename, "xacro")
-            parse_xml(text.text, text.name)  # refuses DTDs and malformed XML, names the file
-            return original_parse(text.text)
-        return original_parse(inp, filename)
-
-    original_call = xacro.handle_macro_call
-
-    def handle_macro_call(node: Any, macros: Any, symbols: Any) -> Any:
-        if not node.tagName.startswith("xacro:"):  # xacro asks of every element; only xacro:name calls
-            return original_call(node, macros, symbols)
-        state["calls"] += 1
-        if state["calls"] > MAX_MACRO_CALLS:
-            raise URDFError(current(), f"<{node.tagName}>", f"more than {MAX_MACRO_CALLS} macro calls")
-        if len(xacro.macrostack or []) > MAX_MACRO_DEPTH:
-            raise URDFError(current(), f"<{node.tagName}>", f"macro calls nest deeper than {MAX_MACRO_DEPTH}")
-        state["nodes"] += _body_nodes(node, macros, symbols, node_counts)
-        if state["nodes"] > MAX_MACRO_NODES:
-            raise URDFError(
-                current(),
-                f"<{node.tagName}>",
-                f"macro calls copy more than {MAX_MACRO_NODES} XML nodes in all",
-            )
-        return original_call(node, macros, symbols)
-
-    replacements = {
-        "safe_eval": safe_eval,
-        "eval_extension": eval_extension,
-        "get_include_files": get_include_files,
-        "parse": parse,
-        "handle_macro_call": handle_macro_call,
-    }
+    hooks = _Hooks(source, package_dirs, allowed)
+    xacro = hooks.xacro
+    replacements = hooks.replacements()
     saved = {name: getattr(xacro, name) for name in replacements}
     with XACRO_LOCK:
         try:
