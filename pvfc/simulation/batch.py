@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -31,9 +31,10 @@ from ..control.batch import _pools, first_nonfinite_row, real_array, threads
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
 from ..errors import DimensionError, InvalidParameterError
-from .energy_report import energy_report
+from .energy_report import run_energy_report
 from .plant import PinocchioPlant
-from .result import SimulationResult
+from .result import SimulationResult, judged
+from .sampling import control_work, progress_bar
 
 __all__ = ["MAX_PLANT_SUBSTEPS", "simulate_batch"]
 
@@ -78,15 +79,47 @@ def simulate_batch(
         InvalidParameterError: any other argument out of range, or records that would not fit in
             the machine's memory.
     """
-    runs = list(controllers) if isinstance(controllers, Sequence) else [controllers]
-    for controller in runs:
-        if not isinstance(controller, PVFC):
-            raise InvalidParameterError(
-                f"simulate_batch runs pvfc.PVFC controllers; got {type(controller).__name__} "
-                "(run it with pvfc.simulation.simulate)"
-            )
-    if not runs:
-        raise InvalidParameterError("simulate_batch: no controllers; expected one PVFC, or one per run")
+    runs, plant, Q, V, velocities, rates = _checked(
+        controllers, Q0, V0, duration, flywheel_velocities, plant, control_rate, output_rate, plant_substeps,
+        progress,
+    )  # fmt: skip
+    if len(Q) == 0:  # no run: nothing to simulate (every argument was checked all the same)
+        return []
+    laws = runs[0].law if len(runs) == 1 else [controller.law for controller in runs]
+    flywheels = FixedRateFlywheels(laws, np.broadcast_to(velocities, (len(Q),)))
+    with progress_bar(rates.duration, "simulating (batch)", progress) as bar:
+        record = _run(runs, laws, flywheels, plant, Q, V, rates, bar)
+    return _results(runs, plant, record, flywheels, rates)
+
+
+class _Rates(NamedTuple):
+    """A batch's timing, checked: its duration [s], rates [Hz], RK4 steps per period and samples."""
+
+    duration: float
+    control_rate: float
+    output_rate: float
+    substeps: int
+    steps: int  # control periods
+    every: int  # periods per recorded sample
+
+
+def _checked(
+    controllers: PVFC | Sequence[PVFC],
+    Q0: ArrayLike,
+    V0: ArrayLike,
+    duration: float,
+    flywheel_velocities: ArrayLike,
+    plant: PinocchioPlant | None,
+    control_rate: float,
+    output_rate: float,
+    plant_substeps: int,
+    progress: bool | None,
+) -> tuple[list[PVFC], PinocchioPlant, np.ndarray, np.ndarray, np.ndarray, _Rates]:
+    """:func:`simulate_batch`'s arguments checked, in the order it has always checked them.
+
+    Returns the controllers, the plant, the initial (Q, V) and flywheel velocities, and the timing.
+    """
+    runs = _controllers(controllers)
     robot = runs[0].robot
     duration = finite_number("duration", duration, positive=True, unit="s")
     control_rate = finite_number("control_rate", control_rate, positive=True, unit="Hz")
@@ -104,6 +137,39 @@ def simulate_batch(
             f"simulate_batch: Q0 {Q.shape}, V0 {V.shape} for {len(runs)} controller(s); expected (N, {robot.nv}) "
             "each, and one controller or N"
         )
+    _check_updates(runs)
+    N = len(Q)
+    first_nonfinite_row("simulate_batch", {"Q0": Q, "V0": V})
+    if progress is not None and not isinstance(progress, bool | np.bool_):
+        raise InvalidParameterError(f"progress = {progress!r}; expected True, False or None")
+    plant = _checked_plant(robot, plant)
+    velocities = real_array("simulate_batch", "flywheel_velocities", flywheel_velocities)
+    if velocities.shape not in ((), (N,)):
+        raise DimensionError(
+            f"simulate_batch: flywheel_velocities has shape {velocities.shape}; expected a number or ({N},), "
+            "one per run"
+        )
+    first_nonfinite_row("simulate_batch", {"flywheel_velocities": np.broadcast_to(velocities, (N,))})
+    _check_memory(N, robot.nv, samples)
+    return runs, plant, Q, V, velocities, _Rates(duration, control_rate, output_rate, substeps, steps, every)
+
+
+def _controllers(controllers: PVFC | Sequence[PVFC]) -> list[PVFC]:
+    """The runs' controllers as a list: PVFC each, at least one."""
+    runs = list(controllers) if isinstance(controllers, Sequence) else [controllers]
+    for controller in runs:
+        if not isinstance(controller, PVFC):
+            raise InvalidParameterError(
+                f"simulate_batch runs pvfc.PVFC controllers; got {type(controller).__name__} "
+                "(run it with pvfc.simulation.simulate)"
+            )
+    if not runs:
+        raise InvalidParameterError("simulate_batch: no controllers; expected one PVFC, or one per run")
+    return runs
+
+
+def _check_updates(runs: list[PVFC]) -> None:
+    """Refuse controllers whose flywheel the batch cannot pay: another update, a delay or a lag."""
     for index, controller in enumerate(runs):
         if controller.flywheel_update != "energy-consistent":
             raise InvalidParameterError(
@@ -117,10 +183,10 @@ def simulate_batch(
                 f"actuation_lag = {flywheel.lag:g} s; the batch pays each sample's command as computed, so "
                 "expected 0 and 0 (run delay- or lag-aware controllers with pvfc.simulation.simulate)"
             )
-    N = len(Q)
-    first_nonfinite_row("simulate_batch", {"Q0": Q, "V0": V})
-    if progress is not None and not isinstance(progress, bool | np.bool_):
-        raise InvalidParameterError(f"progress = {progress!r}; expected True, False or None")
+
+
+def _checked_plant(robot: Any, plant: PinocchioPlant | None) -> PinocchioPlant:
+    """The plant the batch steps: a PinocchioPlant (not a subclass) of the controllers' size."""
     plant = PinocchioPlant(robot) if plant is None else plant
     # the batch integrates the model itself: another plant's physics would be lost, so not a subclass either
     if type(plant) is not PinocchioPlant:
@@ -133,61 +199,60 @@ def simulate_batch(
         raise DimensionError(
             f"plant '{plant.robot.name}' has {plant.robot.nv} joints; the controllers' model has {robot.nv}"
         )
-    velocities = real_array("simulate_batch", "flywheel_velocities", flywheel_velocities)
-    if velocities.shape not in ((), (N,)):
-        raise DimensionError(
-            f"simulate_batch: flywheel_velocities has shape {velocities.shape}; expected a number or ({N},), "
-            "one per run"
-        )
-    first_nonfinite_row("simulate_batch", {"flywheel_velocities": np.broadcast_to(velocities, (N,))})
-    _check_memory(N, robot.nv, samples)
-    if N == 0:  # no run: nothing to simulate (every argument was checked all the same)
-        return []
-    laws = runs[0].law if len(runs) == 1 else [controller.law for controller in runs]
-    flywheels = FixedRateFlywheels(laws, np.broadcast_to(velocities, (N,)))
-    dt = 1.0 / control_rate
+    return plant
+
+
+_Record = list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
+
+
+def _run(
+    runs: list[PVFC],
+    laws: Any,
+    flywheels: FixedRateFlywheels,
+    plant: PinocchioPlant,
+    Q: np.ndarray,
+    V: np.ndarray,
+    rates: _Rates,
+    bar: tqdm,
+) -> _Record:
+    """The lock-step sampled loop: every period the batch's law, flywheels and one RK4 step of every run.
+
+    Returns the record, one row per recorded sample: t and each run's Q, V, flywheel velocity,
+    torques and works (external, friction, control; (3, N)).
+    """
+    steps, every, dt = rates.steps, rates.every, 1.0 / rates.control_rate
     pool, _ = _pools(plant.robot.model)  # built once per model
     layout = plant.robot._pinocchio_layout
     gravity = plant.robot.gravity_does_work
     # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
     # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
-    works = np.zeros((3, N))
-    potential0 = _potentials(plant, Q) if gravity else np.zeros(N)
+    works = np.zeros((3, len(Q)))
+    potential0 = _potentials(plant, Q) if gravity else None
     stored0 = flywheels._energy()
-    record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []
-    bar = tqdm(
-        total=duration,
-        desc="simulating (batch)",
-        unit="s",
-        disable=None if progress is None else not progress,
-        leave=False,
-    )
-    try:
-        for k in range(steps + 1):
-            t = k / control_rate
-            flywheels.settle(Q)
-            if k == steps:  # the last sample: record the torque without advancing the controllers
-                tau, tau_F = _last_torque(runs, laws, Q, V, flywheels.velocity, t, plant)
-            else:
-                tau = plant.saturate(flywheels.step(Q, V, dt, t))
-                tau_F = flywheels.last_flywheel_torque
-            if k % every == 0:
-                recorded = works.copy()
-                recorded[2] += flywheels._energy() - stored0
-                if gravity:
-                    recorded[2] -= _potentials(plant, Q) - potential0
-                record.append(
-                    (t, Q.copy(), V.copy(), flywheels.velocity.copy(), tau.copy(), tau_F.copy(), recorded)
-                )
-                bar.update(every * dt)
-            if k == steps:
-                break
-            Q, V, friction_work, held_work = _rk4(plant, pool, layout, Q, V, tau, dt, substeps)
-            works[1] += friction_work
-            works[2] += held_work
-    finally:
-        bar.close()
-    return _results(runs, plant, record, flywheels, control_rate, output_rate, substeps, duration)
+    record: _Record = []
+    for k in range(steps + 1):
+        t = k / rates.control_rate
+        flywheels.settle(Q)
+        if k == steps:  # the last sample: record the torque without advancing the controllers
+            tau, tau_F = _last_torque(runs, laws, Q, V, flywheels.velocity, t, plant)
+        else:
+            tau = plant.saturate(flywheels.step(Q, V, dt, t))
+            tau_F = flywheels.last_flywheel_torque
+        if k % every == 0:
+            recorded = works.copy()
+            recorded[2] = control_work(
+                works[2], flywheels._energy(), stored0, _potentials(plant, Q) if gravity else None, potential0
+            )
+            record.append(
+                (t, Q.copy(), V.copy(), flywheels.velocity.copy(), tau.copy(), tau_F.copy(), recorded)
+            )
+            bar.update(every * dt)
+        if k == steps:
+            break
+        Q, V, friction_work, held_work = _rk4(plant, pool, layout, Q, V, tau, dt, rates.substeps)
+        works[1] += friction_work
+        works[2] += held_work
+    return record
 
 
 def _own_floats(name: str, value: ArrayLike) -> np.ndarray:
@@ -350,15 +415,9 @@ def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np
 
 
 def _results(
-    runs: list[PVFC],
-    plant: PinocchioPlant,
-    record: list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]],
-    flywheels: FixedRateFlywheels,
-    control_rate: float,
-    output_rate: float,
-    substeps: int,
-    duration: float,
+    runs: list[PVFC], plant: PinocchioPlant, record: _Record, flywheels: FixedRateFlywheels, rates: _Rates
 ) -> list[SimulationResult]:
+    """One result per run from the batch's record, each judged (β, contour) and with its energy report."""
     t = np.array([sample[0] for sample in record])
     q, v, vF, tau, tau_F = (
         np.stack([sample[i] for sample in record], axis=1) for i in range(1, 6)
@@ -370,7 +429,6 @@ def _results(
     for i in range(q.shape[0]):
         controller = runs[0] if len(runs) == 1 else runs[i]
         energy = robot_energy[i] + 0.5 * flywheels.M_F[i] * vF[i] ** 2
-        contour = controller.contour
         result = SimulationResult(
             t=t,
             q=q[i],
@@ -381,30 +439,22 @@ def _results(
             external_work=works[0, i],
             friction_work=works[1, i],
             control_work=works[2, i],
-            beta=np.sqrt(energy / controller.law.energy),
+            beta=np.full(t.size, np.nan),  # judged() fills it in
             state_velocity={"flywheel": vF[i]},
             state_torque={"flywheel": tau_F[i]},
-            contour_error=None if contour is None else contour.contour_error(q[i]),
-            contouring_speed=None if contour is None else contour.contouring_speed(q[i], v[i]),
             meta={
                 **controller.describe(),
                 "mode": "sampled",
                 "batch": {"run": i, "runs": q.shape[0]},
                 "robot": controller.robot.name,
                 "plant": plant.robot.name,
-                "duration": duration,
-                "output_rate": output_rate,
-                "control_rate": control_rate,
-                "plant_substeps": substeps,
+                "duration": rates.duration,
+                "output_rate": rates.output_rate,
+                "control_rate": rates.control_rate,
+                "plant_substeps": rates.substeps,
             },
         )
-        result.meta["energy_report"] = energy_report(
-            ledgers[i],
-            energy_change=float(energy[-1] - energy[0]),
-            external_work=0.0,
-            friction_work=float(result.friction_work[-1]),
-            control_work=float(result.control_work[-1]),
-            potential_change=plant.potential_energy(q[i, -1]) - plant.potential_energy(q[i, 0]),
-        )
+        judged(result, target_energy=controller.law.energy, contour=controller.contour)
+        result.meta["energy_report"] = run_energy_report(result, ledgers[i], plant)
         results.append(result)
     return results

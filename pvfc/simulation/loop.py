@@ -126,6 +126,18 @@ def simulate(
                 run.q0, run.v0, run.state0, run.duration, run.control_rate, run.output_rate,
                 run.plant_substeps, bar,
             )  # fmt: skip
+    info = {**_info(controller, plant, mode, run), **(meta or {})}
+    # what the run is judged against (Ē of eq. 34, a contour) is declared beside the controller,
+    # optional: the loop itself never asks for it
+    result = judged(loop.result(samples, info), target_energy=controller.energy, contour=controller.contour)
+    ledger = controller.ledger
+    if mode == "sampled" and ledger is not None:
+        result.meta["energy_report"] = run_energy_report(result, ledger, plant)
+    return result
+
+
+def _info(controller: Controller, plant: Plant, mode: str, run: _Run) -> dict[str, Any]:
+    """How the run was made, for ``result.meta``: the controller's settings, the mode, robots and rates."""
     info: dict[str, Any] = {
         **controller.describe(),
         "mode": mode,
@@ -138,14 +150,7 @@ def simulate(
         info.update(control_rate=run.control_rate, plant_substeps=run.plant_substeps)
     else:
         info.update(rtol=run.rtol, atol=run.atol)
-    info.update(meta or {})
-    # what the run is judged against (Ē of eq. 34, a contour) is declared beside the controller,
-    # optional: the loop itself never asks for it
-    result = judged(loop.result(samples, info), target_energy=controller.energy, contour=controller.contour)
-    ledger = controller.ledger
-    if mode == "sampled" and ledger is not None:
-        result.meta["energy_report"] = run_energy_report(result, ledger, plant)
-    return result
+    return info
 
 
 class _Run(NamedTuple):
@@ -446,6 +451,7 @@ class _Loop:
         substeps: int,
         bar: tqdm,
     ) -> _Samples:
+        """The controller's fixed-rate ``step`` every 1/control_rate, its torque held over the period."""
         steps = int(round(duration * control_rate))
         # a sample in more than steps records only the first and last (and keeps inf out of round())
         every = max(1, int(round(min(control_rate / output_rate, steps + 1.0))))
@@ -461,16 +467,7 @@ class _Loop:
         gravity = self.plant_gravity
         potential0 = plant.potential_energy(q) if gravity else 0.0
         edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
-        # the periods a force window touches, as ranges of k found once (a set of every k would grow
-        # with a long window): the others skip the window logic
-        touched = _merged(
-            (
-                max(0, int(window.start * control_rate) - 1),
-                min(steps, int(min(window.end, duration) * control_rate) + 1),
-            )
-            for window in self.forces
-            if window.start <= duration
-        )
+        touched = self._touched(control_rate, steps, duration)
         touch = 0  # the first range not yet left behind
         record = []
         state_energy = controller.state_energy
@@ -488,11 +485,7 @@ class _Loop:
             powered = not self.outages or self.powered(t + 0.5 * dt)
             state_torque = no_state
             if k == steps:  # the last sample: record the torque without advancing the controller
-                if powered:
-                    action = controller.action(q_measured, v_measured, state, t)
-                    tau, state_torque = plant.saturate(action.torque), action.state_torque
-                else:
-                    tau = zero
+                tau, state_torque = self._final_action(q_measured, v_measured, state, t, powered)
             elif powered:
                 tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
             else:
@@ -521,15 +514,64 @@ class _Loop:
                 mechanical_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
                 q = q_next
             else:
-                for start, end in _pieces(t, t + dt, edges):
-                    tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
-                    pieces = max(1, int(round(substeps * (end - start) / dt)))
-                    q_next, v, friction_piece, _ = plant.step(q, v, tau + tau_e, end - start, pieces)
-                    dq = q_next - q
-                    external_work += float(tau_e @ dq)
-                    friction_work += friction_piece
-                    mechanical_work += float(tau @ dq)
-                    q = q_next
+                q, v, (external_work, friction_work, mechanical_work) = self._pushed_period(
+                    q, v, tau, t, dt, substeps, edges, (external_work, friction_work, mechanical_work)
+                )
+        return self._stacked(record)
+
+    def _touched(self, control_rate: float, steps: int, duration: float) -> list[tuple[int, int]]:
+        """The periods k a force window touches, as ranges found once: the others skip the window logic.
+
+        Ranges, not a set of every k: a set would grow with a long window.
+        """
+        return _merged(
+            (
+                max(0, int(window.start * control_rate) - 1),
+                min(steps, int(min(window.end, duration) * control_rate) + 1),
+            )
+            for window in self.forces
+            if window.start <= duration
+        )
+
+    def _final_action(
+        self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float, powered: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The torques at the run's last sample, recorded without advancing the controller."""
+        if not powered:
+            return self._zero_torque, self._zero_state
+        action = self.controller.action(q, v, state, t)
+        return self.plant.saturate(action.torque), action.state_torque
+
+    def _pushed_period(
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        t: float,
+        dt: float,
+        substeps: int,
+        edges: list[float],
+        works: tuple[float, float, float],
+    ) -> tuple[np.ndarray, np.ndarray, tuple[float, float, float]]:
+        """One period a force window touches, cut at the windows' edges: q, q̇ at its end and the works.
+
+        ``works`` (external, friction, the held torque's Σ τᵀΔq) are the running totals, added to
+        piece by piece as the loop always has (the same sums, in the same order).
+        """
+        external_work, friction_work, mechanical_work = works
+        for start, end in _pieces(t, t + dt, edges):
+            tau_e = self.external(0.5 * (start + end), q, v)  # held over the piece, like the torque
+            pieces = max(1, int(round(substeps * (end - start) / dt)))
+            q_next, v, friction_piece, _ = self.plant.step(q, v, tau + tau_e, end - start, pieces)
+            dq = q_next - q
+            external_work += float(tau_e @ dq)
+            friction_work += friction_piece
+            mechanical_work += float(tau @ dq)
+            q = q_next
+        return q, v, (external_work, friction_work, mechanical_work)
+
+    def _stacked(self, record: list[tuple[Any, ...]]) -> _Samples:
+        """The sampled loop's record, one row per sample, as time-major arrays."""
         columns = [np.array(column) for column in zip(*record, strict=True)]
         t_out, qs, vs, states, taus, state_torques, works = columns
         count = t_out.size
