@@ -64,9 +64,11 @@ class Controller(abc.ABC):
             the state's acceleration.
         state_position_names: the first p of ``state_names`` whose position the controller also
             carries (a suspended curve's parameter s); ``()`` for a state of velocities only.
-        energy: Ē [J] for controllers whose closed loop converges to a multiple β = √(k̄/Ē) of a
-            field (eq. 34), else None.
-        contour: a contour the run is judged against (contour error, contouring speed), or None.
+        energy: optional, Ē [J] for controllers whose closed loop converges to a multiple
+            β = √(k̄/Ē) of a field (eq. 34), else None. No loop needs it: :func:`~pvfc.simulation.simulate`
+            hands it once to :func:`pvfc.simulation.result.judged`, which computes β from the result.
+        contour: optional, a contour the run is judged against (contour error, contouring speed),
+            or None; read the same way, after the run.
         switch_times: times at which the law changes discontinuously (gain switches) [s]; an
             adaptive integrator breaks its steps there.
     """
