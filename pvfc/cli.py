@@ -15,8 +15,10 @@ import argparse
 import atexit
 import os
 import shutil
+import signal
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from collections.abc import Callable
@@ -36,11 +38,46 @@ def main(argv: list[str] | None = None) -> int:
     with warnings.catch_warnings():
         warnings.showwarning = _show_warning
         _private_matplotlib_folder()
+        previous = _note_interrupts()
         try:
-            return _main(argv)
+            code = _main(argv)
+            if _INTERRUPTED and code != 130:  # the interrupt was eaten after the outputs were written
+                print("pvfc: interrupted", file=sys.stderr)
+                return 130
+            return code
         except KeyboardInterrupt:  # while the libraries are still being imported, before a command runs
             print("pvfc: interrupted", file=sys.stderr)
             return 130
+        finally:
+            _INTERRUPTED.clear()
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+
+
+_INTERRUPTED: list[bool] = []  # Ctrl-C was pressed in this process (a library may have eaten its exception)
+
+
+def _note_interrupts() -> Any:
+    """Ctrl-C raises KeyboardInterrupt as usual and is also remembered.
+
+    A third-party import run in the middle of a scenario (scipy's array-API shim re-imports numpy
+    lazily) was seen to swallow the KeyboardInterrupt, so the run went on and exited 0; remembering
+    it lets the command stop before it writes anything, with exit code 130. Returns the handler
+    it replaced (None where none was set: off the main thread).
+    """
+    if threading.current_thread() is not threading.main_thread():
+        return None  # signal handlers belong to the main thread (main() called from a test's thread)
+
+    def interrupted(signum: int, frame: Any) -> None:
+        _INTERRUPTED.append(True)
+        signal.default_int_handler(signum, frame)
+
+    return signal.signal(signal.SIGINT, interrupted)
+
+
+def _stop_if_interrupted() -> None:
+    if _INTERRUPTED:
+        raise KeyboardInterrupt
 
 
 def _main(argv: list[str] | None) -> int:
@@ -281,6 +318,7 @@ def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -
     started = time.perf_counter()
     output = scenario.run(values, progress=False if args.no_progress else None)
     elapsed = time.perf_counter() - started
+    _stop_if_interrupted()  # before anything is written
     output.name = name
     out = output.save(out)
     print("\n".join(output.summary))

@@ -197,3 +197,30 @@ def test_a_short_two_task_run_says_what_it_did_not_reach():
     text = "\n".join(output.summary)
     assert "nan" not in text
     assert "the run ends at 1 s" in text and "before the force" not in text
+
+
+def test_an_interrupt_a_library_swallowed_still_stops_the_command(monkeypatch, tmp_path, capsys):
+    """A Ctrl-C whose KeyboardInterrupt some import ate (seen in scipy's array-API shim) is remembered:
+    the run writes nothing and the command exits 130."""
+    import os
+
+    from pvfc import cli
+    from pvfc.experiments import registry
+
+    real_run = registry.Scenario.run
+
+    def run_and_swallow_a_ctrl_c(self, values, progress=None):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(0.1)
+        except KeyboardInterrupt:
+            pass  # what the library did
+        return real_run(self, values, progress=progress)
+
+    monkeypatch.setattr(registry.Scenario, "run", run_and_swallow_a_ctrl_c)
+    monkeypatch.chdir(tmp_path)
+    before = signal.getsignal(signal.SIGINT)
+    code = cli.main(["run", "two-task", "--duration", "0.2", "--no-plot", "--no-progress"])
+    assert code == 130 and capsys.readouterr().err.strip() == "pvfc: interrupted"
+    assert not (tmp_path / "pvfc-out").exists() or not any((tmp_path / "pvfc-out").iterdir())
+    assert signal.getsignal(signal.SIGINT) is before  # the command gives the handler back
