@@ -57,4 +57,5 @@ __all__ = [
 ]
 __version__ = "0.1.0"
 
-from . import fields, robots  # noqa: E402, F401  (the shipped fields and robots: pvfc.fields, pvfc.robots)
+from . import fields as fields  # noqa: E402  (the shipped fields: pvfc.fields)
+from . import robots as robots  # noqa: E402  (the shipped robots: pvfc.robots)
