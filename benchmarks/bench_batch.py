@@ -1,6 +1,7 @@
 """The batch path, against the single-state path in the same run.
 
-- torque_batch over 1000 Panda states against a loop of torque(): target ≥ 5× less time per state;
+- torque_batch over 1000 Panda states against a loop of torque(), and that ratio as a share of
+  its ceiling (issue 24's target ≥ 75 %);
 - simulate_batch of 100 two-task runs (2 s, sampled at 1 kHz) against the same runs one by one
   (timed on 10 of them): target ≥ 5× the throughput on one core.
 
@@ -80,6 +81,13 @@ def main() -> None:
     print(
         f"  ceiling, torque() loop / the passes alone: {np.median(ceilings):.1f}× "
         f"(three runs: {min(ceilings):.1f}–{max(ceilings):.1f}×)"
+    )
+    shares = [
+        100.0 * ratio / ceiling for ratio, ceiling in zip(ratios, ceilings, strict=True)
+    ]  # each in one run
+    print(
+        f"  share of the ceiling, ratio / ceiling in the same run: {np.median(shares):.0f} % "
+        f"(three runs: {min(shares):.0f}–{max(shares):.0f} %)"
     )
     runs_ratio, run_ceilings, batch_walls, serial_walls = [], [], [], []
     scara = pvfc.robots.scara()

@@ -7,7 +7,10 @@ and held (6 rows):
 
 - torque() / the raw work (target ≤ 3);
 - the field's value_and_rate() / the kinematics it uses;
-- step() / torque() at the same state.
+- step() / torque() at the same state;
+- torque() with the orientation held, speed regulation and the URDF's torque limits / the
+  Pinocchio calls it makes (crba, the Coriolis matrix, gravity: common.law_calls; the kinematics,
+  the frame's Jacobian and its rate: common.frame_kinematics) (issue 24's target ≤ 3.0).
 
     python benchmarks/bench_task_space.py
 """
@@ -15,7 +18,7 @@ and held (6 rows):
 from __future__ import annotations
 
 import numpy as np
-from common import frame_kinematics, raw_law_work, report, together
+from common import frame_kinematics, law_calls, raw_law_work, report, together
 
 import pvfc
 from pvfc.experiments.task_circle import ARMS
@@ -32,6 +35,7 @@ def main() -> None:
     calls = {
         "raw: law + kinematics": together(raw_law_work(robot, q, v), kinematics),
         "kinematics": kinematics,
+        "its Pinocchio calls: law + kinematics": together(law_calls(robot, q, v), kinematics),
     }
     rows = {}
     for task, orientation in (("orientation free", None), ("orientation held", hand.rotation)):
@@ -49,6 +53,26 @@ def main() -> None:
         rows[f"{task}: torque() / raw"] = (f"{task}: torque()", "raw: law + kinematics")
         rows[f"{task}: value_and_rate() / kinematics"] = (f"{task}: value_and_rate()", "kinematics")
         rows[f"{task}: step() / torque()"] = (f"{task}: step()", f"{task}: torque()")
+    limited = pvfc.PVFC(
+        robot,
+        TaskSpaceField(
+            robot,
+            setting.frame,
+            CircleContour(hand.translation - [0.1, 0, 0], 0.1),
+            orientation=hand.rotation,
+            posture=q,
+        ),
+        energy=2.0,
+        gamma=2.5,
+        speed_gain=0.5,
+        torque_limit="urdf",
+        flywheel_velocity=1.0,
+    )
+    calls["held, regulated, URDF limits: torque()"] = lambda: limited.torque(q, v, 1.0)
+    rows["held, regulated, URDF limits: torque() / its Pinocchio calls"] = (
+        "held, regulated, URDF limits: torque()",
+        "its Pinocchio calls: law + kinematics",
+    )
     report(rows, calls, number=1000, title="task-space field on the Panda (panda_hand on a circle)")
 
 

@@ -94,6 +94,19 @@ def raw_law_work(robot: pvfc.Robot, q: np.ndarray, v: np.ndarray) -> Callable[[]
     return work
 
 
+def law_calls(robot: pvfc.Robot, q: np.ndarray, v: np.ndarray) -> Callable[[], None]:
+    """The Pinocchio calls :meth:`pvfc.control.law.PVFCLaw.torque` makes: crba, the Coriolis matrix and g."""
+    model, data = robot.model, robot.model.createData()
+    q_pin = robot.to_pinocchio(q)
+
+    def work() -> None:
+        pin.crba(model, data, q_pin)
+        pin.computeCoriolisMatrix(model, data, q_pin, v)
+        pin.computeGeneralizedGravity(model, data, q_pin)
+
+    return work
+
+
 def function_field_work(
     robot: pvfc.Robot, q: np.ndarray, v: np.ndarray, fn: Callable[[np.ndarray], np.ndarray]
 ) -> Callable[[], None]:

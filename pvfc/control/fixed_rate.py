@@ -319,7 +319,7 @@ class FixedRateFlywheel:
         torques = rows  # the law's rows (COUPLING_ROW …), regulation 0 where off
         if scale is None:
             scale = self._kernels.affordable(rows, dt, account)  # 1 for the explicit update
-        if scale < 1.0 or law.torque_limit is not None:
+        if scale < 1.0 or not law.within_limits(rows):  # within limits and affordable: the law's rows
             if scale < 1.0:
                 account[SCALED_SAMPLES_SLOT] += 1
             torques = applied_rows(law, rows, friction, gravity, scale, self._regulated)

@@ -516,9 +516,9 @@ class PVFCLaw:
         function of (q, q̇, flywheel velocity, t); saturated as :meth:`saturate` says.
         """
         sample = self.evaluate_checked(*self._state(q, v, flywheel_velocity), t)
-        if self.torque_limit is None:
-            tau_bar: np.ndarray = sample.rows[TOTAL_ROW]
-            return tau_bar
+        tau_bar: np.ndarray = sample.rows[TOTAL_ROW]
+        if self._torque_limit is None or self.within_limits(sample.rows):
+            return tau_bar  # what limit() gives where every joint is within its limit: the kernel's τ̄
         return self.limit(self.parts(sample)).tau_bar
 
     def split_torque(
@@ -537,6 +537,14 @@ class PVFCLaw:
         """
         tau_bar, scale, _ = self.limit(parts)
         return SaturatedTorque(tau_bar, scale)
+
+    def within_limits(self, rows: np.ndarray) -> bool:
+        """Whether the kernel's τ̄ (``rows``, :class:`LawSample`'s) keeps every joint within ``torque_limit``.
+
+        True without limits. Where it holds, :meth:`limit` scales nothing and clips nothing: τ̄ is
+        the kernel's :data:`TOTAL_ROW`. One compiled kernel, for the hot path.
+        """
+        return self._torque_limit is None or bool(compiled(_within_limits)(rows, self._torque_limit))
 
     def limit(self, parts: TorqueParts) -> LimitedTorque:
         """:meth:`saturate`, with the compensation as applied (what the fixed-rate ledger accounts)."""
@@ -817,6 +825,14 @@ def _law_row(
     for i in range(n + 1):
         total += rows[TOTAL_ROW, i]
     return field_energy if math.isfinite(total) else math.nan
+
+
+def _within_limits(rows: np.ndarray, limit: np.ndarray) -> bool:
+    """|τ̄ᵢ| ≤ limitᵢ for every joint of the τ̄ row of ``rows`` (False at a nan). A kernel (:func:`pvfc.jit.compiled`)."""
+    for i in range(limit.shape[0]):
+        if not abs(rows[TOTAL_ROW, i]) <= limit[i]:
+            return False
+    return True
 
 
 def law_kernels() -> tuple[Callable[..., float], Callable[..., int]]:
