@@ -121,10 +121,32 @@ def suggest_energy(
             f"field {type(field).__name__} is written for {field.dimension} coordinates; robot "
             f"'{robot.name}' has {robot.nv}"
         )
-    n = robot.nv
     lower, upper = _region(robot, lower, upper)
+    best_value, best_q = _peak(robot, field, lower, upper, samples, times, rng)
+    if not best_value > 0.0:
+        raise InvalidParameterError(
+            f"the field {type(field).__name__} is zero over the region lower = {lower.tolist()}, upper = "
+            f"{upper.tolist()} (½VᵀMV = {best_value:g} J): any Ē > 0 will do, so choose it for the speed you "
+            "want (k̄ = β²Ē, eq. 34)"
+        )
+    return EnergySuggestion(
+        energy=margin * best_value, peak=best_value, peak_configuration=best_q, margin=margin
+    )
+
+
+def _peak(
+    robot: Robot,
+    field: VelocityField,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    samples: int,
+    times: Iterable[float],
+    rng: np.random.Generator | None,
+) -> tuple[float, np.ndarray]:
+    """The peak of ½VᵀMV over the box and ``times`` and where it is: uniform samples, then L-BFGS-B from the five best."""
     from scipy.optimize import minimize  # here: scipy.optimize costs `import pvfc` a quarter second
 
+    n = robot.nv
     rng = np.random.default_rng(0) if rng is None else rng
     best_value, best_q = -np.inf, lower.copy()
     for t in times:
@@ -140,12 +162,4 @@ def suggest_energy(
             value, q = -float(result.fun), result.x
             if value > best_value:
                 best_value, best_q = value, q
-    if not best_value > 0.0:
-        raise InvalidParameterError(
-            f"the field {type(field).__name__} is zero over the region lower = {lower.tolist()}, upper = "
-            f"{upper.tolist()} (½VᵀMV = {best_value:g} J): any Ē > 0 will do, so choose it for the speed you "
-            "want (k̄ = β²Ē, eq. 34)"
-        )
-    return EnergySuggestion(
-        energy=margin * best_value, peak=best_value, peak_configuration=best_q, margin=margin
-    )
+    return best_value, best_q
