@@ -103,6 +103,8 @@ class TaskSpaceField(ContourField):
 
     @functools.cached_property
     def _kernel(self) -> Callable[..., None]:
+        global _SOLVE
+        _SOLVE = compiled(_solve_kernel)
         return compiled(_task_space_kernel)
 
     @functools.cached_property
@@ -325,6 +327,20 @@ def _task_space_kernel(
         rhs[0, a] += orientation_gain * log_error[a - 3]
         for b in range(3):
             rhs[1, a] -= orientation_gain * log_jacobian[a - 3, b] * twist[3 + b]
+    _SOLVE(A, B, rhs, rows)
+    # V = v_null + Jᵀc, V̇ = v̇_null + J̇ᵀc + Jᵀċ
+    for j in range(n):
+        for a in range(rows):
+            out[0, j] += J[a, j] * rhs[0, a]
+            out[1, j] += J_dot[a, j] * rhs[0, a] + J[a, j] * rhs[1, a]
+
+
+def _solve_kernel(A: np.ndarray, B: np.ndarray, rhs: np.ndarray, rows: int) -> None:
+    """``rhs`` ← [c; ċ] with c = A⁻¹rhs₀ and ċ = A⁻¹(rhs₁ − (B + Bᵀ)c), factoring A in place. A kernel.
+
+    A = JJᵀ + λ²I is symmetric positive definite (λ > 0), so its Cholesky factor exists; one factor
+    serves both solves.
+    """
     # A = LLᵀ (Cholesky; A is symmetric positive definite, λ > 0), L in A's lower triangle
     for a in range(rows):
         for b in range(a + 1):
@@ -348,8 +364,9 @@ def _task_space_kernel(
             for b in range(a + 1, rows):
                 s -= A[b, a] * rhs[k, b]
             rhs[k, a] = s / A[a, a]
-    # V = v_null + Jᵀc, V̇ = v̇_null + J̇ᵀc + Jᵀċ
-    for j in range(n):
-        for a in range(rows):
-            out[0, j] += J[a, j] * rhs[0, a]
-            out[1, j] += J_dot[a, j] * rhs[0, a] + J[a, j] * rhs[1, a]
+
+
+#: the solve _task_space_kernel calls: the function itself until TaskSpaceField._kernel puts its
+#: compiled form here, before _task_space_kernel compiles (numba reads the globals a kernel calls
+#: when it compiles it)
+_SOLVE: Callable[..., None] = _solve_kernel

@@ -21,7 +21,7 @@ from ..arguments import finite_number
 from ..control import PVFC, suggest_energy
 from ..errors import InvalidParameterError, PVFCError
 from ..model.robot import Robot
-from ..simulation import simulate
+from ..simulation import SimulationResult, simulate
 from .output import ScenarioOutput, run_scene
 from .task_circle_figures import task_figures
 from .two_task import run_length
@@ -75,16 +75,7 @@ def task_circle(
     if energy is not None:
         energy = _prefixed(name, lambda: finite_number("energy", energy, positive=True, unit="J"))
     setting = ARMS[arm]
-    robot = Robot.from_example_robot_data(
-        setting.example_robot_data, locked_joints=list(setting.locked_joints)
-    )
-    ready = np.array(setting.ready)
-    data = robot.model.createData()
-    pin.framesForwardKinematics(robot.model, data, robot.to_pinocchio(ready))
-    tool = data.oMf[robot.model.getFrameId(setting.frame)]
-    # the circle passes through the tool's start, centred 10 cm behind it in x
-    contour = CircleContour(tool.translation - (RADIUS, 0.0, 0.0), RADIUS, normal=(0.0, 0.0, 1.0), speed=1.0)
-    field = TaskSpaceField(robot, setting.frame, contour, orientation=tool.rotation, posture=ready)
+    robot, ready, contour, field = _arm_on_circle(setting)
     suggestion = suggest_energy(robot, field, ready - REGION, ready + REGION, margin=2.0, samples=300)
     energy = suggestion.energy if energy is None else energy
     controller = PVFC(
@@ -113,21 +104,7 @@ def task_circle(
             "energy": energy,
         },
     )
-    late = result.t > 0.5 * duration
-    assert result.contour_error is not None and result.contouring_speed is not None
-    residual = result.energy - result.energy[0] - result.external_work - result.control_work
-    metrics = {
-        "energy": energy,
-        "energy_needed_peak": suggestion.peak,
-        "max_contour_error": float(np.abs(result.contour_error[late]).max()),
-        "rms_contour_error": float(np.sqrt(np.mean(result.contour_error[late] ** 2))),
-        "mean_speed": float(result.contouring_speed[late].mean()),
-        "speed_spread": float(np.ptp(result.contouring_speed[late])),
-        "max_orientation_error": float(field.orientation_error(result.q[late]).max()),
-        "final_kinetic_energy": float(result.energy[-1]),
-        "regulated_kinetic_energy": desired_speed**2 * energy,
-        "integration_residual": float(np.abs(residual).max()),
-    }
+    metrics = _circle_metrics(result, field, energy, suggestion.peak, desired_speed, duration)
     summary = [
         f"{arm}-circle: {robot.name} '{setting.frame}' on a {RADIUS * 100:g} cm horizontal circle, ω_d = "
         f"{desired_speed:g} rad/s, {mode} mode",
@@ -149,6 +126,47 @@ def task_circle(
         scene=run_scene(robot, result, name=robot.name, frame=setting.frame, path=circle),
         extras={"tool_position": field.frame_positions(result.q), "contour_points": circle},
     )
+
+
+def _arm_on_circle(setting: ArmSetting) -> tuple[Robot, np.ndarray, CircleContour, TaskSpaceField]:
+    """The arm at its ready pose and the field of a circle through its tool's start, orientation held."""
+    robot = Robot.from_example_robot_data(
+        setting.example_robot_data, locked_joints=list(setting.locked_joints)
+    )
+    ready = np.array(setting.ready)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.to_pinocchio(ready))
+    tool = data.oMf[robot.model.getFrameId(setting.frame)]
+    # the circle passes through the tool's start, centred 10 cm behind it in x
+    contour = CircleContour(tool.translation - (RADIUS, 0.0, 0.0), RADIUS, normal=(0.0, 0.0, 1.0), speed=1.0)
+    field = TaskSpaceField(robot, setting.frame, contour, orientation=tool.rotation, posture=ready)
+    return robot, ready, contour, field
+
+
+def _circle_metrics(
+    result: SimulationResult,
+    field: TaskSpaceField,
+    energy: float,
+    energy_needed_peak: float,
+    desired_speed: float,
+    duration: float,
+) -> dict[str, float]:
+    """The run's figures after its first half: contour, speed and orientation errors, energies."""
+    late = result.t > 0.5 * duration
+    assert result.contour_error is not None and result.contouring_speed is not None
+    residual = result.energy - result.energy[0] - result.external_work - result.control_work
+    return {
+        "energy": energy,
+        "energy_needed_peak": energy_needed_peak,
+        "max_contour_error": float(np.abs(result.contour_error[late]).max()),
+        "rms_contour_error": float(np.sqrt(np.mean(result.contour_error[late] ** 2))),
+        "mean_speed": float(result.contouring_speed[late].mean()),
+        "speed_spread": float(np.ptp(result.contouring_speed[late])),
+        "max_orientation_error": float(field.orientation_error(result.q[late]).max()),
+        "final_kinetic_energy": float(result.energy[-1]),
+        "regulated_kinetic_energy": desired_speed**2 * energy,
+        "integration_residual": float(np.abs(residual).max()),
+    }
 
 
 def _prefixed(scenario: str, check: Callable[[], float]) -> float:

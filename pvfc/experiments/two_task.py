@@ -139,38 +139,9 @@ def two_task(
     )
     switch = setting.gamma.switch_times[0] if setting.gamma.switch_times else float(duration)
     metrics = two_task_metrics(result, field_, force.start, force.end, switch)
-    summary = [f"two-task (Section V), {mode} mode, {plant} plant, {duration:g} s, Ē = {energy:g} J"]
-    # the instants the paper reads its outcome at, as far as the run reaches them
-    if duration >= force.start:
-        summary.append(
-            f"  link 1 before the force (t = {force.start:g} s):  q1 = "
-            f"{metrics['link1_before_force_over_pi']:.4f} π  (Task 1: 1.5 π)"
-        )
-    if duration >= switch and switch < duration:
-        summary.append(
-            f"  link 1 before the switch (t = {switch:g} s): q1 = "
-            f"{metrics['link1_before_switch_over_pi']:.4f} π  (Task 1: 1.5 π)"
-        )
-    if duration < force.start or duration <= switch:
-        summary.append(
-            f"  (the run ends at {duration:g} s: the paper's force at t = {force.start:g} s and γ's switch at "
-            f"t = {switch:g} s need --duration 30)"
-        )
-    summary += [
-        f"  link 1 at the end:                  q1 = {metrics['link1_end_over_pi']:.4f} π  (Task 2: 0.5 π)",
-        (
-            f"  q̇2/|β| − V2 before the force: {metrics['task1_velocity_error']:.2e};  "
-            if math.isfinite(metrics["task1_velocity_error"])
-            else "  "
-        )
-        + f"q̇2/|β| + V2 at the end: {metrics['task2_velocity_error']:.2e}",
-        f"  energy k̄: {result.energy[0]:.6f} J → {result.energy[-1]:.6f} J; external work {result.external_work[-1]:.6f} J",
-        f"  energy balance residual max |k̄ − k̄(0) − ∫τ_eᵀq̇| = {metrics['balance_residual']:.3e} J "
-        f"({metrics['balance_residual_relative']:.2e} relative)",
-        f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
-    ]
+    run = f"{mode} mode, {plant} plant, {duration:g} s, Ē = {energy:g} J"
+    summary = _summary(result, metrics, run, duration, force.start, switch, flywheel_update)
     if "energy_report" in result.meta:
-        summary += format_energy_report(result.meta["energy_report"], flywheel_update)
         metrics.update({f"energy_{key}": value for key, value in result.meta["energy_report"].items()})
     return ScenarioOutput(
         name="two-task",
@@ -188,6 +159,51 @@ def _plant(robot: Robot, kind: str) -> Plant | None:
 
         return MuJoCoPlant(robot)
     return None
+
+
+def _summary(
+    result: SimulationResult,
+    metrics: dict[str, float],
+    run: str,
+    duration: float,
+    force_start: float,
+    switch: float,
+    flywheel_update: str,
+) -> list[str]:
+    """The printed summary of a two-task run: Section V's readings at the instants the run reaches."""
+    summary = [f"two-task (Section V), {run}"]
+    # the instants the paper reads its outcome at, as far as the run reaches them
+    if duration >= force_start:
+        summary.append(
+            f"  link 1 before the force (t = {force_start:g} s):  q1 = "
+            f"{metrics['link1_before_force_over_pi']:.4f} π  (Task 1: 1.5 π)"
+        )
+    if duration >= switch and switch < duration:
+        summary.append(
+            f"  link 1 before the switch (t = {switch:g} s): q1 = "
+            f"{metrics['link1_before_switch_over_pi']:.4f} π  (Task 1: 1.5 π)"
+        )
+    if duration < force_start or duration <= switch:
+        summary.append(
+            f"  (the run ends at {duration:g} s: the paper's force at t = {force_start:g} s and γ's switch at "
+            f"t = {switch:g} s need --duration 30)"
+        )
+    summary += [
+        f"  link 1 at the end:                  q1 = {metrics['link1_end_over_pi']:.4f} π  (Task 2: 0.5 π)",
+        (
+            f"  q̇2/|β| − V2 before the force: {metrics['task1_velocity_error']:.2e};  "
+            if math.isfinite(metrics["task1_velocity_error"])
+            else "  "
+        )
+        + f"q̇2/|β| + V2 at the end: {metrics['task2_velocity_error']:.2e}",
+        f"  energy k̄: {result.energy[0]:.6f} J → {result.energy[-1]:.6f} J; external work {result.external_work[-1]:.6f} J",
+        f"  energy balance residual max |k̄ − k̄(0) − ∫τ_eᵀq̇| = {metrics['balance_residual']:.3e} J "
+        f"({metrics['balance_residual_relative']:.2e} relative)",
+        f"  |β|: {result.beta[0]:.4f} → {result.beta[-1]:.4f}",
+    ]
+    if "energy_report" in result.meta:
+        summary += format_energy_report(result.meta["energy_report"], flywheel_update)
+    return summary
 
 
 def two_task_metrics(
