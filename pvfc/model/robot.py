@@ -37,7 +37,6 @@ from .loading import (
     XacroDescription,
     load_model,
 )
-from .mesh_paths import MeshFolders
 from .urdf_validation import URDFSource
 from .visuals import RobotVisuals
 
@@ -486,28 +485,6 @@ class Robot:
             mesh_dirs=self.mesh_dirs,
             description=self.description,
         )
-
-    # ------------------------------------------------------------------ meshes (see pvfc.model.visuals)
-    def mesh_folders(self) -> MeshFolders:
-        """Where this robot's mesh paths are searched, and the folders they must resolve inside."""
-        return self.visuals.mesh_folders()
-
-    def resolve_mesh(self, filename: str, must_exist: bool = True) -> str:
-        """The confined real path of a ``<mesh filename>`` of this robot's URDF.
-
-        URDFError naming the link and the path when it resolves outside :attr:`mesh_dirs` (or,
-        with ``must_exist``, is not there).
-        """
-        return self.visuals.resolve_mesh(filename, must_exist)
-
-    def visual_model(self) -> pin.GeometryModel:
-        """The URDF's ``<visual>`` geometry on this model (locked joints removed, meshes resolved).
-
-        ``package://`` mesh paths are resolved against :attr:`package_dirs`, as Pinocchio does;
-        every ``<visual>`` and ``<collision>`` mesh must resolve inside :attr:`mesh_dirs`
-        (:class:`~pvfc.errors.URDFError` otherwise), and Pinocchio loads exactly the paths checked.
-        """
-        return self.visuals.visual_model()
 
     # ------------------------------------------------------------------ coordinates
     def to_pinocchio(self, q: np.ndarray) -> np.ndarray:

@@ -72,7 +72,7 @@ def mujoco_model(robot: Robot) -> Any:
 
 def _resolve(filename: str, robot: Robot) -> str:
     # the model layer's confinement: package folders, the URDF's own folder, allowed_mesh_dirs
-    return robot.resolve_mesh(filename)
+    return robot.visuals.resolve_mesh(filename)
 
 
 def _locked_position(robot: Robot, name: str) -> float:

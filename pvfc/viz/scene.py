@@ -457,7 +457,7 @@ class RobotView:
         self.robot = robot
         self.name = name
         self.offset = np.asarray(offset, dtype=float)
-        self.geometry = robot.visual_model()
+        self.geometry = robot.visuals.visual_model()
         self._geometry_data = self.geometry.createData()
         self._data = robot.model.createData()
         loader = MeshcatVisualizer(robot.model, None, self.geometry)

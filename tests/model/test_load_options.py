@@ -64,8 +64,9 @@ def test_visuals_are_the_robots_meshes_apart_from_its_dynamics():
     robot = pvfc.Robot.from_urdf(ARM, locked_joints=["telescope"])
     assert robot.visuals.mesh_dirs == robot.mesh_dirs
     assert robot.visuals.locked_joint_ids == robot.locked_joint_ids
-    assert robot.visual_model().ngeoms == robot.visuals.visual_model().ngeoms
+    assert robot.visuals.visual_model().ngeoms == 0  # the arm has no <visual>: an empty geometry model, not an error
+    assert not any(hasattr(robot, name) for name in ("visual_model", "resolve_mesh", "mesh_folders"))
     derived = robot.with_payload(1.0)
     assert derived.visuals.mesh_dirs == robot.visuals.mesh_dirs
     with pytest.raises(pvfc.InvalidParameterError, match="was not built from a URDF"):
-        pvfc.Robot.load(MJCFDescription(MJCF)).visual_model()
+        pvfc.Robot.load(MJCFDescription(MJCF)).visuals.visual_model()

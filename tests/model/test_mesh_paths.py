@@ -56,7 +56,7 @@ def arm(layout, visual, collision=None, **options):
 
 def refusal(robot) -> pvfc.URDFError:
     with pytest.raises(pvfc.URDFError) as info:
-        robot.visual_model()
+        robot.visuals.visual_model()
     return info.value
 
 
@@ -92,14 +92,14 @@ def test_a_symbolic_link_out_of_the_folder_is_refused(layout):
 )
 def test_a_mesh_inside_the_urdf_folder_is_loaded(layout, mesh):
     folder = layout / "ws" / "pkg" / "urdf"
-    geometry = arm(layout, mesh.format(folder=folder)).visual_model()
+    geometry = arm(layout, mesh.format(folder=folder)).visuals.visual_model()
     assert geometry.ngeoms == 1
     assert geometry.geometryObjects[0].meshPath == str(folder / "arm.stl")
 
 
 def test_package_paths_resolve_inside_their_package(layout):
     robot = arm(layout, "package://pkg/meshes/arm.stl", package_dirs=[str(layout / "ws")])
-    assert robot.visual_model().geometryObjects[0].meshPath == str(
+    assert robot.visuals.visual_model().geometryObjects[0].meshPath == str(
         layout / "ws" / "pkg" / "meshes" / "arm.stl"
     )
     err = refusal(arm(layout, "package://pkg/../secret.stl", package_dirs=[str(layout / "ws")]))
@@ -111,14 +111,14 @@ def test_the_parent_folder_is_trusted_only_when_it_is_a_ros_package(layout):
     err = refusal(arm(layout, "../meshes/arm.stl"))
     assert "allowed_mesh_dirs" in err.problem
     (layout / "ws" / "pkg" / "package.xml").write_text("<package/>")
-    assert arm(layout, "../meshes/arm.stl").visual_model().ngeoms == 1
+    assert arm(layout, "../meshes/arm.stl").visuals.visual_model().ngeoms == 1
     # the default package search finds package://pkg two levels up, inside that package
-    assert arm(layout, "package://pkg/meshes/arm.stl").visual_model().ngeoms == 1
+    assert arm(layout, "package://pkg/meshes/arm.stl").visuals.visual_model().ngeoms == 1
 
 
 def test_allowed_mesh_dirs_let_a_folder_in(layout):
     robot = arm(layout, str(layout / "secret.stl"), allowed_mesh_dirs=[str(layout)])
-    assert robot.visual_model().ngeoms == 1
+    assert robot.visuals.visual_model().ngeoms == 1
     assert str(layout) in robot.mesh_dirs
     # the allowance survives a copy
     assert robot.with_scaled_inertia(2.0).mesh_dirs == robot.mesh_dirs

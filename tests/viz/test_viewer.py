@@ -262,7 +262,7 @@ def test_panda_animation_resolves_its_meshes(tmp_path):
     meshes = [
         c for c in commands if c["type"] == "set_object" and c["path"].startswith("/meshcat/panda/visuals/")
     ]
-    assert len(meshes) == robot.visual_model().ngeoms == 11  # link0–7, hand, two (locked) fingers
+    assert len(meshes) == robot.visuals.visual_model().ngeoms == 11  # link0–7, hand, two (locked) fingers
     # the mesh files' contents are embedded (Collada as the file's text): the page needs no server
     assert all(c["object"]["geometries"] or c["object"]["object"].get("data") for c in meshes)
     assert page.stat().st_size > 1_000_000
