@@ -11,11 +11,13 @@ from .reference_velocity import ReferenceVelocityControl
 from .schedule import PiecewiseConstant
 from .static import StaticController
 from .suspended import SuspendedPVFC, suspended_robot
+from .tracking import ComputedTorque, SampledTrajectory
 
 __all__ = [
     "DCCL",
     "PVFC",
     "AugmentedQuantities",
+    "ComputedTorque",
     "ControlAction",
     "Controller",
     "EnergyLedger",
@@ -26,6 +28,7 @@ __all__ = [
     "PVFCLaw",
     "PiecewiseConstant",
     "ReferenceVelocityControl",
+    "SampledTrajectory",
     "StaticController",
     "SuspendedPVFC",
     "TorqueParts",
