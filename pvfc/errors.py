@@ -20,6 +20,8 @@ __all__ = [
     "NonFiniteError",
     "OutputError",
     "PVFCError",
+    "RealtimeError",
+    "BackendError",
     "ResourceNotFoundError",
     "ResultsTableError",
     "SweepError",
@@ -122,6 +124,28 @@ class IntegrationError(PVFCError, RuntimeError):
 
 class ViewerError(PVFCError, RuntimeError):
     """The viewer's meshcat server could not be started or reached."""
+
+
+class RealtimeError(PVFCError, RuntimeError):
+    """A real-time run (:func:`pvfc.realtime.run`) that stopped on a failure, its controller's or its robot's.
+
+    The message says why and where the partial record went. Attributes: ``reason``, the stop's
+    short name (``"backend"``, ``"controller"``…); ``run``, the :class:`pvfc.realtime.RealtimeRun`
+    of the partial record, where the runner made one (else None).
+    """
+
+    def __init__(self, message: str, reason: str = "error", run: object | None = None):
+        self.reason = reason
+        self.run = run
+        super().__init__(message)
+
+
+class BackendError(RealtimeError):
+    """The robot, or the link to it, failed: a reflex, a lost connection, a refused command.
+
+    ``reason`` names it as the robot does (``"communication_constraints_violation"``,
+    ``"controller_torque_discontinuity"``, ``"connection_lost"``…).
+    """
 
 
 class EnergyTooLowError(InvalidParameterError):

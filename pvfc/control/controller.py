@@ -111,6 +111,15 @@ class Controller(abc.ABC):
     def settle(self, q: np.ndarray) -> None:  # noqa: B027 - a hook: most controllers have nothing to settle
         """Account the held torque's work up to the measured q (idempotent); nothing to do by default."""
 
+    def amend(self, change: np.ndarray) -> bool:
+        """The robot holds the last :meth:`step`'s torque plus ``change`` ∈ Rⁿ [N·m] (a safety layer's limit): pay for it.
+
+        Returns whether the controller pays the change's work from its own state, as PVFC's flywheel
+        does (:meth:`pvfc.control.fixed_rate.FixedRateFlywheel.amend`); False by default, where
+        nothing can pay and the caller books the work itself (:mod:`pvfc.realtime`).
+        """
+        return False
+
     @property
     def state(self) -> np.ndarray:
         """The controller state in the fixed-rate loop, ∈ Rᵖ⁺ᵐ (positions, then velocities)."""

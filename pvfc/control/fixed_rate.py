@@ -185,6 +185,7 @@ class FixedRateFlywheel:
         # saturated, clipped; zero where off), and the compensation's friction part ∈ Rⁿ
         self._held_torques = np.zeros((4, n + 1))
         self._held_friction = self._no_friction = np.zeros(n)
+        self._amended = np.zeros((LAW_ROWS, n + 1))  # the held rows with a safety layer's change (amend)
         self._period = math.nan  # the last period step() checked (nan equals nothing)
         self.reset(flywheel_velocity)
 
@@ -270,6 +271,35 @@ class FixedRateFlywheel:
                 command: np.ndarray = rows[TOTAL_ROW, :-1]
                 return command
         return self._hold(q, dt, rows, sample.friction, sample.gravity, scale)
+
+    def amend(self, change: ArrayLike) -> None:
+        """The actuators hold the last command plus ``change`` δ ∈ Rⁿ [N·m]: the flywheel pays for that torque.
+
+        For a safety layer between the controller and the robot (:mod:`pvfc.realtime`): the torque
+        it let through (rate-limited, clipped, blended into a ramp-down) is the torque applied, so
+        the next :meth:`settle` pays its work. δ joins the held coupling row on the robot's joints:
+        the flywheel pays Σ(τ_c + δ)ᵀΔq, as it pays a saturated coupling torque, and the change
+        creates no energy (energy-consistent update; the explicit update books it as coupling, with
+        its own error). The row's flywheel entry stays the law's. Call it after :meth:`step`,
+        before the next settle; refused with an actuation delay or lag, whose payments would need
+        δ carried through their queue and filter.
+        """
+        if self.delay_samples or self.lag:
+            raise InvalidParameterError(
+                f"amend: this flywheel pays a delayed or lagged torque (actuation_delay = {self.delay_samples}, "
+                f"actuation_lag = {self.lag:g} s); expected both 0 for a safety layer's change to be paid"
+            )
+        if not self._holding:
+            raise InvalidParameterError(
+                "amend: no sample is held; expected a call after step() and before settle()"
+            )
+        delta = self.law.robot.check_vector(change, "change")
+        held = self._amended
+        if held is not self._held_torques:  # copied: the held rows may be the command the caller holds
+            np.copyto(held, self._held_torques)
+            self._held_torques = held
+        held[COUPLING_ROW, :-1] += delta
+        held[TOTAL_ROW, :-1] += delta
 
     def hold(self, q: np.ndarray, v: np.ndarray, dt: float, parts: TorqueParts) -> np.ndarray:
         """The second half of :meth:`step`, from the law's parts at (q, q̇, this flywheel): τ ∈ Rⁿ to hold.

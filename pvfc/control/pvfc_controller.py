@@ -222,6 +222,14 @@ class PVFC(Controller):
         """Pay the held torque's work up to the measured q (idempotent); see :meth:`step`."""
         self.flywheel.settle(q)
 
+    def amend(self, change: np.ndarray) -> bool:
+        """The robot holds the last command plus ``change`` ∈ Rⁿ [N·m]: the flywheel pays its work (True).
+
+        See :meth:`pvfc.control.fixed_rate.FixedRateFlywheel.amend`.
+        """
+        self.flywheel.amend(change)
+        return True
+
     def describe(self) -> dict[str, object]:
         """The controller's name and its flywheel update."""
         return {"controller": "PVFC", "flywheel_update": self.flywheel.update}

@@ -223,6 +223,14 @@ class SuspendedPVFC(Controller):
         """The flywheel pays the held torque's work on [q; s] up to the measured q."""
         self.pvfc.settle(np.r_[self.robot.check_vector(q, "q"), self._s])
 
+    def amend(self, change: np.ndarray) -> bool:
+        """The robot holds the last command plus ``change`` ∈ Rⁿ [N·m]: the flywheel pays its work on [q; s] (True).
+
+        The torque on s is the law's, unchanged; see :meth:`pvfc.control.fixed_rate.FixedRateFlywheel.amend`.
+        """
+        self.pvfc.amend(np.r_[self.robot.check_vector(change, "change"), 0.0])
+        return True
+
     @property
     def state(self) -> np.ndarray:
         """[s, ṡ, ẋ_F] of the fixed-rate loop."""
