@@ -22,6 +22,7 @@ ALLOWED = {
     "robots": {"errors", "arguments", "model"},
     "control": {"errors", "arguments", "jit", "model", "fields"},
     "simulation": {"errors", "arguments", "files", "jit", "model", "fields", "control"},
+    "realtime": {"errors", "arguments", "files", "jit", "model", "fields", "control", "simulation"},
     "viz": {"errors", "arguments", "files", "model", "fields", "simulation"},
     "experiments": {
         "errors",
