@@ -36,6 +36,7 @@ nav:
   - User guide:
       - Your own robot: robots.md
       - Velocity fields: fields.md
+      - Fields taught by demonstration: demonstrations.md
       - Task space: task-space.md
       - Curves that cross themselves: suspended.md
       - The fixed-rate loop on hardware: fixed-rate.md

@@ -6,6 +6,7 @@ Every field has ``value(q, t=0) -> V`` and ``rate(q, v, t=0) -> (∂V/∂q)v + �
 from .circle import JointCircleField
 from .contours import CartesianContour, CircleContour
 from .curves import Curve, LissajousCurve, SplineCurve, figure_eight
+from .demonstration import DemonstrationField
 from .field import ContourField, FunctionField, VelocityField
 from .nearest_point import ClosedCurveContour, CurveContour, NearestPointField, segment_loop
 from .regulation import RegulationField
@@ -21,6 +22,7 @@ __all__ = [
     "ContourField",
     "Curve",
     "CurveContour",
+    "DemonstrationField",
     "LissajousCurve",
     "NearestPointField",
     "SplineCurve",

@@ -1,0 +1,94 @@
+"""DemonstrationField on the LASA handwriting set, leave-one-out: swept error area, reaching, fit time.
+
+For each of the 30 shapes and each of its 7 demonstrations, the field is fitted on the other 6
+and integrated (RK4, the held-out demonstration's own time stamps, then 4 more of its durations)
+from the held-out demonstration's start: 210 fits and rollouts. Reported:
+
+- the median swept error area over the 210 reproductions [mm²]: Khansari-Zadeh, Khansari-Zadeh &
+  Billard's SEA (RAS 2014, Sec. 6), the area swept between the reproduction and the demonstration
+  sampled at the same instants (``pvfc.experiments.lasa_metrics.swept_error_area``);
+- the reproductions that end within 1 mm of the target;
+- the time to fit one shape on its 7 demonstrations, one core (``OPENBLAS_NUM_THREADS=1``: set
+  here before numpy loads).
+
+Run: ``python benchmarks/bench_demonstration.py [--shapes Angle,CShape] [--runs 3]``.
+Not part of the test suite.
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from pvfc.experiments.lasa_data import lasa_demonstrations, lasa_names  # noqa: E402
+from pvfc.experiments.lasa_metrics import swept_error_area  # noqa: E402
+from pvfc.fields import DemonstrationField  # noqa: E402
+
+REACH = 1.0  # [mm]
+EXTRA_DURATIONS = 4  # the rollout goes on for this many more of the demonstration's durations
+
+
+def leave_one_out(name: str, options: dict) -> list[tuple[float, float]]:
+    """(swept error area [mm²], final distance to the target [mm]) of each held-out demonstration."""
+    demos = lasa_demonstrations(name)
+    out = []
+    for index, (t, x) in enumerate(demos):
+        field = DemonstrationField.fit(demos[:index] + demos[index + 1 :], **options)
+        tail = t[-1] + np.linspace(0.0, EXTRA_DURATIONS * t[-1], 400)[1:]
+        path = field.rollout(x[0], np.concatenate([t, tail]))
+        out.append((swept_error_area(x, path[: t.size]), float(np.linalg.norm(path[-1] - field.target))))
+    return out
+
+
+def fit_time(name: str, options: dict) -> float:
+    """CPU seconds to fit one shape on all 7 demonstrations [s]."""
+    start = time.process_time()
+    DemonstrationField.fit(lasa_demonstrations(name), **options)
+    return time.process_time() - start
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--shapes", default="", help="comma-separated names (default: all 30)")
+    parser.add_argument("--runs", type=int, default=1, help="repeat the whole leave-one-out this many times")
+    parser.add_argument("--components", type=int, default=None)
+    args = parser.parse_args()
+    names = args.shapes.split(",") if args.shapes else list(lasa_names())
+    options = {} if args.components is None else {"components": args.components}
+    fit_time(names[0], options)  # imports scikit-learn and scipy's optimizer outside the timing
+    medians, reached, slowest = [], [], []
+    for run in range(args.runs):
+        areas, ends, fits = [], [], []
+        for name in tqdm(names, desc=f"leave-one-out, run {run + 1}/{args.runs}"):
+            scores = leave_one_out(name, options)
+            areas += [a for a, _ in scores]
+            ends += [e for _, e in scores]
+            fits.append(fit_time(name, options))
+            tqdm.write(
+                f"{name:18s} SEA median {np.median([a for a, _ in scores]):8.1f} mm²  reached "
+                f"{sum(e <= REACH for _, e in scores)}/{len(scores)}  fit {fits[-1]:.2f} s"
+            )
+        medians.append(float(np.median(areas)))
+        reached.append(sum(e <= REACH for e in ends))
+        slowest.append(max(fits))
+        print(
+            f"run {run + 1}: median SEA {medians[-1]:.1f} mm² over {len(areas)}, reached {reached[-1]}/{len(ends)}, "
+            f"fit per shape median {np.median(fits):.2f} s, slowest {slowest[-1]:.2f} s ({names[int(np.argmax(fits))]})"
+        )
+    print(
+        f"median swept error area: {min(medians):.1f} mm² (range {min(medians):.1f}–{max(medians):.1f} over "
+        f"{args.runs} run(s)); reached within {REACH} mm: {min(reached)}–{max(reached)}; slowest fit "
+        f"{max(slowest):.2f} s"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,331 @@
+"""A velocity field learned from demonstrations: stable at their common target by construction, and bounded.
+
+:meth:`DemonstrationField.fit` takes demonstrations (t, x) — in joint space, or in a frame's
+task space — and builds, in coordinates y = (x − x*)/L centred on their target x* and scaled by
+their extent L:
+
+1. f, the Gaussian mixture regression of ẏ on y (:mod:`pvfc.fields.demonstration_gmr`);
+2. V = yᵀPy, a quadratic Lyapunov function learned from the same samples, and the smooth
+   correction and bound of :mod:`pvfc.fields.demonstration_lyapunov`, which make
+   ∇Vᵀf̂ ≤ −σρ < 0 away from the target and |f̂| < s everywhere.
+
+V is positive definite and radially unbounded and V̇ is negative definite, so x* is globally
+asymptotically stable (Lyapunov's theorem); the speed bound s gives PVFC a finite Ē. The field is
+C¹ (its Jacobian is exact, so :meth:`~DemonstrationField.rate` is exact) and equals −k(x − x*)
+to first order at the target. ``docs/demonstrations.md`` derives each step and cites the methods.
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from pvfc.arguments import finite_number, positive_integer
+from pvfc.errors import DimensionError, InvalidParameterError
+
+from .batch import value_and_rate_batch
+from .demonstration_data import Demonstrations, checked_demonstrations
+from .demonstration_energy import LyapunovFunction, fit_lyapunov_function
+from .demonstration_gmr import MixtureRegression, fit_mixture_regression
+from .demonstration_lyapunov import anchored, bounded, corrected, restored
+from .field import ContourField
+
+if TYPE_CHECKING:
+    from scipy.spatial import cKDTree
+
+__all__ = ["DemonstrationField"]
+
+
+class DemonstrationField(ContourField):
+    """A learned, globally stable, bounded velocity field (module docstring); build it with :meth:`fit`.
+
+    Args:
+        regression: the mixture regression f of ẏ on y.
+        lyapunov: P of V = yᵀPy (d × d, positive definite).
+        target: x* (d,) [data units].
+        length: L [data units]: y = (x − x*)/L.
+        anchor_radius: ℓ, the radius about x* inside which f gives way to −k(x − x*) [data units].
+        anchor_rate: k [1/s].
+        decrease: ρ₀ of ρ(y) = ρ₀(1 − exp(−|y|²)), the least rate V must fall at far out [1/s].
+        max_speed: s, the bound on |V| [data units/s].
+        points: the demonstrations' samples (S, d) [data units], for :meth:`error`.
+        lengths: each demonstration's number of samples in ``points``.
+    """
+
+    def __init__(
+        self,
+        regression: MixtureRegression,
+        lyapunov: LyapunovFunction,
+        target: np.ndarray,
+        length: float,
+        *,
+        anchor_radius: float,
+        anchor_rate: float,
+        decrease: float,
+        max_speed: float,
+        speed_floor: float,
+        points: np.ndarray,
+        lengths: np.ndarray,
+    ) -> None:
+        self.regression = regression
+        self.lyapunov = lyapunov
+        self.target = np.asarray(target, dtype=float)
+        self.dimension = int(self.target.size)
+        self.length = float(length)
+        self.anchor_radius = float(anchor_radius)
+        self.anchor_rate = float(anchor_rate)
+        self.decrease = float(decrease)
+        self.max_speed = float(max_speed)
+        self.speed_floor = float(speed_floor)
+        self.points = np.asarray(points, dtype=float)
+        self.lengths = np.asarray(lengths, dtype=int)
+
+    # ---- fitting
+    @classmethod
+    def fit(
+        cls,
+        demos: Sequence[tuple[ArrayLike, ArrayLike]],
+        *,
+        components: int = 6,
+        random_state: int = 0,
+        reg_covar: float = 1e-4,
+        stride: int = 2,
+        lyapunov: str = "learned",
+        target_tolerance: float | None = None,
+        max_speed: float | None = None,
+        anchor_radius: float | None = None,
+        decrease: float = 0.02,
+        asymmetric: int = 3,
+    ) -> DemonstrationField:
+        """Fit the field to demonstrations ``demos``: a sequence of (t, x), t (T,) [s], x (T, d).
+
+        Args:
+            demos: the demonstrations, all ending at one target (within ``target_tolerance``).
+            components: K, the mixture's Gaussians.
+            random_state: the EM's seed: a fixed seed gives the same field, bit for bit.
+            reg_covar: added to each covariance's diagonal, in units of (x/L)² (keeps components
+                on a run of samples along an axis from becoming singular).
+            stride: fit on every ``stride``-th sample of each demonstration (the EM's cost is linear in it).
+            lyapunov: ``"learned"`` (P fitted to the data, CLF-DM's cost) or ``"euclidean"`` (P = I).
+            target_tolerance: how far a demonstration's last point may be from their mean
+                [data units]; default 1 % of the data's extent.
+            max_speed: s [data units/s]; default twice the demonstrations' peak speed.
+            anchor_radius: ℓ [data units]; default 5 % of the data's extent.
+            decrease: ρ₀ as a fraction of k·λ_min(P) (from 0 to 4/3: above it the correction
+                would act at the target itself).
+
+        Set ``OPENBLAS_NUM_THREADS=1`` on machines of few cores: the EM is several times faster.
+        """
+        components = positive_integer("components", components)
+        stride = positive_integer("stride", stride)
+        finite_number("reg_covar", reg_covar, positive=True)
+        if not 0.0 < finite_number("decrease", decrease) <= 4.0 / 3.0:
+            raise InvalidParameterError(f"decrease = {decrease:g}; expected a number in (0, 4/3]")
+        if lyapunov not in ("learned", "quadratic", "euclidean"):
+            raise InvalidParameterError(
+                f"lyapunov = {lyapunov!r}; expected 'learned', 'quadratic' or 'euclidean'"
+            )
+        data = checked_demonstrations(demos, target_tolerance=target_tolerance)  # type: ignore[arg-type]
+        return cls._fitted(data, components, random_state, reg_covar, stride, lyapunov, max_speed, anchor_radius, decrease, asymmetric)
+
+    @classmethod
+    def _fitted(
+        cls,
+        data: Demonstrations,
+        components: int,
+        random_state: int,
+        reg_covar: float,
+        stride: int,
+        lyapunov: str,
+        max_speed: float | None,
+        anchor_radius: float | None,
+        decrease: float,
+        asymmetric: int,
+    ) -> DemonstrationField:
+        L = data.extent
+        if not L > 0.0:
+            raise InvalidParameterError("demos: every sample is at one point; expected demonstrations that move")
+        Y, Y_dot = (data.positions - data.target) / L, data.velocities / L
+        keep = np.concatenate([np.arange(0, n, stride) + start for n, start in _spans(data.lengths)])
+        if keep.size < 2 * components:
+            raise InvalidParameterError(
+                f"components = {components} with {keep.size} samples (stride {stride}); expected at least "
+                f"2 × components samples: give more samples, a smaller stride or fewer components"
+            )
+        regression = fit_mixture_regression(
+            Y[keep], Y_dot[keep], components=components, reg_covar=reg_covar, random_state=random_state
+        )
+        if lyapunov == "euclidean":
+            d = data.dimension
+            V = LyapunovFunction(np.eye(d), np.zeros((0, d, d)), np.zeros((0, d)))
+        else:
+            V = fit_lyapunov_function(Y, Y_dot, asymmetric=asymmetric if lyapunov == "learned" else 0)
+        radius = 0.05 * L if anchor_radius is None else finite_number("anchor_radius", anchor_radius, positive=True)
+        rate = _approach_rate(Y, Y_dot, radius / L)
+        speeds = np.linalg.norm(data.velocities, axis=1)
+        bound = 2.0 * float(speeds.max()) if max_speed is None else finite_number("max_speed", max_speed, positive=True)
+        return cls(
+            regression,
+            V,
+            data.target,
+            L,
+            anchor_radius=radius,
+            anchor_rate=rate,
+            decrease=decrease * rate * V.smallest_curvature,
+            max_speed=bound,
+            speed_floor=0.05 * float(np.median(speeds)),
+            points=data.positions,
+            lengths=data.lengths,
+        )
+
+    # ---- the field
+    def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """V(x) and ∂V/∂x at each row of X (shape (N, d)): shapes (N, d) [data units/s] and (N, d, d) [1/s]."""
+        L = self.length
+        Y = (np.asarray(X, dtype=float) - self.target) / L
+        F, J = self.regression.evaluate(Y)
+        F, J = anchored(Y, F, J, radius=self.anchor_radius / L, rate=self.anchor_rate)
+        F1, J1, _ = corrected(Y, F, J, self.lyapunov, decrease=self.decrease)
+        F, J = restored(F, J, F1, J1, floor=self.speed_floor / L)
+        F, J = bounded(F, J, speed=self.max_speed / L)
+        return L * F, J
+
+    def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V(x) ∈ Rᵈ [data units/s]."""
+        value: np.ndarray = self.evaluate(self._point(q, "q"))[0][0]
+        return value
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """∂V/∂x (d × d) [1/s], exact."""
+        jacobian: np.ndarray = self.evaluate(self._point(q, "q"))[1][0]
+        return jacobian
+
+    def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
+        """V̇ = (∂V/∂x) ẋ [data units/s²], exact."""
+        return self.value_and_rate(q, v, t)[1]
+
+    def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """V and (∂V/∂x) ẋ from one evaluation."""
+        F, J = self.evaluate(self._point(q, "q"))
+        return F[0], J[0] @ self._point(v, "v")[0]
+
+    def lyapunov_value(self, X: np.ndarray) -> np.ndarray:
+        """V_L(x) = yᵀPy, y = (x − x*)/L, at each row of X (N, d): shape (N,) [dimensionless]."""
+        Y = (np.atleast_2d(np.asarray(X, dtype=float)) - self.target) / self.length
+        return self.lyapunov.evaluate(Y)[0]
+
+    def lyapunov_rate(self, X: np.ndarray) -> np.ndarray:
+        """dV_L/dt = ∇V_Lᵀ ẋ along the field, at each row of X: shape (N,) [1/s]; < 0 except at x*."""
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        Y = (X - self.target) / self.length
+        F = self.evaluate(X)[0] / self.length
+        rate: np.ndarray = np.einsum("ni,ni->n", self.lyapunov.evaluate(Y)[1], F)
+        return rate
+
+    def _point(self, q: ArrayLike, name: str) -> np.ndarray:
+        x = np.asarray(q, dtype=float)
+        if x.shape != (self.dimension,):
+            raise DimensionError(f"{name} has shape {x.shape}; expected ({self.dimension},)")
+        return x[None, :]
+
+    # ---- the demonstrations, as a contour
+    @functools.cached_property
+    def _tree(self) -> cKDTree:
+        from scipy.spatial import cKDTree
+
+        return cKDTree(self.points)
+
+    @functools.cached_property
+    def _tangents(self) -> np.ndarray:
+        """The demonstrations' unit direction of motion at each sample (0 where at rest)."""
+        tangents = np.vstack([np.gradient(self.points[a : a + n], axis=0) for n, a in _spans(self.lengths)])
+        norms = np.linalg.norm(tangents, axis=1, keepdims=True)
+        unit: np.ndarray = np.divide(tangents, norms, out=np.zeros_like(tangents), where=norms > 0.0)
+        return unit
+
+    def error(self, X: ArrayLike) -> np.ndarray:
+        """Distance from each row of X (N, d) to the nearest demonstration sample, shape (N,) [data units]."""
+        distance, _ = self._tree.query(np.atleast_2d(np.asarray(X, dtype=float)))
+        return np.asarray(distance, dtype=float)
+
+    def contour_error(self, q: np.ndarray) -> np.ndarray:
+        """:meth:`error` at each configuration of a run (q time-major) [data units]."""
+        return self.error(q)
+
+    def contouring_speed(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Speed along the demonstrations: ẋ · (their direction at the nearest sample) [data units/s]."""
+        _, index = self._tree.query(np.atleast_2d(np.asarray(q, dtype=float)))
+        speed: np.ndarray = np.einsum("ni,ni->n", np.atleast_2d(np.asarray(v, dtype=float)), self._tangents[index])
+        return speed
+
+    def demonstration(self, index: int) -> np.ndarray:
+        """The samples of demonstration ``index`` (T, d) [data units]."""
+        spans = list(_spans(self.lengths))
+        n, start = spans[index]
+        return self.points[start : start + n]
+
+    # ---- rollouts, saving and loading
+    def rollout(self, start: ArrayLike, times: ArrayLike, *, substeps: int = 1) -> np.ndarray:
+        """ẋ = V(x) integrated from ``start`` ((d,) or (N, d)) by classical RK4, sampled at ``times`` (M,) [s].
+
+        Returns shape (M, d) or (M, N, d). ``substeps`` RK4 steps between consecutive times.
+        """
+        from .demonstration_rollout import rollout
+
+        return rollout(self, start, times, substeps=substeps)
+
+    def save(self, path: str) -> None:
+        """Write the fitted field to ``path`` (.npz: arrays only, loaded without pickle), atomically."""
+        from .demonstration_file import save
+
+        save(self, path)
+
+    @classmethod
+    def load(cls, path: str) -> DemonstrationField:
+        """The field :meth:`save` wrote to ``path``; a file that is not one is refused by name."""
+        from .demonstration_file import load
+
+        return load(path)
+
+    def __repr__(self) -> str:
+        return (
+            f"DemonstrationField(dimension={self.dimension}, components={self.regression.priors.size}, "
+            f"demonstrations={self.lengths.size}, target={np.round(self.target, 6).tolist()})"
+        )
+
+
+def _spans(lengths: np.ndarray) -> Any:
+    """(n, start) of each demonstration in the stacked samples."""
+    starts = np.concatenate(([0], np.cumsum(lengths)[:-1]))
+    return zip(lengths.tolist(), starts.tolist(), strict=True)
+
+
+def _approach_rate(Y: np.ndarray, Y_dot: np.ndarray, radius: float) -> float:
+    """k: the demonstrations' rate of approach −yᵀẏ/|y|² near the target (within 3ℓ), least-squares [1/s].
+
+    Floored at a tenth of the rate at which the demonstrations sweep their extent, so k > 0.
+    """
+    r2 = np.einsum("ni,ni->n", Y, Y)
+    near = (r2 < (3.0 * radius) ** 2) & (r2 > 0.0)
+    sweep = float(np.median(np.linalg.norm(Y_dot, axis=1)))  # extent per second, about
+    if not np.any(near):
+        return max(sweep, 1e-9)
+    rate = float(-np.einsum("ni,ni->", Y[near], Y_dot[near]) / r2[near].sum())
+    return max(rate, 0.1 * sweep, 1e-9)
+
+
+@value_and_rate_batch.register
+def _demonstration(
+    field: DemonstrationField, Q: np.ndarray, V: np.ndarray, t: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    Q, V = np.asarray(Q, dtype=float), np.asarray(V, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != field.dimension or V.shape != Q.shape:
+        raise DimensionError(
+            f"DemonstrationField batch: Q {Q.shape}, V {V.shape}; expected (N, {field.dimension}) each"
+        )
+    values, jacobians = field.evaluate(Q)
+    return values, np.einsum("nij,nj->ni", jacobians, V)
