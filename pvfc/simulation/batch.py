@@ -2,9 +2,12 @@
 
 Every period, the N controllers' law is one :func:`~pvfc.control.batch.split_torque_batch`, their
 flywheels one :class:`~pvfc.control.fixed_rate_batch.FixedRateFlywheels` update, and the plant one
-RK4 step whose accelerations come from Pinocchio's ``abaInParallel`` over the batch. Each run keeps
-its own energy ledger and report. The runs equal :func:`simulate`'s sampled runs to rounding (the
-RK4 stages here add h·q̇ in local coordinates where the single plant uses ``pin.integrate``).
+RK4 step whose accelerations come from Pinocchio's ``abaInParallel`` over the batch, its stages the
+single plant's own kernels row by row (:meth:`PinocchioPlant.step_rows`). Each run keeps its own
+energy ledger and report. The runs equal :func:`simulate`'s sampled runs to rounding: the law's
+products with M and C come from RNEA passes here, from crba and the Coriolis matrix there
+(:mod:`pvfc.control.batch`), and ``abaInParallel`` runs ABA in Pinocchio's WORLD convention where
+``pin.aba`` runs it in LOCAL; each differs in the last bits.
 
 Scope, checked: PVFC controllers with the energy-consistent update and no actuation delay or lag,
 that share the robot, the field, the compensation and the torque limits (they may differ in Ē,
@@ -14,17 +17,14 @@ shared by every run; there are no force windows or outages.
 
 from __future__ import annotations
 
-import math
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 from tqdm import tqdm
-
-from pvfc.jit import compiled
 
 from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.batch import _pools, first_nonfinite_row, real_array, threads
@@ -221,8 +221,7 @@ def _run(
     torques and works (external, friction, control; (3, N)).
     """
     steps, every, dt = rates.steps, rates.every, 1.0 / rates.control_rate
-    pool, _ = _pools(plant.robot.model)  # built once per model
-    layout = plant.robot._pinocchio_layout
+    accelerations = _aba_in_parallel(plant)
     gravity = plant.robot.gravity_does_work
     # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
     # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
@@ -249,7 +248,7 @@ def _run(
             bar.update(every * dt)
         if k == steps:
             break
-        Q, V, friction_work, held_work = _rk4(plant, pool, layout, Q, V, tau, dt, rates.substeps)
+        Q, V, friction_work, held_work = plant.step_rows(Q, V, tau, dt, rates.substeps, accelerations)
         works[1] += friction_work
         works[2] += held_work
     return record
@@ -298,105 +297,17 @@ def _potentials(plant: PinocchioPlant, Q: np.ndarray) -> np.ndarray:
     return np.array([plant.potential_energy(q) for q in Q])
 
 
-def _rk4(
+def _aba_in_parallel(
     plant: PinocchioPlant,
-    pool: Any,
-    layout: np.ndarray,
-    Q: np.ndarray,
-    V: np.ndarray,
-    U: np.ndarray,
-    dt: float,
-    substeps: int,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Classic RK4 of every run under its held torque U (N, n) plus friction, as PinocchioPlant.step.
-
-    Returns Q, V at the end, each run's friction work and the held torque's work Σ Uᵀ(Q_end − Q).
-
-    ``layout``: the plant robot's ``_pinocchio_layout`` (each coordinate's Pinocchio index, 1 if continuous). Between the ABA passes, the stage arithmetic
-    is two small kernels (:func:`_rk4_stage`, :func:`_rk4_sum`) instead of a dozen numpy calls.
-    """
-    robot, friction = plant.robot, plant.friction
-    stage, weighted_sum = compiled(_rk4_stage), compiled(_rk4_sum)
-    h = dt / substeps
-    friction_work, held_work = np.zeros(len(Q)), np.zeros(len(Q))
-    N, nq = len(Q), robot.model.nq
+) -> Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], None]:
+    """ABA at every column, for :meth:`PinocchioPlant.step_rows`: Pinocchio's ``abaInParallel`` on the model's pool."""
+    pool, _ = _pools(plant.robot.model)  # built once per model
     count = threads()
 
-    def aba(c: float, previous: np.ndarray, acceleration: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The stage at Q ⊕ c·previous with velocity V + c·acceleration: (its velocity, its acceleration)."""
-        Q_pin, velocity = np.empty((nq, N), order="F"), np.empty_like(V)
-        stage(Q, V, previous, acceleration, c, layout, Q_pin, velocity)
-        torque = U if friction is None else U + friction.torque(velocity)
-        out: np.ndarray = (
-            pin.abaInParallel(count, pool, Q_pin, velocity.T, torque.T).reshape(-1, N).T
-        )  # (nv,) at N = 1
-        return velocity, out
+    def accelerations(q_pin: np.ndarray, v: np.ndarray, tau: np.ndarray, out: np.ndarray) -> None:
+        pin.abaInParallel(count, pool, q_pin, v, tau, out)
 
-    for _ in range(substeps):
-        V1, a1 = aba(0.0, V, V)
-        V2, a2 = aba(0.5 * h, V1, a1)
-        V3, a3 = aba(0.5 * h, V2, a2)
-        V4, a4 = aba(h, V3, a3)
-        if friction is not None:
-            weights = (h / 6.0) * np.array((1.0, 2.0, 2.0, 1.0))
-            powers = np.stack([np.einsum("ij,ij->i", friction.torque(v), v) for v in (V1, V2, V3, V4)])
-            friction_work += weights @ powers
-        Q_next, V_next = np.empty_like(Q), np.empty_like(V)
-        weighted_sum(Q, V1, V2, V3, V4, a1, a2, a3, a4, h / 6.0, U, Q_next, V_next, held_work)
-        Q, V = Q_next, V_next
-    return Q, V, friction_work, held_work
-
-
-def _rk4_stage(
-    Q: np.ndarray,
-    V: np.ndarray,
-    previous: np.ndarray,
-    acceleration: np.ndarray,
-    c: float,
-    layout: np.ndarray,
-    Q_pin: np.ndarray,
-    velocity: np.ndarray,
-) -> None:
-    """RK4's stage at each row: ``velocity`` ← V + c·acceleration, ``Q_pin`` (nq, N) ← Q ⊕ c·previous.
-
-    Q ⊕ x is Pinocchio's configuration at the local coordinates Q + x, as ``pin.integrate`` and
-    PinocchioPlant's stages: (cos, sin) of a continuous joint, the coordinate itself otherwise.
-    A kernel (:func:`pvfc.jit.compiled`).
-    """
-    for row in range(Q.shape[0]):
-        for i in range(Q.shape[1]):
-            velocity[row, i] = V[row, i] + c * acceleration[row, i]
-            x = Q[row, i] + c * previous[row, i]
-            j = layout[i, 0]
-            if layout[i, 1]:
-                Q_pin[j, row] = math.cos(x)
-                Q_pin[j + 1, row] = math.sin(x)
-            else:
-                Q_pin[j, row] = x
-
-
-def _rk4_sum(
-    Q: np.ndarray,
-    V1: np.ndarray,
-    V2: np.ndarray,
-    V3: np.ndarray,
-    V4: np.ndarray,
-    a1: np.ndarray,
-    a2: np.ndarray,
-    a3: np.ndarray,
-    a4: np.ndarray,
-    sixth: float,
-    U: np.ndarray,
-    Q_next: np.ndarray,
-    V_next: np.ndarray,
-    held_work: np.ndarray,
-) -> None:
-    """RK4's weighted sums of the four stages at each row into (Q_next, V_next); ``held_work`` += Uᵀ(Q_next − Q). A kernel."""
-    for row in range(Q.shape[0]):
-        for i in range(Q.shape[1]):
-            Q_next[row, i] = Q[row, i] + sixth * (V1[row, i] + 2.0 * (V2[row, i] + V3[row, i]) + V4[row, i])
-            V_next[row, i] = V1[row, i] + sixth * (a1[row, i] + 2.0 * (a2[row, i] + a3[row, i]) + a4[row, i])
-            held_work[row] += U[row, i] * (Q_next[row, i] - Q[row, i])
+    return accelerations
 
 
 def _kinetic_energies(plant: PinocchioPlant, q: np.ndarray, v: np.ndarray) -> np.ndarray:

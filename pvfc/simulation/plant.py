@@ -25,7 +25,17 @@ from pvfc.jit import compiled
 from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
 
-__all__ = ["ContinuousPlant", "JointFriction", "PinocchioPlant", "Plant", "PlantDynamics", "PlantStep"]
+__all__ = [
+    "ContinuousPlant",
+    "JointFriction",
+    "PinocchioPlant",
+    "Plant",
+    "PlantDynamics",
+    "PlantStep",
+    "PlantSteps",
+    "RK4Kernels",
+    "rk4_kernels",
+]
 
 
 @dataclass(frozen=True)
@@ -183,7 +193,9 @@ class PinocchioPlant(ContinuousPlant):
     Between the four ABA calls of a step, the stage arithmetic (each stage's configuration in
     Pinocchio's form, its velocity and friction) runs in small kernels
     (:func:`pvfc.jit.compiled`) on one work array: at n ≤ 7 each numpy call costs more
-    than that arithmetic, and a kernel's call costs by the argument.
+    than that arithmetic, and a kernel's call costs by the argument. The RK4 is those three row
+    kernels (:func:`rk4_kernels`): :meth:`step` calls them for one state, :meth:`step_rows` for
+    each of N states (:func:`~pvfc.simulation.simulate_batch`), so the two cannot differ.
     """
 
     # each thread's work array (rows: see _ROWS) and the views of it ABA takes, made at its first step:
@@ -211,17 +223,39 @@ class PinocchioPlant(ContinuousPlant):
             return work
         except AttributeError:
             pass
-        robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
-        rows = np.zeros((_ROWS, max(n, nq)))
-        rows[_INDEX, :n], rows[_WRAPPED, :n] = robot._pinocchio_layout.T
-        rows[_SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
-        if self.friction is not None:
-            rows[_COULOMB, :n] = self.friction.coulomb
-            rows[_VISCOUS, :n] = self.friction.viscous
-            rows[_SMOOTHING, :n] = self.friction.smoothing
+        n, nq = self.robot.nv, self.robot.model.nq
+        rows = self._new_work(1)[0]
         views = (*(rows[k, :n] for k in range(4)), rows[_TORQUE, :n], rows[_CONFIGURATION, :nq])
         self._buffers.work = (rows, views)
         return rows, views
+
+    def _new_work(self, count: int) -> np.ndarray:
+        """``count`` fresh work arrays, (count, rows, width): the joints' layout and friction filled in (rows: _ROWS)."""
+        robot, n, nq = self.robot, self.robot.nv, self.robot.model.nq
+        rows = np.zeros((count, _ROWS, max(n, nq, 4)))  # at least 4 wide: the four stages' friction powers
+        rows[:, _INDEX, :n], rows[:, _WRAPPED, :n] = robot._pinocchio_layout.T
+        rows[:, _SMOOTHING] = 1.0  # ε without friction: any positive number, its Coulomb coefficient is 0
+        if self.friction is not None:
+            rows[:, _COULOMB, :n] = self.friction.coulomb
+            rows[:, _VISCOUS, :n] = self.friction.viscous
+            rows[:, _SMOOTHING, :n] = self.friction.smoothing
+        return rows
+
+    def _rows_work(self, count: int) -> tuple[np.ndarray, ...]:
+        """The calling thread's work arrays for ``count`` states, kept for its next call with as many.
+
+        Returns the works (count, rows, width), the accelerations (count, n), and ABA's inputs as
+        views of the works, (nq or n, count): the configurations, the four stage velocities, the torques.
+        """
+        kept: tuple[np.ndarray, ...] | None = getattr(self._buffers, "rows", None)
+        if kept is not None and kept[0].shape[0] == count:
+            return kept
+        n, nq = self.robot.nv, self.robot.model.nq
+        works = self._new_work(count)
+        velocities = tuple(works[:, k, :n].T for k in range(4))
+        views = (works[:, _CONFIGURATION, :nq].T, *velocities, works[:, _TORQUE, :n].T)
+        self._buffers.rows = (works, np.empty((count, n)), *views)
+        return self._buffers.rows  # type: ignore[no-any-return]
 
     def dynamics(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> PlantDynamics:
         """q̈ = ABA(q, q̇, τ + τ_friction), τ_friction and g_plantᵀq̇."""
@@ -242,27 +276,72 @@ class PinocchioPlant(ContinuousPlant):
         ``actuator_work`` is the held torque's exact work τᵀ(q_end − q_start).
         """
         model, data = self.robot.model, self.robot.data
-        aba, (begin, stage, end) = pin.aba, _KERNELS or _compile_kernels()
+        kernels = _KERNELS or _compile_kernels()
+        aba, begin, stage, end = pin.aba, kernels.begin, kernels.stage, kernels.end
         work, (v1, v2, v3, v4, u, q_pin) = self._work()
         q, v, tau = _step_inputs(self.robot, q, v, tau)
-        h = dt / substeps
+        h, empty, n = dt / substeps, np.empty, q.shape[0]
         half, sixth = 0.5 * h, h / 6.0
         friction_work = held_work = 0.0
         for _ in range(substeps):
             # stage k: its configuration q ⊕ c·(stage k−1's velocity) in Pinocchio's form, its
             # velocity q̇ + c·(stage k−1's acceleration), and τ + τ_friction there
-            p1 = begin(q, v, tau, work)
+            begin(q, v, tau, work)
             a1 = aba(model, data, q_pin, v1, u)
-            p2 = stage(work, 1, half, a1)
+            stage(work, 1, half, a1)
             a2 = aba(model, data, q_pin, v2, u)
-            p3 = stage(work, 2, half, a2)
+            stage(work, 2, half, a2)
             a3 = aba(model, data, q_pin, v3, u)
-            p4 = stage(work, 3, h, a3)
+            stage(work, 3, h, a3)
             a4 = aba(model, data, q_pin, v4, u)
-            friction_work += sixth * (p1 + 2.0 * (p2 + p3) + p4)
-            q, v = np.empty_like(q), np.empty_like(q)
-            held_work += end(work, a4, sixth, q, v)
+            q, v = empty(n), empty(n)
+            friction_piece, held_piece = end(work, a4, sixth, q, v)
+            friction_work += friction_piece
+            held_work += held_piece
         return PlantStep(q, v, friction_work, held_work)
+
+    def step_rows(
+        self,
+        Q: ArrayLike,
+        V: ArrayLike,
+        U: ArrayLike,
+        dt: float,
+        substeps: int,
+        accelerations: Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], object],
+    ) -> PlantSteps:
+        """:meth:`step` of every row of (Q, V) under its own held torque: the same RK4 kernels, row by row.
+
+        Args:
+            Q: positions, (N, n) [rad or m].
+            V: velocities, (N, n) [rad/s or m/s].
+            U: each row's held torque (controller + external), (N, n) [N·m or N].
+            dt: the interval [s], in ``substeps`` RK4 steps.
+            accelerations: ABA at N states at once: ``accelerations(q_pin, v, tau, out)`` writes the
+                q̈ of each column of q_pin (nq, N), v and tau (n, N) into the columns of out (n, N),
+                e.g. ``pin.abaInParallel(threads, pool, q_pin, v, tau, out)``.
+
+        Each row's stages run the kernels of :meth:`step`; where ``accelerations`` gives
+        ``pin.aba``'s bits, each row equals :meth:`step` of that row bit for bit (abaInParallel
+        runs ABA in Pinocchio's WORLD convention, ``pin.aba`` in LOCAL: they differ in the last bits).
+        """
+        kernels = _KERNELS or _compile_kernels()
+        Q, V, U = _rows_inputs(self.robot, Q, V, U)
+        works, A, q_pin, v1, v2, v3, v4, u = self._rows_work(Q.shape[0])
+        h = dt / substeps
+        half, sixth = 0.5 * h, h / 6.0
+        friction_work, held_work = np.zeros(Q.shape[0]), np.zeros(Q.shape[0])
+        for _ in range(substeps):
+            kernels.begin_rows(Q, V, U, works)
+            accelerations(q_pin, v1, u, A.T)
+            kernels.stage_rows(works, 1, half, A)
+            accelerations(q_pin, v2, u, A.T)
+            kernels.stage_rows(works, 2, half, A)
+            accelerations(q_pin, v3, u, A.T)
+            kernels.stage_rows(works, 3, h, A)
+            accelerations(q_pin, v4, u, A.T)
+            Q, V = np.empty_like(Q), np.empty_like(V)
+            kernels.end_rows(works, A, sixth, Q, V, friction_work, held_work)
+        return PlantSteps(Q, V, friction_work, held_work)
 
 
 def _step_inputs(robot: Robot, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> tuple[np.ndarray, ...]:
@@ -285,7 +364,35 @@ def _step_inputs(robot: Robot, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> tu
     return arrays
 
 
+def _rows_inputs(robot: Robot, Q: ArrayLike, V: ArrayLike, U: ArrayLike) -> tuple[np.ndarray, ...]:
+    """Q, V and U as C-ordered float arrays (N, n), N ≥ 1: checked before the row kernels index them."""
+    arrays = tuple(np.ascontiguousarray(x, dtype=float) for x in (Q, V, U))
+    shape = arrays[0].shape
+    if len(shape) != 2 or shape[0] < 1 or shape[1] != robot.nv or any(x.shape != shape for x in arrays):
+        shapes = ", ".join(f"{name} {x.shape}" for name, x in zip(("Q", "V", "U"), arrays, strict=True))
+        raise DimensionError(
+            f"plant step_rows: {shapes}; expected (N, {robot.nv}) each, N ≥ 1, for robot '{robot.name}'"
+        )
+    return arrays
+
+
 _FLOAT = np.dtype(np.float64)
+
+
+class PlantSteps(NamedTuple):
+    """N states after one interval (:meth:`PinocchioPlant.step_rows`): each row a :class:`PlantStep`.
+
+    Attributes:
+        q, v: positions and velocities, (N, n).
+        friction_work: each row's ∫τ_frictionᵀq̇ dt, (N,) [J].
+        actuator_work: each row's held torque's work τᵀ(q_end − q_start), (N,) [J].
+    """
+
+    q: np.ndarray
+    v: np.ndarray
+    friction_work: np.ndarray
+    actuator_work: np.ndarray
+
 
 # the rows of PinocchioPlant's work array: the four stage velocities, then
 _ACCELERATION = 4  # 4–6: the first three stages' accelerations
@@ -295,37 +402,54 @@ _POSITION = 9  # q at the step's start, local coordinates
 _HELD = 10  # the held torque τ
 _INDEX, _WRAPPED = 11, 12  # each coordinate's index in Pinocchio's configuration, 1.0 if continuous
 _COULOMB, _VISCOUS, _SMOOTHING = 13, 14, 15  # the plant's friction, per joint
-_ROWS = 16
+_POWER = 16  # entries 0–3: each stage's friction power τ_frictionᵀq̇ [W]
+_ROWS = 17
 
-_KERNELS: tuple[Callable[..., float], ...] | None = None  # compiled at the first step
+
+class RK4Kernels(NamedTuple):
+    """The RK4's compiled kernels: one state's three (the RK4 itself), and three loops calling them row by row."""
+
+    begin: Callable[..., None]
+    stage: Callable[..., None]
+    end: Callable[..., tuple[float, float]]
+    begin_rows: Callable[..., None]
+    stage_rows: Callable[..., None]
+    end_rows: Callable[..., None]
 
 
-def _compile_kernels() -> tuple[Callable[..., float], ...]:
-    global _KERNELS, _STAGE
-    _STAGE = compiled(_rk4_stage)
-    _KERNELS = (compiled(_rk4_begin), _STAGE, compiled(_rk4_end))
+_KERNELS: RK4Kernels | None = None  # compiled at the first step
+
+
+def rk4_kernels() -> RK4Kernels:
+    """The RK4's kernels, compiled (:func:`pvfc.jit.compiled`) at the first call: what both steps call."""
+    return _KERNELS or _compile_kernels()
+
+
+def _compile_kernels() -> RK4Kernels:
+    global _KERNELS, _BEGIN, _STAGE, _END
+    # the kernels the others call, in the globals first (numba reads a kernel's globals when it compiles it)
+    _BEGIN, _STAGE, _END = compiled(_rk4_begin), compiled(_rk4_stage), compiled(_rk4_end)
+    rows = (compiled(_rk4_begin_rows), compiled(_rk4_stage_rows), compiled(_rk4_end_rows))
+    _KERNELS = RK4Kernels(_BEGIN, _STAGE, _END, *rows)
     return _KERNELS
 
 
-def _rk4_begin(q: np.ndarray, v: np.ndarray, tau: np.ndarray, work: np.ndarray) -> float:
-    """RK4's first stage, at (q, q̇): copies q, q̇ and τ into ``work`` and prepares ABA's input.
-
-    Returns the friction power τ_friction(q̇)ᵀq̇ [W]. A kernel (:func:`pvfc.jit.compiled`).
-    """
+def _rk4_begin(q: np.ndarray, v: np.ndarray, tau: np.ndarray, work: np.ndarray) -> None:
+    """RK4's first stage, at (q, q̇): copies q, q̇ and τ into ``work`` and prepares ABA's input. A kernel."""
     for i in range(q.shape[0]):
         work[_POSITION, i] = q[i]
         work[_HELD, i] = tau[i]
         work[0, i] = v[i]
-    return _STAGE(work, 0, 0.0, v)
+    _STAGE(work, 0, 0.0, v)
 
 
-def _rk4_stage(work: np.ndarray, k: int, c: float, acceleration: np.ndarray) -> float:
+def _rk4_stage(work: np.ndarray, k: int, c: float, acceleration: np.ndarray) -> None:
     """RK4's stage k (1–3) from stage k − 1 and its ``acceleration``, into ``work``; k = 0 the first.
 
     Velocity ← q̇ + c·acceleration; configuration ← q ⊕ c·(stage k − 1's velocity), Pinocchio's
     configuration at the local coordinates q + c·v (``pin.integrate`` for every 1-DoF joint:
     (cos, sin) of a continuous joint, the coordinate itself otherwise); torque ← τ +
-    τ_friction(velocity). Returns the friction power τ_frictionᵀ(velocity) [W]. A kernel.
+    τ_friction(velocity); the stage's friction power τ_frictionᵀ(velocity) [W]. A kernel.
     """
     power = 0.0
     for i in range(acceleration.shape[0]):
@@ -346,11 +470,16 @@ def _rk4_stage(work: np.ndarray, k: int, c: float, acceleration: np.ndarray) -> 
         f = -(work[_COULOMB, i] * math.tanh(velocity / work[_SMOOTHING, i]) + work[_VISCOUS, i] * velocity)
         work[_TORQUE, i] = work[_HELD, i] + f
         power += f * velocity
-    return power
+    work[_POWER, k] = power
 
 
-def _rk4_end(work: np.ndarray, a4: np.ndarray, sixth: float, q_next: np.ndarray, v_next: np.ndarray) -> float:
-    """RK4's weighted sum of the four stages into (q_next, v_next); returns τᵀ(q_next − q). A kernel."""
+def _rk4_end(
+    work: np.ndarray, a4: np.ndarray, sixth: float, q_next: np.ndarray, v_next: np.ndarray
+) -> tuple[float, float]:
+    """RK4's weighted sums of the four stages into (q_next, v_next). A kernel.
+
+    Returns the step's friction work h/6·(P₁ + 2P₂ + 2P₃ + P₄) [J] and the held torque's τᵀ(q_next − q) [J].
+    """
     held_work = 0.0
     for i in range(a4.shape[0]):
         q = work[_POSITION, i]
@@ -358,9 +487,40 @@ def _rk4_end(work: np.ndarray, a4: np.ndarray, sixth: float, q_next: np.ndarray,
         a1, a2, a3 = work[_ACCELERATION, i], work[_ACCELERATION + 1, i], work[_ACCELERATION + 2, i]
         v_next[i] = work[0, i] + sixth * (a1 + 2.0 * (a2 + a3) + a4[i])
         held_work += work[_HELD, i] * (q_next[i] - q)
-    return held_work
+    friction_work = sixth * (work[_POWER, 0] + 2.0 * (work[_POWER, 1] + work[_POWER, 2]) + work[_POWER, 3])
+    return friction_work, held_work
 
 
-#: the stage kernel _rk4_begin calls: the function itself until _compile_kernels puts its compiled
-#: form here, before _rk4_begin compiles (numba reads the globals a kernel calls when it compiles it)
-_STAGE: Callable[..., float] = _rk4_stage
+def _rk4_begin_rows(Q: np.ndarray, V: np.ndarray, U: np.ndarray, works: np.ndarray) -> None:
+    """:func:`_rk4_begin` at every row of (Q, V, U), each into its own work array. A kernel."""
+    for r in range(Q.shape[0]):
+        _BEGIN(Q[r], V[r], U[r], works[r])
+
+
+def _rk4_stage_rows(works: np.ndarray, k: int, c: float, A: np.ndarray) -> None:
+    """:func:`_rk4_stage` k at every row, from the rows' accelerations A (N, n). A kernel."""
+    for r in range(A.shape[0]):
+        _STAGE(works[r], k, c, A[r])
+
+
+def _rk4_end_rows(
+    works: np.ndarray,
+    A4: np.ndarray,
+    sixth: float,
+    Q_next: np.ndarray,
+    V_next: np.ndarray,
+    friction_work: np.ndarray,
+    held_work: np.ndarray,
+) -> None:
+    """:func:`_rk4_end` at every row into (Q_next, V_next); adds each row's works to ``friction_work`` and ``held_work``. A kernel."""
+    for r in range(A4.shape[0]):
+        friction, held = _END(works[r], A4[r], sixth, Q_next[r], V_next[r])
+        friction_work[r] += friction
+        held_work[r] += held
+
+
+#: the kernels the others call: the functions themselves until _compile_kernels puts their compiled
+#: forms here, before those that call them compile
+_BEGIN: Callable[..., None] = _rk4_begin
+_STAGE: Callable[..., None] = _rk4_stage
+_END: Callable[..., tuple[float, float]] = _rk4_end

@@ -63,6 +63,17 @@ def test_the_step_is_textbook_rk4(name, substeps, with_friction):
         assert work == pytest.approx(float(tau @ (q_next - q)), rel=1e-13, abs=1e-16)
 
 
+def interpreted_rk4(monkeypatch):
+    """The RK4 kernels as plain Python from the next step on, the compiled ones restored after the test."""
+    import pvfc.jit as jit_module
+
+    monkeypatch.setenv("PVFC_JIT", "0")
+    monkeypatch.setattr(jit_module, "_COMPILED", {})
+    for name in ("_KERNELS", "_BEGIN", "_STAGE", "_END"):  # _compile_kernels rewrites all four
+        monkeypatch.setattr(plant_module, name, getattr(plant_module, name))
+    monkeypatch.setattr(plant_module, "_KERNELS", None)
+
+
 def test_the_compiled_and_interpreted_kernels_agree(monkeypatch):
     robot = load_robot("rrpc_arm")
     plant = PinocchioPlant(robot, JointFriction([0.2] * 4, [0.1] * 4))
@@ -72,10 +83,9 @@ def test_the_compiled_and_interpreted_kernels_agree(monkeypatch):
         np.array([0.5, 0.1, -1.0, 0.2]),
     )
     compiled = plant.step(q, v, tau, 1e-3, 2)
-    monkeypatch.setattr(
-        plant_module, "_KERNELS", (plant_module._rk4_begin, plant_module._rk4_stage, plant_module._rk4_end)
-    )
+    interpreted_rk4(monkeypatch)
     interpreted = plant.step(q, v, tau, 1e-3, 2)
+    assert plant_module.rk4_kernels().stage is plant_module._rk4_stage  # it did run as Python
     np.testing.assert_allclose(compiled.q, interpreted.q, rtol=0, atol=1e-15)
     np.testing.assert_allclose(compiled.v, interpreted.v, rtol=1e-14, atol=1e-14)
     assert compiled.friction_work == pytest.approx(interpreted.friction_work, rel=1e-13)
