@@ -10,9 +10,12 @@ demonstration's own time stamps (the reproduction resampled there, linearly, hel
 - swept error area  Σₖ A(x(t_k), x(t_{k+1}), x_{k+1}, x_k) [units²], A the area of the quadrilateral
   of two consecutive pairs of time-matched points (the shoelace formula on each of its two
   triangles, so a quadrilateral whose sides cross counts both lobes);
-- DTW distance: the least sum of |x(t_i) − x_j| over monotone alignments of the two sample
+- DTW distance: the least sum of |x(s_i) − x_j| over monotone alignments of the two sample
   sequences (dynamic time warping, symmetric step pattern of weight 1, by ``dtw-python``)
-  [units]: the shape's error with the timing left out;
+  [units]: the shape's error with the timing left out. Here the reproduction is taken at K
+  instants s_i evenly spaced from its start to the time it reaches the target (its whole record
+  if it never does), so a reproduction that runs slower or faster than the demonstration is not
+  cut short or padded: only its path counts;
 - final distance to the target |x(T) − x*| [units], and the time to reach it: the first recorded
   time with |x(t) − x*| ≤ ``tolerance`` (NaN when never) [s].
 
@@ -122,9 +125,7 @@ def dtw_distance(demo_x: ArrayLike, x: ArrayLike) -> float:
     try:
         import dtw
     except ImportError as err:
-        raise MissingDependencyError(
-            "the DTW distance needs dtw-python: pip install dtw-python"
-        ) from err
+        raise MissingDependencyError("the DTW distance needs dtw-python: pip install dtw-python") from err
     alignment = dtw.dtw(path, demo, step_pattern=dtw.symmetric1, distance_only=True)
     return float(alignment.distance)
 
@@ -181,17 +182,23 @@ def score(
 ) -> Reproduction:
     """A reproduction (x, v on times t) scored against a demonstration (demo_t, demo_x) and the target x*.
 
-    ``tolerance`` is the reach tolerance in the same units as x.
+    ``tolerance`` is the reach tolerance in the same units as x. The velocity RMSE and the swept
+    error area take the reproduction at the demonstration's times; the DTW distance takes it at
+    as many instants from its start to its reach time (module docstring).
     """
     demo = _path("demo_x", demo_x)
     times = _times("demo_t", demo_t, demo.shape[0])
     path = _path("x", x)
-    on_demo = resampled(t, path, times)
+    own = _times("t", t, path.shape[0])
+    on_demo = resampled(own, path, times)
     goal = np.asarray(target, dtype=float)
+    reached = reach_time(own, path, goal, tolerance)
+    end = reached if math.isfinite(reached) else float(own[-1])
+    along = resampled(own, path, np.linspace(float(own[0]), end, demo.shape[0]))
     return Reproduction(
-        velocity_rmse=velocity_rmse(times, demo, t, v),
+        velocity_rmse=velocity_rmse(times, demo, own, v),
         swept_error_area=swept_error_area(demo, on_demo) if demo.shape[1] == 2 else math.nan,
-        dtw=dtw_distance(demo, on_demo),
+        dtw=dtw_distance(demo, along),
         final_distance=float(np.linalg.norm(path[-1] - goal)),
-        reach_time=reach_time(t, path, goal, tolerance),
+        reach_time=reached,
     )

@@ -112,6 +112,20 @@ DESIRED_SPEED = Option(
     float,
     setting="desired_speed",
 )
+SHAPE = Option(
+    "--shape",
+    "shape",
+    "the LASA handwriting shape (e.g. Angle, GShape, Sshape)",
+    metavar="NAME",
+    setting="shape",
+)
+ROBOT = Option(
+    "--robot",
+    "robot",
+    "scara (the field in joint space) or panda (the hand in a horizontal square)",
+    choices=("scara", "panda"),
+    setting="robot",
+)
 CONFIG = Option("--config", "config", "a TOML scenario file", Path, metavar="FILE.toml")
 URDF = Option("--urdf", "urdf", "a URDF file to drive", metavar="PATH")
 
@@ -126,6 +140,8 @@ OPTIONS: tuple[Option, ...] = (
     SPEED,
     SETTING,
     DESIRED_SPEED,
+    SHAPE,
+    ROBOT,
     CONFIG,
     URDF,
 )
@@ -307,6 +323,14 @@ REGISTRY: dict[str, Scenario] = {
             "figure_eight:panda_figure_eight",
             _EIGHT,
             mode="sampled",
+        ),
+        Scenario(
+            "lasa",
+            "A LASA shape learned as a field and driven by PVFC, against a replayed clock and DCCL, each pushed.",
+            "lasa:lasa",
+            (SHAPE, ROBOT, DURATION, RATE),
+            mode="sampled",
+            study="sweepable:lasa_study",
         ),
         Scenario(
             "custom",

@@ -41,6 +41,7 @@ __all__ = [
     "contour_push_study",
     "contour_speed_study",
     "custom_study",
+    "lasa_study",
     "outage_study",
     "panda_circle_study",
     "sweepable",
@@ -319,6 +320,67 @@ def _task_circle(arm: str) -> Callable[[Mapping[str, Any]], dict[str, float]]:
     return run
 
 
+# ---------------------------------------------------------------------------- LASA
+#: dotted name → field of :class:`~pvfc.experiments.lasa.LasaSetting`
+_LASA_FIELDS = {
+    "field.components": "components",
+    "controller.convergence_rate": "convergence_rate",
+    "push.starts": "pushed",
+    "push.fraction": "push_fraction",
+    "push.duration": "push_duration",
+    "push.speed": "push_speed",
+    "push.direction": "push_direction",
+}
+
+
+def _lasa_defaults() -> dict[str, Any]:
+    from .lasa import LASA
+
+    defaults: dict[str, Any] = {
+        "shape": "Angle",
+        "robot": "scara",
+        "simulation.duration": None,  # None: LASA.duration_factor × the shape's longest demonstration
+        "simulation.control_rate": 1000.0,
+    }
+    defaults.update({name: getattr(LASA, key) for name, key in _LASA_FIELDS.items()})
+    return defaults
+
+
+def _lasa_checks() -> dict[str, Callable[[Any], None]]:
+    from .lasa_data import lasa_names
+    from .lasa_rig import ROBOTS
+
+    return {
+        "shape": choice(*lasa_names()),
+        "robot": choice(*ROBOTS),
+        "simulation.duration": _DURATION,
+        "simulation.control_rate": _RATE,
+        "field.components": number(1.0),
+        "controller.convergence_rate": number(0.0, above=True, unit="1/s"),
+        "push.starts": number(0.0, high=7.0),
+        "push.fraction": number(0.0, high=1.0),
+        "push.duration": number(0.0, above=True, unit="s"),
+        "push.speed": number(0.0),
+        "push.direction": choice("across", "against"),
+    }
+
+
+def _lasa(settings: Mapping[str, Any]) -> dict[str, float]:
+    from .lasa import LASA, lasa
+
+    fields = {key: settings[name] for name, key in _LASA_FIELDS.items()}
+    fields["components"], fields["pushed"] = int(fields["components"]), int(fields["pushed"])
+    output = lasa(
+        shape=settings["shape"],
+        robot=settings["robot"],
+        duration=settings["simulation.duration"],
+        control_rate=float(settings["simulation.control_rate"]),
+        setting=replace(LASA, **fields),
+        progress=False,
+    )
+    return dict(output.metrics)
+
+
 # ---------------------------------------------------------------------------- custom
 def _custom(config: str | Path) -> Sweepable:
     """A custom scenario file: any ``table.key`` of the file's tables, defaults from the file."""
@@ -384,6 +446,12 @@ def panda_circle_study() -> Sweepable:
 def ur5_circle_study() -> Sweepable:
     """The UR5's circle: ω_d, Ē, the run's length and mode."""
     return Sweepable(_TASK_DEFAULTS, _task_circle("ur5"), _TASK_CHECKS)
+
+
+@functools.cache
+def lasa_study() -> Sweepable:
+    """The LASA experiment: the shape, the robot, the runs' length and rate, the field's size, the push."""
+    return Sweepable(_lasa_defaults(), _lasa, _lasa_checks())
 
 
 def custom_study(config: str | Path) -> Sweepable:

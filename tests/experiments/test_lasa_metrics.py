@@ -95,7 +95,6 @@ def test_score_resamples_the_reproduction_on_the_demonstration_times():
     v = np.column_stack(((t <= 2.0).astype(float), np.zeros_like(t)))
     scores = score(demo_t, demo, t, x, v, target=[2.0, 0.0], tolerance=0.1)
     np.testing.assert_allclose(scores.swept_error_area, 2.0 * h, rtol=1e-9)
-    np.testing.assert_allclose(scores.dtw, demo_t.size * h, rtol=1e-9)
     np.testing.assert_allclose(scores.final_distance, h, rtol=EXACT)
     assert scores.reached  # |x − x*| = √((2 − t)² + h²) first ≤ 0.1 at t = 2 − √(0.1² − h²)
     assert scores.reach_time == pytest.approx(2.0 - math.sqrt(0.1**2 - h * h), abs=t[1])
@@ -106,6 +105,20 @@ def test_score_resamples_the_reproduction_on_the_demonstration_times():
         "pvfc_final_distance",
         "pvfc_reach_time",
     }
+
+
+def test_dtw_takes_the_path_up_to_its_reach_time_whatever_its_speed():
+    """The same path at half the speed (reaching at 4 s, not 2 s) has the same DTW: K·h for an offset h."""
+    demo_t = np.linspace(0.0, 2.0, 201)
+    demo = np.column_stack((demo_t, np.zeros_like(demo_t)))
+    h = 0.05
+    for speed in (1.0, 0.5):
+        t = np.linspace(0.0, 6.0, 6001)
+        x = np.column_stack((np.minimum(speed * t, 2.0), np.full_like(t, h)))
+        v = np.gradient(x, t, axis=0)
+        scores = score(demo_t, demo, t, x, v, target=[2.0, 0.0], tolerance=h * (1 + 1e-9))
+        np.testing.assert_allclose(scores.reach_time, 2.0 / speed, atol=t[1])
+        np.testing.assert_allclose(scores.dtw, demo_t.size * h, rtol=1e-6)
 
 
 def test_resampled_holds_the_ends():
