@@ -11,11 +11,12 @@ from nbclient import NotebookClient
 NOTEBOOKS = sorted((Path(__file__).parent.parent / "notebooks").glob("*.ipynb"))
 
 
-def test_the_three_notebooks_are_there():
+def test_the_four_notebooks_are_there():
     assert [p.name for p in NOTEBOOKS] == [
         "01_two_task.ipynb",
         "02_contour_following.ipynb",
         "03_your_own_urdf.ipynb",
+        "04_teach_a_field.ipynb",
     ]
 
 
