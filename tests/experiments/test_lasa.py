@@ -154,3 +154,15 @@ def test_the_command_line_refuses_an_unknown_shape_by_name():
     result = pvfc_command("run", "lasa", "--shape", "Angel", "--no-plot")
     assert result.returncode == 2
     assert "shape = 'Angel' (did you mean 'Angle'?)" in result.stderr
+
+
+def test_the_sweeps_settings_are_checked_by_name_before_any_case_runs():
+    from pvfc.experiments.sweepable import sweepable
+
+    study = sweepable("lasa")
+    complete = study.complete({"shape": "GShape", "push.direction": "against"}, "lasa")
+    assert complete["robot"] == "scara" and complete["push.starts"] == LASA.pushed
+    with pytest.raises(InvalidParameterError, match="shape = 'Gshape'.*'GShape'"):
+        study.complete({"shape": "Gshape"}, "lasa")
+    with pytest.raises(InvalidParameterError, match="push.direction"):
+        study.complete({"push.direction": "sideways"}, "lasa")
