@@ -31,9 +31,11 @@ class LoopbackServer:
 
     Args:
         urdf: the robot's URDF.
-        q0, v0: the state each motion starts from (v0: zeros by default).
-        substeps, reflex_after, torque_rate: the server's ``--substeps``, ``--reflex-after`` and
-            ``--torque-rate`` (None: no discontinuity reflex).
+        q0: the positions each motion starts from [rad or m].
+        v0: the velocities (None: zeros) [rad/s or m/s].
+        substeps: the server's ``--substeps``, RK4 steps of the plant per period.
+        reflex_after: its ``--reflex-after``, consecutive lost commands that stop it.
+        torque_rate: its ``--torque-rate`` [N·m/s] (None: no discontinuity reflex).
         startup_timeout: the longest wait for it to listen [s].
     """
 

@@ -26,7 +26,8 @@ class SimulatedBackend(Backend):
 
     Args:
         plant: the true robot.
-        q0, v0: its state when the motion starts.
+        q0: its positions when the motion starts [rad or m].
+        v0: its velocities then [rad/s or m/s].
         **options: :class:`~pvfc.realtime.simulated_robot.SimulatedRobot`'s (``substeps``,
             ``delay_cycles``, ``lost``, ``reflex_after``, ``torque_rate``, ``gravity_compensated``).
     """

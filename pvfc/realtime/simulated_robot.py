@@ -43,7 +43,8 @@ class SimulatedRobot:
 
     Args:
         plant: the true robot (dynamics, friction, actuator limits, sensing).
-        q0, v0: its state when a motion starts [rad or m, rad/s or m/s].
+        q0: its positions when a motion starts [rad or m].
+        v0: its velocities then [rad/s or m/s].
         substeps: RK4 steps of the plant per cycle.
         delay_cycles: d ≥ 0: the command answering state k is applied over cycle k + d.
         lost: the cycles k whose command is lost on the way (deterministic, for tests).

@@ -29,6 +29,9 @@ from pvfc.simulation import SimulationResult
 
 STEP = FRANKA_TORQUE_RATE / 1000.0  # 1 N·m a cycle
 LOADED = 0.8  # the least success rate asked of a run on a busy machine (Franka's "many lost": < 0.95)
+WAIT = 1.0  # [s] without a state before the link counts as lost: a busy machine starves the robot for 0.1 s
+#: the watchdog just before the robot's own reflex: a busy machine stalls a process 10 ms at times
+LENIENT = Safety(watchdog_cycles=19)
 
 
 def robot_server(**options) -> LoopbackServer:
@@ -48,7 +51,7 @@ def torque_steps(done) -> np.ndarray:
 
 
 def test_pvfc_holds_the_circle_over_loopback(server):
-    done = run(circle_pvfc(), server.backend(), duration=2.0, state=FLYWHEEL)
+    done = run(circle_pvfc(), server.backend(timeout=WAIT), duration=2.0, state=FLYWHEEL, safety=LENIENT)
     summary, result = done.summary, done.result
     assert done.completed and done.stop.at_rest, done.stop
     assert summary["success_rate"] >= LOADED, summary
@@ -65,16 +68,16 @@ def test_pvfc_holds_the_circle_over_loopback(server):
 
 def test_a_torque_step_is_rate_limited_not_aborted(server, tmp_path):
     robot = scara()
-    done = run(Step(robot, 20.0, at=0.2), server.backend(), duration=0.6)
+    done = run(Step(robot, 20.0, at=0.2), server.backend(timeout=WAIT), duration=0.6, safety=LENIENT)
     assert done.completed, done.stop
     written = done.extras["tau_written"][:, 0]
     assert np.nanmax(written) > 19.0 and done.summary["rate_limited_cycles"] >= 19
     with pytest.raises(RealtimeError, match="controller_torque_discontinuity") as caught:
         run(
             Step(robot, 20.0, at=0.2),
-            server.backend(),
+            server.backend(timeout=WAIT),
             duration=0.6,
-            safety=Safety(torque_rate=None),
+            safety=Safety(torque_rate=None, watchdog_cycles=19),
             out=tmp_path / "step.npz",
         )
     assert caught.value.reason == "backend"
@@ -85,7 +88,7 @@ def test_a_torque_step_is_rate_limited_not_aborted(server, tmp_path):
 def test_a_server_killed_mid_run_gives_a_clear_error_and_a_saved_partial_record(tmp_path):
     path = tmp_path / "killed.npz"
     with robot_server() as own:
-        backend = own.backend()
+        backend = own.backend(timeout=WAIT)
         killer = threading.Timer(1.5, own.kill)  # once the run is well under way
         killer.start()
         try:
@@ -121,7 +124,7 @@ class Announcing(pvfc.PVFC):
 
 
 controller = Announcing(pvfc.robots.scara(), JointCircleField(normal_gain=3.0), energy=5.0, gamma=1.0)
-done = run(controller, LoopbackBackend(int(sys.argv[1])), duration=60.0, state=2.5, out=sys.argv[2])
+done = run(controller, LoopbackBackend(int(sys.argv[1]), timeout=1.0), duration=60.0, state=2.5, out=sys.argv[2])
 print(json.dumps({"reason": done.stop.reason, "at_rest": done.stop.at_rest, "time": done.stop.time}), flush=True)
 """
 

@@ -29,7 +29,9 @@ BUDGET = 0.05  # [J], for the passivity controller
 def true_figure() -> float:
     """The HardwarePlant run's plant line: Σ τ_appliedᵀΔq − Σ τ_paidᵀΔq_m on the true states [J]."""
     setting = replace(SECTION_VI, actuation=Actuation(delay_samples=1))
-    result = ContourRig(load_robot("scara"), "arm", "sampled", setting.duration, setting).regulated_run("pvfc", SPEED)
+    result = ContourRig(load_robot("scara"), "arm", "sampled", setting.duration, setting).regulated_run(
+        "pvfc", SPEED
+    )
     report = result.meta["energy_report"]
     assert report["plant_clipping"] == pytest.approx(report["effect_delay"], rel=1e-9)  # the delay's alone
     return float(report["plant_clipping"])

@@ -1,0 +1,231 @@
+"""The real-time runner: heap allocations per cycle, its own time per cycle, and the loopback robot's success rate.
+
+1. Allocations (tracemalloc): PVFC on the joint-space circle against the in-process robot for
+   6000 cycles. Between cycle 1000 and 6000 the traced heap of the whole process must not grow
+   (target: 0 bytes a cycle), and no line of ``pvfc/realtime`` may hold one block more at the end
+   than at the start; the transient memory one cycle takes and gives back (the controller's numpy
+   temporaries) is printed beside.
+2. The runner's own time per cycle, read → torque → write (the record's ``latency``: from the
+   state's arrival to the write's return), p50, p99 and p99.9, for PVFC and for a zero-torque
+   controller (the runner alone), in process (10 000 cycles) and over loopback (5 s of the
+   robot's clock at 1 kHz). Target: p99.9 ≤ 300 µs. Each figure is the median of three runs,
+   with their range.
+3. ``--long``: 60 s of PVFC over loopback at 1 kHz, three times: reflex aborts (target 0) and the
+   robot's success rate (target ≥ 0.99).
+
+    python benchmarks/bench_realtime.py            # 1 and 2
+    python benchmarks/bench_realtime.py --alloc    # 1 only
+    python benchmarks/bench_realtime.py --long     # 3 only
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import tracemalloc
+from collections.abc import Callable
+
+import numpy as np
+
+import pvfc
+from pvfc.control import StaticController
+from pvfc.errors import RealtimeError
+from pvfc.fields import JointCircleField
+from pvfc.realtime import Backend, BackendInfo, Measurement, Safety, SimulatedBackend, run
+from pvfc.realtime.loopback_process import LoopbackServer
+from pvfc.simulation import PinocchioPlant
+
+RUNS = 3
+UNWATCHED = Safety(watchdog_cycles=None)
+START, FLYWHEEL = (1.0, 0.0), 2.5
+
+
+def circle_pvfc() -> pvfc.PVFC:
+    return pvfc.PVFC(pvfc.robots.scara(), JointCircleField(normal_gain=3.0), energy=5.0, gamma=1.0)
+
+
+class Zero(StaticController):
+    """No torque: what is left of a cycle is the runner's own work."""
+
+    def __init__(self, robot: pvfc.Robot):
+        self.robot = robot
+        self.zero = np.zeros(robot.nv)
+
+    def torque(self, q, v, t=0.0):
+        return self.zero
+
+
+def in_process() -> SimulatedBackend:
+    robot = pvfc.robots.scara()
+    return SimulatedBackend(PinocchioPlant(robot), START, np.zeros(robot.nv))
+
+
+class Traced(Backend):
+    """A backend that reads the traced heap at two of its reads (tracemalloc running), and snapshots it there."""
+
+    def __init__(self, inner: Backend, first: int, last: int):
+        self.inner, self.first, self.last = inner, first, last
+        self.reads = 0
+        self.memory: list[int] = []
+        self.snapshots: list[tracemalloc.Snapshot] = []
+        self.peaks: list[int] = []
+
+    def connect(self, rate: float) -> BackendInfo:
+        return self.inner.connect(rate)
+
+    def read(self) -> Measurement:
+        self.reads += 1
+        if self.reads in (self.first, self.last):
+            self.memory.append(tracemalloc.get_traced_memory()[0])
+            self.snapshots.append(tracemalloc.take_snapshot())
+            tracemalloc.reset_peak()
+        if self.reads == self.first + 1:  # what one cycle takes and gives back
+            current, peak = tracemalloc.get_traced_memory()
+            self.peaks.append(peak - current)
+        return self.inner.read()
+
+    def write(self, torque: np.ndarray) -> None:
+        self.inner.write(torque)
+
+    def stop(self) -> None:
+        self.inner.stop()
+
+
+def traced_span(first: int, last: int) -> tuple[int, int, int, list[tracemalloc.StatisticDiff]]:
+    """The traced heap's change from cycle ``first`` to ``last``: (bytes, blocks, transient bytes, pvfc/realtime lines).
+
+    The measurement's own allocations (the snapshots, tracemalloc's module) are filtered out.
+    """
+    backend = Traced(in_process(), first, last)
+    tracemalloc.start(25)
+    try:  # tracing makes cycles late: the watchdog would stop the run
+        run(circle_pvfc(), backend, duration=(last + 100) / 1000.0, state=FLYWHEEL, safety=UNWATCHED)
+    finally:
+        tracemalloc.stop()
+    own = [
+        tracemalloc.Filter(False, tracemalloc.__file__, all_frames=True),
+        tracemalloc.Filter(False, __file__, all_frames=True),
+    ]
+    before, after = (snapshot.filter_traces(own) for snapshot in backend.snapshots)
+    stats = after.compare_to(before, "lineno")
+    realtime = [stat for stat in stats if "pvfc/realtime" in stat.traceback[0].filename and stat.count_diff]
+    return sum(s.size_diff for s in stats), sum(s.count_diff for s in stats), backend.peaks[0], realtime
+
+
+def allocations() -> None:
+    run(circle_pvfc(), in_process(), duration=0.5, state=FLYWHEEL)  # warm: kernels compiled or loaded
+    first, spans = 1000, (5000, 10000)
+    figures = [traced_span(first, first + span) for span in spans]
+    print(
+        "heap allocations in steady state, PVFC on the circle in process (tracemalloc, the measurement's own left out):"
+    )
+    for span, (size, blocks, transient, realtime) in zip(spans, figures, strict=True):
+        print(
+            f"  cycles {first}–{first + span}: heap {size:+d} bytes, {blocks:+d} blocks; pvfc/realtime lines "
+            f"{sum(s.count_diff for s in realtime):+d} blocks; one cycle takes and gives back {transient} bytes"
+        )
+        for stat in realtime[:3]:
+            print(f"      {stat}")
+    slope = (figures[1][0] - figures[0][0]) / (spans[1] - spans[0])
+    blocks = (figures[1][1] - figures[0][1]) / (spans[1] - spans[0])
+    print(
+        f"  per cycle (the difference of the two spans): {slope:+.3g} bytes, {blocks:+.3g} blocks (target 0)"
+    )
+
+
+class CpuTimed(Backend):
+    """A backend that also takes the loop's CPU time per cycle (this thread's), from the read's return to the write's."""
+
+    def __init__(self, inner: Backend, cycles: int):
+        self.inner = inner
+        self.cpu = np.full(cycles, np.nan)
+        self.k, self.started = 0, 0.0
+
+    def connect(self, rate: float) -> BackendInfo:
+        return self.inner.connect(rate)
+
+    def read(self) -> Measurement:
+        measurement = self.inner.read()
+        self.started = time.thread_time()
+        return measurement
+
+    def write(self, torque: np.ndarray) -> None:
+        self.inner.write(torque)
+        if self.k < self.cpu.size:
+            self.cpu[self.k] = time.thread_time() - self.started
+            self.k += 1
+
+    def stop(self) -> None:
+        self.inner.stop()
+
+
+def percentiles(latency: np.ndarray) -> np.ndarray:
+    return np.percentile(latency, [50, 99, 99.9]) * 1e6
+
+
+def timing(label: str, make: Callable[[], tuple[object, Backend, float | None]], duration: float) -> None:
+    """Wall time (the record's latency) and CPU time per cycle, three runs."""
+    walls, cpus = [], []
+    for _ in range(RUNS):
+        controller, inner, state = make()
+        backend = CpuTimed(inner, int(duration * 1000) - 1)
+        try:
+            done = run(controller, backend, duration=duration, state=state)  # type: ignore[arg-type]
+        except RealtimeError as error:  # a busy machine starved the robot's process: say so, use what ran
+            print(f"    ({label}: {error.reason}: {error})")
+            done = error.run  # type: ignore[attr-defined]
+        running = done.extras["phase"] == 0
+        walls.append(percentiles(done.extras["latency"][running][1:]))  # the first loads the controller
+        cpu = backend.cpu[1 : backend.k]
+        cpus.append(percentiles(cpu[np.isfinite(cpu)]))
+    for kind, figures in (("wall", walls), ("CPU", cpus)):
+        table = np.array(figures)
+        median, low, high = np.median(table, axis=0), table.min(axis=0), table.max(axis=0)
+        cells = "  ".join(
+            f"{m:7.1f} ({lo:.0f}–{hi:.0f})" for m, lo, hi in zip(median, low, high, strict=True)
+        )
+        print(f"  {label + ', ' + kind:40s} {cells}")
+
+
+def timings() -> None:
+    print("the runner's own time per cycle, read → torque → write [µs]: median of three runs (range)")
+    print("  (wall: the record's latency, preemption included; CPU: this thread's time over the same span)")
+    print(f"  {'':40s} {'p50':>17s}  {'p99':>17s}  {'p99.9 (target ≤ 300)':>17s}")
+    robot = pvfc.robots.scara()
+    timing("PVFC, in process", lambda: (circle_pvfc(), in_process(), FLYWHEEL), 10.0)
+    timing("zero torque (the runner), in process", lambda: (Zero(robot), in_process(), None), 10.0)
+    with LoopbackServer(pvfc.robots.urdf_path("scara"), START, torque_rate=1000.0) as server:
+        timing("PVFC, loopback", lambda: (circle_pvfc(), server.backend(timeout=1.0), FLYWHEEL), 5.0)
+        timing(
+            "zero torque (the runner), loopback",
+            lambda: (Zero(robot), server.backend(timeout=1.0), None),
+            5.0,
+        )
+
+
+def long_runs() -> None:
+    print("60 s of PVFC over loopback at 1 kHz (the robot's torque-discontinuity reflex on):")
+    with LoopbackServer(pvfc.robots.urdf_path("scara"), START, torque_rate=1000.0) as server:
+        for k in range(RUNS):
+            try:
+                done = run(circle_pvfc(), server.backend(timeout=1.0), duration=60.0, state=FLYWHEEL)
+                summary, reflex = done.summary, "none"
+            except RealtimeError as error:
+                summary, reflex = error.run.summary if error.run else {}, error.reason  # type: ignore[attr-defined]
+            print(
+                f"  run {k + 1}: reflex {reflex}; success rate {summary.get('success_rate', float('nan')):.4f} "
+                f"(target ≥ 0.99), lost {summary.get('lost_commands')} of {summary.get('robot_cycles')} cycles"
+            )
+
+
+def main(arguments: list[str]) -> None:
+    if "--long" in arguments:
+        long_runs()
+        return
+    allocations()
+    if "--alloc" not in arguments:
+        timings()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
