@@ -18,6 +18,7 @@ to first order at the target. ``docs/demonstrations.md`` derives each step and c
 from __future__ import annotations
 
 import functools
+import os
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -30,8 +31,10 @@ from pvfc.errors import DimensionError, InvalidParameterError
 from .batch import value_and_rate_batch
 from .demonstration_data import Demonstrations, checked_demonstrations
 from .demonstration_energy import LyapunovFunction, fit_lyapunov_function
+from .demonstration_file import SCALARS, load_arrays, save_arrays
 from .demonstration_gmr import MixtureRegression, fit_mixture_regression
 from .demonstration_lyapunov import anchored, bounded, corrected, restored
+from .demonstration_rollout import rollout
 from .field import ContourField
 
 if TYPE_CHECKING:
@@ -114,7 +117,7 @@ class DemonstrationField(ContourField):
             target_tolerance: how far a demonstration's last point may be from their mean
                 [data units]; default 1 % of the data's extent.
             max_speed: s [data units/s]; default twice the demonstrations' peak speed.
-            anchor_radius: ℓ [data units]; default 5 % of the data's extent.
+            anchor_radius: ℓ [data units]; default 2 % of the data's extent.
             decrease: ρ₀ as a fraction of k·λ_min(P) (from 0 to 4/3: above it the correction
                 would act at the target itself).
 
@@ -164,7 +167,7 @@ class DemonstrationField(ContourField):
             V = LyapunovFunction(np.eye(d), np.zeros((0, d, d)), np.zeros((0, d)))
         else:
             V = fit_lyapunov_function(Y, Y_dot, asymmetric=asymmetric if lyapunov == "learned" else 0)
-        radius = 0.05 * L if anchor_radius is None else finite_number("anchor_radius", anchor_radius, positive=True)
+        radius = 0.02 * L if anchor_radius is None else finite_number("anchor_radius", anchor_radius, positive=True)
         rate = _approach_rate(Y, Y_dot, radius / L)
         speeds = np.linalg.norm(data.velocities, axis=1)
         bound = 2.0 * float(speeds.max()) if max_speed is None else finite_number("max_speed", max_speed, positive=True)
@@ -274,22 +277,44 @@ class DemonstrationField(ContourField):
 
         Returns shape (M, d) or (M, N, d). ``substeps`` RK4 steps between consecutive times.
         """
-        from .demonstration_rollout import rollout
+        return rollout(self.evaluate, int(self.target.size), start, times, substeps=substeps)
 
-        return rollout(self, start, times, substeps=substeps)
-
-    def save(self, path: str) -> None:
+    def save(self, path: str | os.PathLike[str]) -> None:
         """Write the fitted field to ``path`` (.npz: arrays only, loaded without pickle), atomically."""
-        from .demonstration_file import save
-
-        save(self, path)
+        r, V = self.regression, self.lyapunov
+        arrays = {
+            "priors": r.priors,
+            "means": r.means,
+            "covariances": r.covariances,
+            "quadratic": V.quadratic,
+            "asymmetric": V.asymmetric,
+            "centres": V.centres,
+            "target": self.target,
+            "points": self.points,
+            "lengths": self.lengths,
+        }
+        scalars = (r.time_scale, self.length, self.anchor_radius, self.anchor_rate, self.decrease)
+        for key, value in zip(SCALARS, (*scalars, self.max_speed, self.speed_floor), strict=True):
+            arrays[key] = np.array(float(value))
+        save_arrays(arrays, path)
 
     @classmethod
-    def load(cls, path: str) -> DemonstrationField:
-        """The field :meth:`save` wrote to ``path``; a file that is not one is refused by name."""
-        from .demonstration_file import load
-
-        return load(path)
+    def load(cls, path: str | os.PathLike[str]) -> DemonstrationField:
+        """The field :meth:`save` wrote to ``path``; a missing file, a damaged one or another format is refused by name."""
+        a = load_arrays(path)
+        return cls(
+            MixtureRegression(a["priors"], a["means"], a["covariances"], float(a["time_scale"])),
+            LyapunovFunction(a["quadratic"], a["asymmetric"], a["centres"]),
+            a["target"],
+            float(a["length"]),
+            anchor_radius=float(a["anchor_radius"]),
+            anchor_rate=float(a["anchor_rate"]),
+            decrease=float(a["decrease"]),
+            max_speed=float(a["max_speed"]),
+            speed_floor=float(a["speed_floor"]),
+            points=a["points"],
+            lengths=a["lengths"].astype(int),
+        )
 
     def __repr__(self) -> str:
         return (

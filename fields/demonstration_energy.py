@@ -150,9 +150,10 @@ def fit_lyapunov_function(
 ) -> LyapunovFunction:
     """V's parameters minimizing CLF-DM's cost on the samples (yᵢ, ẏᵢ) (N, d): module docstring.
 
-    L-BFGS over the Cholesky factors of P⁰, Pˡ and the centres μₗ, from P⁰ = I, Pˡ = 0.1 I and
-    μₗ at samples evenly spread over the data; at most ``samples`` samples (evenly strided), at
-    the target and at rest left out. Deterministic.
+    L-BFGS with the exact gradient, in two stages: the quadratic alone (P⁰'s Cholesky factor,
+    from I), then everything (P⁰ from the first stage, Pˡ = 0.09 I, μₗ at samples evenly spread
+    over the data); the second stage is kept only if its cost is lower. At most ``samples``
+    samples (evenly strided), those at the target and at rest left out. Deterministic.
     """
     from scipy.optimize import minimize
 
@@ -164,9 +165,14 @@ def fit_lyapunov_function(
     step = max(1, Y.shape[0] // samples)
     Y, U = Y[::step], Y_dot[::step] / np.linalg.norm(Y_dot[::step], axis=1, keepdims=True)
     identity = np.eye(d)[np.tril_indices(d)]
-    picks = np.linspace(0, Y.shape[0] - 1, asymmetric + 2)[1:-1].astype(int)
-    start = np.concatenate([identity, *[np.concatenate([0.3 * identity, Y[i]]) for i in picks]])
     t = identity.size
+    quadratic = minimize(
+        _cost, identity, args=(Y, U, 0, weight), jac=True, method="L-BFGS-B", options={"maxiter": iterations}
+    )
+    if asymmetric == 0:
+        return _unpack(quadratic.x, d, 0)
+    picks = np.linspace(0, Y.shape[0] - 1, asymmetric + 2)[1:-1].astype(int)
+    start = np.concatenate([quadratic.x, *[np.concatenate([0.3 * identity, Y[i]]) for i in picks]])
     bounds = [(None, None)] * t + [(-FACTOR_BOUND, FACTOR_BOUND)] * t + [(-1.0, 1.0)] * d
     bounds = bounds[:t] + bounds[t:] * asymmetric
     best = minimize(
@@ -178,4 +184,6 @@ def fit_lyapunov_function(
         bounds=bounds,
         options={"maxiter": iterations},
     )
+    if not best.fun < quadratic.fun:  # the asymmetric terms did not help: the quadratic, exactly
+        return _unpack(np.concatenate([quadratic.x, np.zeros(best.x.size - t)]), d, asymmetric)
     return _unpack(best.x, d, asymmetric)

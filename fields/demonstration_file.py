@@ -14,48 +14,26 @@ import os
 import tempfile
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pvfc.errors import InvalidParameterError, OutputError, ResourceNotFoundError
 
-from .demonstration_energy import LyapunovFunction
-from .demonstration_gmr import MixtureRegression
-
-if TYPE_CHECKING:
-    from .demonstration import DemonstrationField
-
-__all__ = ["FORMAT", "load", "save"]
+__all__ = ["ARRAYS", "FORMAT", "SCALARS", "load_arrays", "save_arrays"]
 
 #: the format tag stored in every file, and its version
 FORMAT = "pvfc.DemonstrationField/1"
 
-_SCALARS = ("time_scale", "length", "anchor_radius", "anchor_rate", "decrease", "max_speed", "speed_floor")
+#: the scalars a file holds (0-d arrays), and its other arrays
+SCALARS = ("time_scale", "length", "anchor_radius", "anchor_rate", "decrease", "max_speed", "speed_floor")
+ARRAYS = ("priors", "means", "covariances", "quadratic", "asymmetric", "centres", "target", "points", "lengths")
 
 
-def _arrays(field: DemonstrationField) -> dict[str, np.ndarray]:
-    r, V = field.regression, field.lyapunov
-    arrays = {
-        "format": np.array(FORMAT),
-        "priors": r.priors,
-        "means": r.means,
-        "covariances": r.covariances,
-        "quadratic": V.quadratic,
-        "asymmetric": V.asymmetric,
-        "centres": V.centres,
-        "target": field.target,
-        "points": field.points,
-        "lengths": field.lengths,
-    }
-    values = (r.time_scale, field.length, field.anchor_radius, field.anchor_rate, field.decrease)
-    for key, value in zip(_SCALARS, (*values, field.max_speed, field.speed_floor), strict=True):
-        arrays[key] = np.array(float(value))
-    return arrays
+def save_arrays(arrays: dict[str, np.ndarray], path: str | os.PathLike[str]) -> None:
+    """Write a field's ``arrays`` (with the format tag) to ``path`` (.npz, compressed) atomically.
 
-
-def save(field: DemonstrationField, path: str | os.PathLike[str]) -> None:
-    """Write ``field`` to ``path`` (.npz, compressed) atomically; an unwritable path is an OutputError naming it."""
+    An unwritable path is an :class:`~pvfc.errors.OutputError` naming it.
+    """
     target = Path(path)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
@@ -64,7 +42,7 @@ def save(field: DemonstrationField, path: str | os.PathLike[str]) -> None:
         raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
     try:
         with os.fdopen(handle, "wb") as stream:
-            np.savez_compressed(stream, **_arrays(field))  # type: ignore[arg-type]
+            np.savez_compressed(stream, format=np.array(FORMAT), **arrays)  # type: ignore[arg-type]
         os.replace(temporary, target)
     except OSError as err:
         raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
@@ -91,8 +69,7 @@ def _checked(path: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]
 
     if "format" not in arrays or arrays["format"].shape != () or str(arrays["format"]) != FORMAT:
         raise bad("format", f"is {arrays.get('format')!r}, not {FORMAT!r}")
-    expected = ("priors", "means", "covariances", "quadratic", "asymmetric", "centres", "target", "points", "lengths")
-    for key in (*expected, *_SCALARS):
+    for key in (*ARRAYS, *SCALARS):
         if key not in arrays:
             raise bad(key, "is missing")
         if arrays[key].dtype.kind not in "fiu" or not np.all(np.isfinite(arrays[key])):
@@ -105,7 +82,7 @@ def _checked(path: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]
         "covariances": (K, 2 * d, 2 * d),
         "quadratic": (d, d),
         "points": (int(arrays["lengths"].sum()), d),
-        **{key: () for key in _SCALARS},
+        **{key: () for key in SCALARS},
     }
     m = arrays["centres"].shape[0] if arrays["centres"].ndim == 2 else -1
     shapes.update({"centres": (m, d), "asymmetric": (m, d, d)})
@@ -116,29 +93,12 @@ def _checked(path: Path, arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]
         raise bad("covariances", "are not positive definite (or a prior is not positive)")
     if np.linalg.eigvalsh(arrays["quadratic"])[0] <= 0.0:
         raise bad("quadratic", "is not positive definite")
-    if any(arrays[key] <= 0.0 for key in _SCALARS):
-        raise bad(next(key for key in _SCALARS if arrays[key] <= 0.0), "is not positive")
+    if any(arrays[key] <= 0.0 for key in SCALARS):
+        raise bad(next(key for key in SCALARS if arrays[key] <= 0.0), "is not positive")
     return arrays
 
 
-def load(path: str | os.PathLike[str]) -> DemonstrationField:
-    """The field ``save`` wrote to ``path``; a missing file, a damaged one or another format is refused by name."""
-    from .demonstration import DemonstrationField
-
+def load_arrays(path: str | os.PathLike[str]) -> dict[str, np.ndarray]:
+    """The arrays :func:`save_arrays` wrote to ``path``, checked; a missing file, a damaged one or another format is refused by name."""
     source = Path(path)
-    a = _checked(source, _read(source))
-    regression = MixtureRegression(a["priors"], a["means"], a["covariances"], float(a["time_scale"]))
-    lyapunov = LyapunovFunction(a["quadratic"], a["asymmetric"], a["centres"])
-    return DemonstrationField(
-        regression,
-        lyapunov,
-        a["target"],
-        float(a["length"]),
-        anchor_radius=float(a["anchor_radius"]),
-        anchor_rate=float(a["anchor_rate"]),
-        decrease=float(a["decrease"]),
-        max_speed=float(a["max_speed"]),
-        speed_floor=float(a["speed_floor"]),
-        points=a["points"],
-        lengths=a["lengths"].astype(int),
-    )
+    return _checked(source, _read(source))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -10,25 +10,29 @@ from numpy.typing import ArrayLike
 from pvfc.arguments import positive_integer
 from pvfc.errors import DimensionError, InvalidParameterError
 
-if TYPE_CHECKING:
-    from .demonstration import DemonstrationField
-
 __all__ = ["rollout"]
 
 
-def rollout(field: DemonstrationField, start: ArrayLike, times: ArrayLike, *, substeps: int = 1) -> np.ndarray:
+def rollout(
+    evaluate: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]],
+    dimension: int,
+    start: ArrayLike,
+    times: ArrayLike,
+    *,
+    substeps: int = 1,
+) -> np.ndarray:
     """ẋ = V(x) from ``start`` ((d,) or (N, d)) sampled at ``times`` (M,) [s]: shape (M, d) or (M, N, d).
 
-    Fixed-step RK4, ``substeps`` steps between consecutive times, every start in one batch
-    (:meth:`DemonstrationField.evaluate`): how LASA's reproductions are scored, on the
-    demonstration's own time stamps.
+    ``evaluate(X)`` gives (V(X), ∂V/∂x) at the rows of X (a field's ``evaluate``; d = ``dimension``).
+    Fixed-step RK4, ``substeps`` steps between consecutive times, every start in one batch: how
+    LASA's reproductions are scored, on the demonstration's own time stamps.
     """
     substeps = positive_integer("substeps", substeps)
     x0 = np.asarray(start, dtype=float)
     single = x0.ndim == 1
     X = np.atleast_2d(x0).copy()
-    if X.ndim != 2 or X.shape[1] != field.dimension or not np.all(np.isfinite(X)):
-        raise DimensionError(f"start has shape {x0.shape}; expected finite ({field.dimension},) or (N, {field.dimension})")
+    if X.ndim != 2 or X.shape[1] != dimension or not np.all(np.isfinite(X)):
+        raise DimensionError(f"start has shape {x0.shape}; expected finite ({dimension},) or (N, {dimension})")
     t = np.asarray(times, dtype=float)
     if t.ndim != 1 or t.size < 1 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0.0):
         raise InvalidParameterError(f"times has shape {t.shape}; expected finite, strictly increasing times (M,)")
@@ -37,10 +41,10 @@ def rollout(field: DemonstrationField, start: ArrayLike, times: ArrayLike, *, su
     for i, step in enumerate(np.diff(t)):
         h = step / substeps
         for _ in range(substeps):
-            k1 = field.evaluate(X)[0]
-            k2 = field.evaluate(X + 0.5 * h * k1)[0]
-            k3 = field.evaluate(X + 0.5 * h * k2)[0]
-            k4 = field.evaluate(X + h * k3)[0]
+            k1 = evaluate(X)[0]
+            k2 = evaluate(X + 0.5 * h * k1)[0]
+            k3 = evaluate(X + 0.5 * h * k2)[0]
+            k4 = evaluate(X + h * k3)[0]
             X = X + (h / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
         out[i + 1] = X
     return out[:, 0] if single else out
