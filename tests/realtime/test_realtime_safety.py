@@ -201,3 +201,30 @@ def test_a_limited_torque_creates_no_energy():
     created, _, done = results["unpaid"]
     assert abs(created) > 1e-2  # the test can fail: unpaid, the same change is energy made
     assert created == pytest.approx(done.summary["unpaid_work"], rel=1e-9)
+
+
+def test_the_suspended_controller_pays_what_the_guards_change():
+    """SuspendedPVFC's flywheel pays on [q; s]: the guards' change on the joints, the curve parameter's torque left as the law's."""
+    from pvfc.fields import SuspendedCurveField, figure_eight
+
+    robot = scara()
+    curve = figure_eight([0.0, 1.2], 0.8, 0.4)
+    controller = pvfc.SuspendedPVFC(
+        robot, SuspendedCurveField(curve, speed=1.0, gain=4.0, robot=robot), energy=8.0, gamma=1.0
+    )
+    q0 = curve.point(1.0)
+    s0 = float(controller.initial_state_positions(q0)[0])
+    state = [s0, 0.0, controller.flywheel_velocity_on_field(q0, s0)]
+    backend = simulated(start=q0)
+    done = run(
+        controller,
+        backend,
+        duration=2.0,
+        state=state,
+        safety=Safety(torque_rate=30.0, torque_limit=(6.0, 2.0)),
+    )
+    assert done.completed and done.summary["rate_limited_cycles"] + done.summary["clipped_cycles"] > 100
+    stored0 = controller.state_energy(np.array(state))
+    assert abs(created_beyond_ledger(backend, controller, stored0)) <= ROUNDING
+    s = done.result.state_position["curve_parameter"]
+    assert s[0] == pytest.approx(s0) and s[-1] > s0 + 0.5  # the curve's point moved on
