@@ -11,7 +11,8 @@ from the held-out demonstration's start: 210 fits and rollouts. Reported:
 - the time to fit one shape on its 7 demonstrations, one core (``OPENBLAS_NUM_THREADS=1``: set
   here before numpy loads).
 
-Run: ``python benchmarks/bench_demonstration.py [--shapes Angle,CShape] [--runs 3]``.
+Run: ``python benchmarks/bench_demonstration.py [--shapes Angle,CShape] [--runs 3] [--lyapunov euclidean]
+[--variant gmr]`` (``--variant gmr``: the regression alone, the issue's unstable baseline).
 Not part of the test suite.
 """
 
@@ -31,20 +32,35 @@ from tqdm import tqdm  # noqa: E402
 from pvfc.experiments.lasa_data import lasa_demonstrations, lasa_names  # noqa: E402
 from pvfc.experiments.lasa_metrics import swept_error_area  # noqa: E402
 from pvfc.fields import DemonstrationField  # noqa: E402
+from pvfc.fields.demonstration_rollout import rollout  # noqa: E402
 
 REACH = 1.0  # [mm]
 EXTRA_DURATIONS = 4  # the rollout goes on for this many more of the demonstration's durations
 
 
-def leave_one_out(name: str, options: dict) -> list[tuple[float, float]]:
+def regression_only(field: DemonstrationField):
+    """The baseline: the field's mixture regression alone, with no anchor, correction or bound (not stable)."""
+
+    def evaluate(X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        F, J = field.regression.evaluate((X - field.target) / field.length)
+        return field.length * F, J
+
+    return evaluate
+
+
+def leave_one_out(name: str, options: dict, variant: str) -> list[tuple[float, float]]:
     """(swept error area [mm²], final distance to the target [mm]) of each held-out demonstration."""
     demos = lasa_demonstrations(name)
     out = []
     for index, (t, x) in enumerate(demos):
         field = DemonstrationField.fit(demos[:index] + demos[index + 1 :], **options)
         tail = t[-1] + np.linspace(0.0, EXTRA_DURATIONS * t[-1], 400)[1:]
-        path = field.rollout(x[0], np.concatenate([t, tail]))
-        out.append((swept_error_area(x, path[: t.size]), float(np.linalg.norm(path[-1] - field.target))))
+        evaluate = field.evaluate if variant == "field" else regression_only(field)
+        with np.errstate(all="ignore"):  # the unstable regression may run off to infinity
+            path = rollout(evaluate, field.dimension, x[0], np.concatenate([t, tail]))
+        finite = bool(np.all(np.isfinite(path)))
+        area = swept_error_area(x, path[: t.size]) if np.all(np.isfinite(path[: t.size])) else np.inf
+        out.append((area, float(np.linalg.norm(path[-1] - field.target)) if finite else np.inf))
     return out
 
 
@@ -60,15 +76,23 @@ def main() -> None:
     parser.add_argument("--shapes", default="", help="comma-separated names (default: all 30)")
     parser.add_argument("--runs", type=int, default=1, help="repeat the whole leave-one-out this many times")
     parser.add_argument("--components", type=int, default=None)
+    parser.add_argument(
+        "--lyapunov", default="learned", choices=["learned", "quadratic", "euclidean"], help="the field's V"
+    )
+    parser.add_argument(
+        "--variant", default="field", choices=["field", "gmr"], help="gmr: the regression alone (the baseline)"
+    )
     args = parser.parse_args()
     names = args.shapes.split(",") if args.shapes else list(lasa_names())
-    options = {} if args.components is None else {"components": args.components}
+    options = {"lyapunov": args.lyapunov}
+    if args.components is not None:
+        options["components"] = args.components
     fit_time(names[0], options)  # imports scikit-learn and scipy's optimizer outside the timing
     medians, reached, slowest = [], [], []
     for run in range(args.runs):
         areas, ends, fits = [], [], []
         for name in tqdm(names, desc=f"leave-one-out, run {run + 1}/{args.runs}"):
-            scores = leave_one_out(name, options)
+            scores = leave_one_out(name, options, args.variant)
             areas += [a for a, _ in scores]
             ends += [e for _, e in scores]
             fits.append(fit_time(name, options))

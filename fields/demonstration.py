@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import functools
 import os
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -30,9 +30,10 @@ from pvfc.errors import DimensionError, InvalidParameterError
 
 from .batch import value_and_rate_batch
 from .demonstration_data import Demonstrations, checked_demonstrations
-from .demonstration_energy import LyapunovFunction, fit_lyapunov_function
+from .demonstration_energy import SMOOTHING, LyapunovFunction, fit_lyapunov_function
 from .demonstration_file import SCALARS, load_arrays, save_arrays
 from .demonstration_gmr import MixtureRegression, fit_mixture_regression
+from .demonstration_kernel import field_rows, rows_kernel
 from .demonstration_lyapunov import anchored, bounded, corrected, restored
 from .demonstration_rollout import rollout
 from .field import ContourField
@@ -187,7 +188,37 @@ class DemonstrationField(ContourField):
 
     # ---- the field
     def evaluate(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """V(x) and ∂V/∂x at each row of X (shape (N, d)): shapes (N, d) [data units/s] and (N, d, d) [1/s]."""
+        """V(x) and ∂V/∂x at each row of X (shape (N, d)): shapes (N, d) [data units/s] and (N, d, d) [1/s].
+
+        One compiled kernel, row by row (:mod:`pvfc.fields.demonstration_kernel`); the same as
+        :meth:`evaluate_steps` to rounding, which it gives way to where the JIT is off (``PVFC_JIT=0``).
+        """
+        X = np.ascontiguousarray(X, dtype=float)
+        if X.ndim != 2 or X.shape[1] != self.dimension:
+            raise DimensionError(f"X has shape {X.shape}; expected (N, {self.dimension})")
+        if self._rows is field_rows:  # the JIT is off: numpy's vectorized steps beat interpreted loops
+            return self.evaluate_steps(X)
+        F, J = np.empty(X.shape), np.empty((*X.shape, X.shape[1]))
+        L = self.length
+        self._rows(
+            X,
+            self.target,
+            L,
+            self._mixture,
+            self._energy,
+            self.anchor_radius / L,
+            self.anchor_rate,
+            self.decrease,
+            self.max_speed / L,
+            self.speed_floor / L,
+            SMOOTHING,
+            F,
+            J,
+        )
+        return F, J
+
+    def evaluate_steps(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`evaluate` by the numpy functions that document each step (the reference the kernel is tested against)."""
         L = self.length
         Y = (np.asarray(X, dtype=float) - self.target) / L
         F, J = self.regression.evaluate(Y)
@@ -196,6 +227,19 @@ class DemonstrationField(ContourField):
         F, J = restored(F, J, F1, J1, floor=self.speed_floor / L)
         F, J = bounded(F, J, speed=self.max_speed / L)
         return L * F, J
+
+    @functools.cached_property
+    def _rows(self) -> Callable[..., None]:
+        return rows_kernel()
+
+    @functools.cached_property
+    def _mixture(self) -> tuple[np.ndarray, ...]:
+        return self.regression.kernel_arrays()
+
+    @functools.cached_property
+    def _energy(self) -> tuple[np.ndarray, ...]:
+        V = self.lyapunov
+        return tuple(np.ascontiguousarray(a, dtype=float) for a in (V.quadratic, V.asymmetric, V.centres))
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(x) ∈ Rᵈ [data units/s]."""

@@ -62,6 +62,12 @@ class MixtureRegression:
             self, "_log_weight", np.log(self.priors) - 0.5 * (logdet + d * np.log(2.0 * np.pi))
         )
 
+    def kernel_arrays(self) -> tuple[np.ndarray, ...]:
+        """(μₓ, Σₓₓ⁻¹, A/τ, μᵥ/τ, log-weights) as contiguous arrays: what the compiled kernel reads."""
+        d = self.dimension
+        arrays = (self.means[:, :d], self._precision, self._gain, self._offset, self._log_weight)
+        return tuple(np.ascontiguousarray(a, dtype=float) for a in arrays)
+
     @property
     def dimension(self) -> int:
         """The size d of y."""

@@ -19,7 +19,8 @@ FD_STEP = 1e-6  # [mm]: the central difference's step along v, |v| ~ 1
 FD_RTOL = 1e-6  # the difference's truncation and rounding, relative to the rate's size
 REACH = 1e-3  # [mm]: every start ends this near the target
 LYAPUNOV_SLACK = 1e-12  # V may rise by rounding only, relative to V
-ROLLOUT_CHUNKS = 40  # [s] of flow at most
+KERNEL_RTOL = 1e-12  # the compiled rows against numpy's vectorized steps: rounding only
+ROLLOUT_CHUNKS = 120  # [s] of flow at most
 
 
 @pytest.fixture(scope="module")
@@ -38,9 +39,10 @@ def workspace_box(field: DemonstrationField, pad: float = 0.2) -> tuple[np.ndarr
     return low - pad * (high - low), high + pad * (high - low)
 
 
-def test_every_start_in_the_workspace_reaches_the_target_and_never_climbs_v(angle):
+@pytest.mark.parametrize("name", ["angle", "gshape"])
+def test_every_start_in_the_workspace_reaches_the_target_and_never_climbs_v(name, request):
     """1000 starts in the data's box (padded 20 %), integrated by RK4 (20 ms) until each is within 1e-3 mm."""
-    field = angle
+    field = request.getfixturevalue(name)
     low, high = workspace_box(field)
     X = np.random.default_rng(7).uniform(low, high, size=(1000, 2))
     V = field.lyapunov_value(X)
@@ -96,6 +98,15 @@ def test_the_mixture_mean_is_gmr_s_own_prediction(angle):
     Y = np.random.default_rng(5).uniform(-1.0, 0.3, size=(500, 2))
     expected = model.predict(np.array([0, 1]), Y) / r.time_scale
     np.testing.assert_allclose(r.evaluate(Y)[0], expected, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["angle", "gshape"])
+def test_the_compiled_kernel_equals_the_documented_numpy_steps(name, request):
+    field = request.getfixturevalue(name)
+    low, high = workspace_box(field, pad=1.0)
+    X = np.vstack((np.random.default_rng(6).uniform(low, high, size=(3000, 2)), field.target, field.points[::97]))
+    for kernel, steps in zip(field.evaluate(X), field.evaluate_steps(X), strict=True):
+        np.testing.assert_allclose(kernel, steps, rtol=KERNEL_RTOL, atol=KERNEL_RTOL * np.abs(steps).max())
 
 
 def test_fitting_is_deterministic_for_a_seed():
