@@ -1,21 +1,6 @@
-"""The LASA handwriting set driven through PVFC: a learned field against two clocks (issue 26).
+"""The LASA experiment's pieces: its setting, a shape fitted on a robot, its runs and their scores.
 
-``pvfc run lasa --shape NAME [--robot scara|panda]``:
-
-1. fit a :class:`~pvfc.fields.DemonstrationField` on the shape's 7 demonstrations, placed on the
-   robot (:mod:`pvfc.experiments.lasa_rig`: the SCARA's joint box, or a 20 cm square under the
-   Panda's hand with its orientation held);
-2. run PVFC sampled at 1 kHz (gravity compensated where gravity does work) from each
-   demonstration's start, at rest with the flywheel holding Ē (β = 1, eq. 34), in one
-   :func:`~pvfc.simulation.simulate_batch`;
-3. score the field's own kinematic rollout ẋ = V(x) and the closed loop's path against each
-   demonstration (:mod:`pvfc.experiments.lasa_metrics`, in the data's millimetres), with the
-   energy balance k̄(t) − k̄(0) − ∫τ_eᵀq̇ (eq. 23) and the flywheel's share of k̄;
-4. push PVFC and two clocks 30 % of the way along the first demonstration(s): a computed-torque
-   tracker of the demonstration replayed in time (:class:`~pvfc.control.ComputedTorque`) and
-   DCCL (:class:`~pvfc.DCCL`) on the same field, i.e. tracking the field's own rollout from that
-   start in time. Each gets the same :class:`~pvfc.simulation.ForceWindow`; reported: whether
-   it still reaches the target and still draws the shape after the push.
+:mod:`pvfc.experiments.lasa` puts them together as the ``lasa`` scenario (its docstring says how).
 """
 
 from __future__ import annotations
@@ -33,8 +18,6 @@ from ..errors import InvalidParameterError
 from ..simulation import ForceWindow, SimulationResult, simulate, simulate_batch
 from .lasa_metrics import Reproduction, score
 from .lasa_rig import LasaRig, rig, shape_demonstrations
-from .output import ScenarioOutput
-from .two_task import run_length
 
 __all__ = [
     "CONTROLLERS",
@@ -46,7 +29,6 @@ __all__ = [
     "dccl_gains",
     "deviation_after",
     "energy_figures",
-    "lasa",
     "prepare",
     "push_window",
     "pushed_runs",
@@ -360,33 +342,3 @@ def deviation_after(case: LasaCase, result: SimulationResult, since: float) -> f
         return math.nan
     distance = case.planar.error(case.rig.plane(result.q[late])) / case.rig.placement.scale
     return float(np.max(distance))
-
-
-def lasa(
-    *,
-    shape: str = "Angle",
-    robot: str = "scara",
-    duration: float | None = None,
-    control_rate: float = 1000.0,
-    setting: LasaSetting = LASA,
-    progress: bool | None = None,
-) -> ScenarioOutput:
-    """A LASA shape learned as a field and driven by PVFC, against a replayed clock and DCCL, each pushed.
-
-    ``duration`` overrides the runs' length (default ``setting.duration_factor`` × the longest
-    demonstration); ``control_rate`` is the sampled loop's rate [Hz].
-    """
-    from .lasa_report import lasa_output
-
-    if not isinstance(setting, LasaSetting):
-        raise InvalidParameterError(f"lasa: setting = {setting!r}; expected a LasaSetting")
-    if duration is not None:
-        duration, control_rate = run_length("lasa", duration, "sampled", control_rate)
-    else:
-        _, control_rate = run_length("lasa", 1.0, "sampled", control_rate)
-    case = prepare(shape, robot, duration, setting)
-    runs = closed_loop(case, setting, control_rate, progress)
-    rollout = rollouts(case, setting)
-    count = min(max(int(setting.pushed), 0), len(case.demos))
-    pushes = [pushed_runs(case, setting, index, rollout, control_rate, progress) for index in range(count)]
-    return lasa_output(case, setting, runs, rollout, pushes)

@@ -10,7 +10,7 @@ import numpy as np
 from ..viz.plotting import save_figure, subplots
 
 if TYPE_CHECKING:
-    from .lasa import LasaCase
+    from .lasa_case import LasaCase
 
 __all__ = ["lasa_figures", "streamlines"]
 

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..simulation import ForceWindow, SimulationResult, format_energy_report
-from .lasa import (
+from .lasa_case import (
     CONTROLLERS,
     LasaCase,
     LasaSetting,
