@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pvfc.arguments import finite_number, positive_integer
+from pvfc.arguments import finite_number, positive_integer, whole_number
 from pvfc.errors import DimensionError, InvalidParameterError
 
 from .batch import value_and_rate_batch
@@ -104,6 +104,7 @@ class DemonstrationField(ContourField):
         anchor_radius: float | None = None,
         decrease: float = 0.02,
         asymmetric: int = 3,
+        speed_floor: float = 0.001,
     ) -> DemonstrationField:
         """Fit the field to demonstrations ``demos``: a sequence of (t, x), t (T,) [s], x (T, d).
 
@@ -119,8 +120,10 @@ class DemonstrationField(ContourField):
                 [data units]; default 1 % of the data's extent.
             max_speed: s [data units/s]; default twice the demonstrations' peak speed.
             anchor_radius: ℓ [data units]; default 2 % of the data's extent.
-            decrease: ρ₀ as a fraction of k·λ_min(P) (from 0 to 4/3: above it the correction
+            decrease: ρ₀ as a fraction of k·λ_min(P⁰) (from 0 to 4/3: above it the correction
                 would act at the target itself).
+            asymmetric: the learned V's asymmetric terms (``lyapunov="learned"``).
+            speed_floor: ε of the speed restoration, as a fraction of the demonstrations' median speed.
 
         Set ``OPENBLAS_NUM_THREADS=1`` on machines of few cores: the EM is several times faster.
         """
@@ -129,12 +132,16 @@ class DemonstrationField(ContourField):
         finite_number("reg_covar", reg_covar, positive=True)
         if not 0.0 < finite_number("decrease", decrease) <= 4.0 / 3.0:
             raise InvalidParameterError(f"decrease = {decrease:g}; expected a number in (0, 4/3]")
+        asymmetric = whole_number("asymmetric", asymmetric)
+        floor = finite_number("speed_floor", speed_floor, positive=True)
         if lyapunov not in ("learned", "quadratic", "euclidean"):
             raise InvalidParameterError(
                 f"lyapunov = {lyapunov!r}; expected 'learned', 'quadratic' or 'euclidean'"
             )
         data = checked_demonstrations(demos, target_tolerance=target_tolerance)  # type: ignore[arg-type]
-        return cls._fitted(data, components, random_state, reg_covar, stride, lyapunov, max_speed, anchor_radius, decrease, asymmetric)
+        return cls._fitted(
+            data, components, random_state, reg_covar, stride, lyapunov, max_speed, anchor_radius, decrease, asymmetric, floor
+        )
 
     @classmethod
     def _fitted(
@@ -149,6 +156,7 @@ class DemonstrationField(ContourField):
         anchor_radius: float | None,
         decrease: float,
         asymmetric: int,
+        floor: float,
     ) -> DemonstrationField:
         L = data.extent
         if not L > 0.0:
@@ -181,7 +189,7 @@ class DemonstrationField(ContourField):
             anchor_rate=rate,
             decrease=decrease * rate * V.smallest_curvature,
             max_speed=bound,
-            speed_floor=0.05 * float(np.median(speeds)),
+            speed_floor=floor * float(np.median(speeds)),
             points=data.positions,
             lengths=data.lengths,
         )
