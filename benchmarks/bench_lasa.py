@@ -9,9 +9,9 @@
   relative); and for each pushed controller the share of shapes where it still reaches the
   target and still draws the shape.
 
-    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_lasa.py [--table results.parquet] [--repeat N]
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_lasa.py [--table T.parquet] [--repeat N] [--out T.parquet]
 
-``--table`` reads a sweep's table instead of running the sweep.
+``--table`` reads a sweep's table instead of running the sweep; ``--out`` keeps the sweep's table.
 """
 
 from __future__ import annotations
@@ -48,12 +48,15 @@ def default_run(repeat: int) -> None:
     print(f"pvfc run lasa (Angle, scara): {spread(times)}; target <= 30 s")
 
 
-def sweep(repeat: int) -> pd.DataFrame:
+def sweep(repeat: int, keep: Path | None) -> pd.DataFrame:
     times, table = [], None
-    for _ in range(repeat):
+    for k in range(repeat):
         with tempfile.TemporaryDirectory() as folder:
+            out = keep if keep is not None and k == repeat - 1 else Path(folder) / "lasa.parquet"
+            if out.exists():
+                out.unlink()  # a fresh table: every case runs and is timed
             started = time.perf_counter()
-            table = run(SWEEP, out=Path(folder) / "lasa.parquet", workers=2, progress=False)
+            table = run(SWEEP, out=out, workers=2, progress=False)
             times.append(time.perf_counter() - started)
     print(f"pvfc sweep sweeps/lasa.toml, 2 workers: {spread(times)}; target <= 600 s")
     assert table is not None
@@ -87,7 +90,8 @@ def targets(table: pd.DataFrame) -> None:
     never = ok[ok["closed_all_reached"] < 1.0]
     for _, row in never.iterrows():
         print(
-            f"  not reached: {row['setting.shape']}: {int(row['closed_reached'])}/7, final {row['closed_final_distance_max']:.3g} mm"
+            f"  not reached: {row['setting.shape']}: {int(row['closed_reached'])}/7, final "
+            f"{row['closed_final_distance_max']:.3g} mm (the field's own rollouts: {int(row['rollout_reached'])}/7)"
         )
 
 
@@ -99,9 +103,10 @@ def main() -> None:
     parser.add_argument(
         "--repeat", type=int, default=1, help="sweep repeats (the default run is timed 3 times)"
     )
+    parser.add_argument("--out", type=Path, help="keep the (last) sweep's table here (.parquet)")
     args = parser.parse_args()
     default_run(3)
-    table = pd.read_parquet(args.table) if args.table else sweep(args.repeat)
+    table = pd.read_parquet(args.table) if args.table else sweep(args.repeat, args.out)
     targets(table)
 
 
