@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import os
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -54,7 +55,8 @@ class DemonstrationField(ContourField):
         length: L [data units]: y = (x − x*)/L.
         anchor_radius: ℓ, the radius about x* inside which f gives way to −k(x − x*) [data units].
         anchor_rate: k [1/s].
-        decrease: ρ₀ of ρ(y) = ρ₀(1 − exp(−|y|²)), the least rate V must fall at far out [1/s].
+        decrease: ρ₀ of ρ(y) = ρ₀r_ρ²(1 − exp(−|y|²/r_ρ²)), the least rate V must fall at [1/s].
+        decrease_radius: r_ρ, in units of L: ρ ≈ ρ₀|y|² within it, ρ₀r_ρ² beyond.
         max_speed: s, the bound on |V| [data units/s].
         points: the demonstrations' samples (S, d) [data units], for :meth:`error`.
         lengths: each demonstration's number of samples in ``points``.
@@ -70,6 +72,7 @@ class DemonstrationField(ContourField):
         anchor_radius: float,
         anchor_rate: float,
         decrease: float,
+        decrease_radius: float,
         max_speed: float,
         speed_floor: float,
         points: np.ndarray,
@@ -83,6 +86,7 @@ class DemonstrationField(ContourField):
         self.anchor_radius = float(anchor_radius)
         self.anchor_rate = float(anchor_rate)
         self.decrease = float(decrease)
+        self.decrease_radius = float(decrease_radius)
         self.max_speed = float(max_speed)
         self.speed_floor = float(speed_floor)
         self.points = np.asarray(points, dtype=float)
@@ -102,7 +106,8 @@ class DemonstrationField(ContourField):
         target_tolerance: float | None = None,
         max_speed: float | None = None,
         anchor_radius: float | None = None,
-        decrease: float = 0.02,
+        decrease: float = 1.0,
+        decrease_radius: float = 0.1,
         asymmetric: int = 3,
         speed_floor: float = 0.001,
     ) -> DemonstrationField:
@@ -122,42 +127,38 @@ class DemonstrationField(ContourField):
             anchor_radius: ℓ [data units]; default 2 % of the data's extent.
             decrease: ρ₀ as a fraction of k·λ_min(P⁰) (from 0 to 4/3: above it the correction
                 would act at the target itself).
+            decrease_radius: r_ρ as a fraction of the extent: within it V must fall at least at
+                ρ₀|y|² (a brisk final approach), beyond it at ρ₀r_ρ² (a light touch on the data).
             asymmetric: the learned V's asymmetric terms (``lyapunov="learned"``).
             speed_floor: ε of the speed restoration, as a fraction of the demonstrations' median speed.
 
         Set ``OPENBLAS_NUM_THREADS=1`` on machines of few cores: the EM is several times faster.
         """
-        components = positive_integer("components", components)
-        stride = positive_integer("stride", stride)
-        finite_number("reg_covar", reg_covar, positive=True)
         if not 0.0 < finite_number("decrease", decrease) <= 4.0 / 3.0:
             raise InvalidParameterError(f"decrease = {decrease:g}; expected a number in (0, 4/3]")
-        asymmetric = whole_number("asymmetric", asymmetric)
-        floor = finite_number("speed_floor", speed_floor, positive=True)
         if lyapunov not in ("learned", "quadratic", "euclidean"):
             raise InvalidParameterError(
                 f"lyapunov = {lyapunov!r}; expected 'learned', 'quadratic' or 'euclidean'"
             )
-        data = checked_demonstrations(demos, target_tolerance=target_tolerance)  # type: ignore[arg-type]
-        return cls._fitted(
-            data, components, random_state, reg_covar, stride, lyapunov, max_speed, anchor_radius, decrease, asymmetric, floor
+        settings = _Settings(
+            components=positive_integer("components", components),
+            random_state=whole_number("random_state", random_state),
+            reg_covar=finite_number("reg_covar", reg_covar, positive=True),
+            stride=positive_integer("stride", stride),
+            lyapunov=lyapunov,
+            asymmetric=whole_number("asymmetric", asymmetric),
+            max_speed=None if max_speed is None else finite_number("max_speed", max_speed, positive=True),
+            anchor_radius=None if anchor_radius is None else finite_number("anchor_radius", anchor_radius, positive=True),
+            decrease=decrease,
+            decrease_radius=finite_number("decrease_radius", decrease_radius, positive=True),
+            speed_floor=finite_number("speed_floor", speed_floor, positive=True),
         )
+        data = checked_demonstrations(demos, target_tolerance=target_tolerance)  # type: ignore[arg-type]
+        return cls._fitted(data, settings)
 
     @classmethod
-    def _fitted(
-        cls,
-        data: Demonstrations,
-        components: int,
-        random_state: int,
-        reg_covar: float,
-        stride: int,
-        lyapunov: str,
-        max_speed: float | None,
-        anchor_radius: float | None,
-        decrease: float,
-        asymmetric: int,
-        floor: float,
-    ) -> DemonstrationField:
+    def _fitted(cls, data: Demonstrations, settings: _Settings) -> DemonstrationField:
+        components, stride = settings.components, settings.stride
         L = data.extent
         if not L > 0.0:
             raise InvalidParameterError("demos: every sample is at one point; expected demonstrations that move")
@@ -169,17 +170,22 @@ class DemonstrationField(ContourField):
                 f"2 × components samples: give more samples, a smaller stride or fewer components"
             )
         regression = fit_mixture_regression(
-            Y[keep], Y_dot[keep], components=components, reg_covar=reg_covar, random_state=random_state
+            Y[keep],
+            Y_dot[keep],
+            components=components,
+            reg_covar=settings.reg_covar,
+            random_state=settings.random_state,
         )
-        if lyapunov == "euclidean":
+        if settings.lyapunov == "euclidean":
             d = data.dimension
             V = LyapunovFunction(np.eye(d), np.zeros((0, d, d)), np.zeros((0, d)))
         else:
-            V = fit_lyapunov_function(Y, Y_dot, asymmetric=asymmetric if lyapunov == "learned" else 0)
-        radius = 0.02 * L if anchor_radius is None else finite_number("anchor_radius", anchor_radius, positive=True)
+            terms = settings.asymmetric if settings.lyapunov == "learned" else 0
+            V = fit_lyapunov_function(Y, Y_dot, asymmetric=terms)
+        radius = 0.02 * L if settings.anchor_radius is None else settings.anchor_radius
         rate = _approach_rate(Y, Y_dot, radius / L)
         speeds = np.linalg.norm(data.velocities, axis=1)
-        bound = 2.0 * float(speeds.max()) if max_speed is None else finite_number("max_speed", max_speed, positive=True)
+        bound = 2.0 * float(speeds.max()) if settings.max_speed is None else settings.max_speed
         return cls(
             regression,
             V,
@@ -187,9 +193,10 @@ class DemonstrationField(ContourField):
             L,
             anchor_radius=radius,
             anchor_rate=rate,
-            decrease=decrease * rate * V.smallest_curvature,
+            decrease=settings.decrease * rate * V.smallest_curvature,
+            decrease_radius=settings.decrease_radius,
             max_speed=bound,
-            speed_floor=floor * float(np.median(speeds)),
+            speed_floor=settings.speed_floor * float(np.median(speeds)),
             points=data.positions,
             lengths=data.lengths,
         )
@@ -217,6 +224,7 @@ class DemonstrationField(ContourField):
             self.anchor_radius / L,
             self.anchor_rate,
             self.decrease,
+            self.decrease_radius,
             self.max_speed / L,
             self.speed_floor / L,
             SMOOTHING,
@@ -231,7 +239,7 @@ class DemonstrationField(ContourField):
         Y = (np.asarray(X, dtype=float) - self.target) / L
         F, J = self.regression.evaluate(Y)
         F, J = anchored(Y, F, J, radius=self.anchor_radius / L, rate=self.anchor_rate)
-        F1, J1, _ = corrected(Y, F, J, self.lyapunov, decrease=self.decrease)
+        F1, J1, _ = corrected(Y, F, J, self.lyapunov, decrease=self.decrease, radius=self.decrease_radius)
         F, J = restored(F, J, F1, J1, floor=self.speed_floor / L)
         F, J = bounded(F, J, speed=self.max_speed / L)
         return L * F, J
@@ -346,7 +354,8 @@ class DemonstrationField(ContourField):
             "lengths": self.lengths,
         }
         scalars = (r.time_scale, self.length, self.anchor_radius, self.anchor_rate, self.decrease)
-        for key, value in zip(SCALARS, (*scalars, self.max_speed, self.speed_floor), strict=True):
+        rest = (self.decrease_radius, self.max_speed, self.speed_floor)
+        for key, value in zip(SCALARS, (*scalars, *rest), strict=True):
             arrays[key] = np.array(float(value))
         save_arrays(arrays, path)
 
@@ -362,6 +371,7 @@ class DemonstrationField(ContourField):
             anchor_radius=float(a["anchor_radius"]),
             anchor_rate=float(a["anchor_rate"]),
             decrease=float(a["decrease"]),
+            decrease_radius=float(a["decrease_radius"]),
             max_speed=float(a["max_speed"]),
             speed_floor=float(a["speed_floor"]),
             points=a["points"],
@@ -373,6 +383,23 @@ class DemonstrationField(ContourField):
             f"DemonstrationField(dimension={self.dimension}, components={self.regression.priors.size}, "
             f"demonstrations={self.lengths.size}, target={np.round(self.target, 6).tolist()})"
         )
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """:meth:`DemonstrationField.fit`'s settings, checked (its docstring says what each means)."""
+
+    components: int
+    random_state: int
+    reg_covar: float
+    stride: int
+    lyapunov: str
+    asymmetric: int
+    max_speed: float | None
+    anchor_radius: float | None
+    decrease: float
+    decrease_radius: float
+    speed_floor: float
 
 
 def _spans(lengths: np.ndarray) -> Any:

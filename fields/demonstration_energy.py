@@ -27,8 +27,8 @@ __all__ = ["LyapunovFunction", "fit_lyapunov_function"]
 
 #: ε of ψ, in units of sₗ (the coordinates are scaled to about unit size)
 SMOOTHING = 1e-2
-#: P⁰'s eigenvalues are kept within this ratio of each other: a flat V would let motions wander off
-CONDITION = 0.1
+#: P⁰ = LLᵀ + CONDITION·trace(LLᵀ)/d·I (normalized): its eigenvalue ratio ≥ CONDITION/(d + CONDITION); a flat V lets motions wander off
+CONDITION = 0.3
 #: the entries of Pˡ's Cholesky factors are kept in [−3, 3], and the centres μₗ in the data's box [−1, 1]ᵈ
 FACTOR_BOUND = 3.0
 

@@ -25,7 +25,16 @@ __all__ = ["ARRAYS", "FORMAT", "SCALARS", "load_arrays", "save_arrays"]
 FORMAT = "pvfc.DemonstrationField/1"
 
 #: the scalars a file holds (0-d arrays), and its other arrays
-SCALARS = ("time_scale", "length", "anchor_radius", "anchor_rate", "decrease", "max_speed", "speed_floor")
+SCALARS = (
+    "time_scale",
+    "length",
+    "anchor_radius",
+    "anchor_rate",
+    "decrease",
+    "decrease_radius",
+    "max_speed",
+    "speed_floor",
+)
 ARRAYS = ("priors", "means", "covariances", "quadratic", "asymmetric", "centres", "target", "points", "lengths")
 
 

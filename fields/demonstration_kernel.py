@@ -101,7 +101,7 @@ def _anchor(y, radius, rate, f, J):  # type: ignore[no-untyped-def]
         f[i] = (1.0 - phi) * f[i] - phi * rate * y[i]
 
 
-def _correct(y, G, H, decrease, F0, J0, F1, J1):  # type: ignore[no-untyped-def]
+def _correct(y, G, H, decrease, radius, F0, J0, F1, J1):  # type: ignore[no-untyped-def]
     """F1, J1 ← the smooth correction of F0, J0 along ∇V = G (Hessian H)."""
     d = y.shape[0]
     r2, n, a = 0.0, 0.0, 0.0
@@ -109,8 +109,8 @@ def _correct(y, G, H, decrease, F0, J0, F1, J1):  # type: ignore[no-untyped-def]
         r2 += y[i] * y[i]
         n += G[i] * G[i]
         a += G[i] * F0[i]
-    e = math.exp(-r2)
-    rho = decrease * (1.0 - e)
+    e = math.exp(-r2 / (radius * radius))
+    rho = decrease * radius * radius * (1.0 - e)
     a += rho
     w = 0.5 * rho
     if a >= w:
@@ -174,7 +174,7 @@ def _rescale(floor, speed, F0, J0, F, J):  # type: ignore[no-untyped-def]
 
 
 def field_rows(  # type: ignore[no-untyped-def]
-    X, target, length, mixture, lyapunov, anchor_radius, anchor_rate, decrease, speed, floor, eps, F, J
+    X, target, length, mixture, lyapunov, anchor_radius, anchor_rate, decrease, decrease_radius, speed, floor, eps, F, J
 ):
     """F[r] ← V(X[r]) [data units/s] and J[r] ← ∂V/∂x [1/s] for each row r. A kernel.
 
@@ -194,7 +194,7 @@ def field_rows(  # type: ignore[no-untyped-def]
         _MIXTURE(y, mx, prec, gain, offset, logw, f, Jf)
         _ANCHOR(y, anchor_radius, anchor_rate, f, Jf)
         _LYAPUNOV(y, P0, Pl, mu, eps, grad, H)
-        _CORRECT(y, grad, H, decrease, f, Jf, F1, J1)
+        _CORRECT(y, grad, H, decrease, decrease_radius, f, Jf, F1, J1)
         _RESCALE(floor, speed, f, Jf, F1, J1)
         for i in range(d):
             F[row, i] = length * F1[i]

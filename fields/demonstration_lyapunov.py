@@ -10,7 +10,7 @@ In coordinates y = (x − x*)/L centred on the target (docs/demonstrations.md de
 2. **The anchor** f₀ = (1 − φ)f + φ(−k y), φ = exp(−|y|²/(2ℓ²)): f₀(0) = 0 and ∂f₀/∂y(0) = −kI,
    whatever the regression f does at the target.
 3. **The correction** f̃ = f₀ − ∇V m(a, w)/|∇V|², a = ∇Vᵀf₀ + ρ, w = ρ/2,
-   ρ(y) = ρ₀(1 − exp(−|y|²)), with the smooth max m(a, w) = 0 (a ≤ −w), (a + w)²/(4w) (|a| < w),
+   ρ(y) = ρ₀r_ρ²(1 − exp(−|y|²/r_ρ²)) (ρ₀|y|² near the target, ρ₀r_ρ² far out), with the smooth max m(a, w) = 0 (a ≤ −w), (a + w)²/(4w) (|a| < w),
    a (a ≥ w): m ≥ max(a, 0), so ∇Vᵀf̃ = a − ρ − m ≤ −ρ, and m is C¹ wherever ρ > 0.
 4. **The bound** f̂ = σ f̃, σ = s/(s⁴ + |f̃|⁴)^¼ > 0: |f̂| < s, and ∇Vᵀf̂ = σ∇Vᵀf̃ ≤ −σρ < 0 for y ≠ 0.
 
@@ -56,9 +56,15 @@ def smooth_max(a: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
 
 
 def corrected(
-    Y: np.ndarray, F0: np.ndarray, J0: np.ndarray, lyapunov: LyapunovFunction, *, decrease: float
+    Y: np.ndarray,
+    F0: np.ndarray,
+    J0: np.ndarray,
+    lyapunov: LyapunovFunction,
+    *,
+    decrease: float,
+    radius: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """f̃ = f₀ − ∇V m/|∇V|², its Jacobian, and ρ: step 3, ρ₀ = ``decrease`` [1/s].
+    """f̃ = f₀ − ∇V m/|∇V|², its Jacobian, and ρ: step 3, ρ₀ = ``decrease`` [1/s], r_ρ = ``radius``.
 
     With H = ∇²V and n = |∇V|²: ∂(∇V m/n)/∂y = (mH + ∇V ∇mᵀ)/n − (2m/n²) ∇V (H∇V)ᵀ,
     ∇m = m_a ∇a + m_w ∇ρ/2, ∇a = H f₀ + J₀ᵀ∇V + ∇ρ. Where m = 0 (near the target, and wherever
@@ -66,8 +72,8 @@ def corrected(
     """
     _, G, H = lyapunov.evaluate(Y)
     n = np.einsum("ni,ni->n", G, G)
-    e = np.exp(-np.einsum("ni,ni->n", Y, Y))
-    rho = decrease * (1.0 - e)
+    e = np.exp(-np.einsum("ni,ni->n", Y, Y) / radius**2)
+    rho = decrease * radius**2 * (1.0 - e)
     grad_rho = (2.0 * decrease * e)[:, None] * Y
     a = np.einsum("ni,ni->n", G, F0) + rho
     grad_a = np.einsum("nij,nj->ni", H, F0) + np.einsum("nji,nj->ni", J0, G) + grad_rho
