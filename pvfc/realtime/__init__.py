@@ -14,6 +14,7 @@ from .backend import (
     BackendInfo,
     Measurement,
 )
+from .franka import FrankaBackend
 from .observer import PassivityObserver
 from .record import energy_report_of
 from .runner import RealtimeRun, run
@@ -29,6 +30,7 @@ __all__ = [
     "STOP_REASONS",
     "Backend",
     "BackendInfo",
+    "FrankaBackend",
     "Measurement",
     "PassivityObserver",
     "RealtimeRun",

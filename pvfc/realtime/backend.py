@@ -36,7 +36,8 @@ __all__ = [
 FRANKA_REFLEX_AFTER = 20
 #: the success rate under which libfranka says "many packets lost",
 FRANKA_SUCCESS_RATE = 0.95
-#: the commanded torque's largest rate of change [N·m/s] (1 N·m a cycle at 1 kHz)
+#: the commanded torque's largest rate of change [N·m/s] (1 N·m a cycle at 1 kHz), beyond which
+#: the robot stops with ``controller_torque_discontinuity``
 FRANKA_TORQUE_RATE = 1000.0
 
 

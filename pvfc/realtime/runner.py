@@ -6,8 +6,10 @@ Each cycle, paced by the robot's clock (:meth:`Backend.read` blocks until its ne
    pays its work, :mod:`pvfc.control.fixed_rate`); add the last cycle to the passivity observer;
 2. check the guards, the watchdog, Ctrl-C and the run's end: any of them starts the ramp-down;
 3. the controller's fixed-rate step, ``controller.step(q, q̇, dt, t)``;
-4. add the passivity controller's damping, then the torque and rate limits; the change the limits
-   made is paid in the controller's ledger (:meth:`~pvfc.control.Controller.amend`);
+4. add the passivity controller's damping, then the torque and rate limits (the rate from the
+   torque the robot reports it holds, as libfranka's limiter does: after a lost command the
+   robot still holds the one before); the change the limits made is paid in the controller's
+   ledger (:meth:`~pvfc.control.Controller.amend`);
 5. write the torque; record the row.
 
 In steady state the loop allocates nothing of its own: the record's arrays are allocated for the
@@ -425,7 +427,10 @@ class _Loop:
             np.copyto(target, command)
         record.passivity_damping[k] = self.observer.passivity_torque(measurement.v, self.damping)
         target += self.damping
-        flags = self.guards.limit(target, self.previous, self.written)
+        # the rate limit's reference: the torque the robot holds, as it reports it (after a lost
+        # command, the one before), as libfranka's own limiter takes tau_J_d; else the last written
+        held = measurement.applied_torque
+        flags = self.guards.limit(target, self.previous if np.isnan(held[0]) else held, self.written)
         written = self.written
         paid = record.tau_paid[k]
         np.subtract(written, self.damping, out=paid)  # what the controller's ledger pays for

@@ -8,8 +8,9 @@ Every cycle, in this order (:class:`Guards`):
   ``deadline``) or commands the robot reports lost stop the run, before the robot's own reflex
   (Franka's, after 20);
 - **torque limits** (the description's ``effort`` by default) clip the command, joint by joint;
-- **torque-rate limit**: the command moves at most ``torque_rate`` · dt from the last one written
-  (Franka's 1000 N·m/s by default, 1 N·m a cycle at 1 kHz).
+- **torque-rate limit**: the command moves at most ``torque_rate`` · dt from the torque the robot
+  holds (its report; the last one written where it gives none): Franka's 1000 N·m/s by default,
+  1 N·m a cycle at 1 kHz, less a margin for rounding (:data:`TORQUE_RATE_MARGIN`).
 
 The two limits change the torque the robot gets; the change is paid for in the controller's
 ledger (:meth:`pvfc.control.Controller.amend`: PVFC's flywheel pays its work, as it pays a
@@ -35,10 +36,14 @@ from ..jit import compiled
 from ..model.robot import Robot
 from .backend import FRANKA_TORQUE_RATE
 
-__all__ = ["CLIPPED", "RATE_LIMITED", "Guards", "Safety"]
+__all__ = ["CLIPPED", "RATE_LIMITED", "TORQUE_RATE_MARGIN", "Guards", "Safety"]
 
 #: what :meth:`Guards.limit` reports it did, as bits
 CLIPPED, RATE_LIMITED = 1, 2
+#: how far inside Franka's torque rate the default stays [N·m/s]: 1e-5 N·m a cycle, more than single
+#: precision's rounding of a torque up to 87 N·m (the robot differentiates what came over the wire;
+#: libfranka's own limiter stays 1e-3 N·m/s inside, which rounding beats above 32 N·m)
+TORQUE_RATE_MARGIN = 1e-2
 
 
 @dataclass(frozen=True)
@@ -46,7 +51,9 @@ class Safety:
     """The safety layer's settings (module docstring); each guard is off with None.
 
     Attributes:
-        torque_rate: the largest rate of change of the torque written [N·m/s].
+        torque_rate: the largest rate of change of the torque written [N·m/s]; by default
+            Franka's 1000 N·m/s less :data:`TORQUE_RATE_MARGIN` (a torque moving exactly 1 N·m a
+            cycle is judged past the limit by the rounding of Δτ/dt).
         torque_limit: ``"urdf"`` (the description's ``effort``; joints without one unlimited) or
             one limit per joint [N·m or N].
         position_limit: ``"urdf"`` (the description's, ±inf for continuous joints) or
@@ -64,7 +71,7 @@ class Safety:
         stop_timeout: the longest a ramp-down lasts [s].
     """
 
-    torque_rate: float | None = FRANKA_TORQUE_RATE
+    torque_rate: float | None = FRANKA_TORQUE_RATE - TORQUE_RATE_MARGIN
     torque_limit: str | tuple[float, ...] | None = "urdf"
     position_limit: str | tuple[tuple[float, ...], tuple[float, ...]] | None = "urdf"
     position_margin: float = 0.05

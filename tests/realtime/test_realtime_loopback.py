@@ -27,7 +27,7 @@ from pvfc.realtime.loopback import LoopbackBackend
 from pvfc.realtime.loopback_process import LoopbackServer
 from pvfc.simulation import SimulationResult
 
-STEP = FRANKA_TORQUE_RATE / 1000.0  # 1 N·m a cycle
+STEP = Safety().torque_rate / 1000.0  # 1 N·m a cycle, less the margin for rounding
 LOADED = 0.8  # the least success rate asked of a run on a busy machine (Franka's "many lost": < 0.95)
 WAIT = 1.0  # [s] without a state before the link counts as lost: a busy machine starves the robot for 0.1 s
 #: the watchdog just before the robot's own reflex: a busy machine stalls a process 10 ms at times
@@ -45,9 +45,10 @@ def server():
 
 
 def torque_steps(done) -> np.ndarray:
-    written = done.extras["tau_written"]
-    written = written[np.isfinite(written[:, 0])]
-    return np.abs(np.diff(written, axis=0))
+    """|τ_written,k − τ_held,k|: each torque sent against the one the robot reported holding (the rate limit's reference)."""
+    written, held = done.extras["tau_written"][1:], done.extras["tau_applied"][:-1]
+    rows = np.isfinite(written[:, 0])
+    return np.abs(written[rows] - held[rows])
 
 
 def test_pvfc_holds_the_circle_over_loopback(server):
@@ -61,8 +62,11 @@ def test_pvfc_holds_the_circle_over_loopback(server):
     assert torque_steps(done).max() <= STEP + 1e-12  # the robot's discontinuity reflex never fired
     # the robot's report of the torque it applied: what was written, or held over a lost command
     applied, written = done.extras["tau_applied"][:-1], done.extras["tau_written"][:-1]
-    held = np.flatnonzero(done.extras["lost_commands"][1:] > 0)
-    fresh = np.setdiff1d(np.arange(applied.shape[0]), held)
+    extras = done.extras
+    fresh = (extras["lost_commands"][1:] == 0) & (
+        extras["skipped_states"][1:] == 0
+    )  # the next state came in turn
+    assert fresh.mean() > LOADED
     np.testing.assert_array_equal(applied[fresh], written[fresh])
 
 
@@ -154,9 +158,10 @@ def test_ctrl_c_mid_run_ramps_down_without_a_reflex(server, tmp_path):
     phase = np.load(path)["phase"]
     assert 0.5 < stop["time"] < 30.0 and (phase == 1).sum() > 100 and phase[-1] == 2
     assert np.abs(record.v[-1]).max() <= Safety().rest_speed
-    written = np.load(path)["tau_written"]
-    written = written[np.isfinite(written[:, 0])]
-    assert np.abs(np.diff(written, axis=0)).max() <= STEP + 1e-12
+    extras = np.load(path)
+    written, held = extras["tau_written"][1:], extras["tau_applied"][:-1]
+    rows = np.isfinite(written[:, 0])
+    assert np.abs(written[rows] - held[rows]).max() <= STEP + 1e-12
 
 
 def test_the_backend_refuses_what_is_not_a_loopback_robot():

@@ -27,7 +27,7 @@ from pvfc.realtime import FRANKA_REFLEX_AFTER, FRANKA_TORQUE_RATE, Safety, run
 from pvfc.simulation import SimulationResult
 
 RATE = 1000.0
-STEP = FRANKA_TORQUE_RATE / RATE  # 1 N·m a cycle
+STEP = Safety().torque_rate / RATE  # 1 N·m a cycle, less the margin for rounding
 TIGHT = 1e-12  # [N·m]: a limit is met to rounding
 ROUNDING = 1e-9  # [J]
 
