@@ -24,17 +24,17 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
-from tqdm import tqdm
 
 from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.batch import _pools, first_nonfinite_row, real_array, threads
 from ..control.fixed_rate_batch import FixedRateFlywheels
 from ..control.pvfc_controller import PVFC
 from ..errors import DimensionError, InvalidParameterError
+from . import sampling
 from .energy_report import run_energy_report
 from .plant import PinocchioPlant
 from .result import SimulationResult, judged
-from .sampling import control_work, progress_bar
+from .sampling import Schedule, control_work, progress_bar, schedule
 
 __all__ = ["MAX_PLANT_SUBSTEPS", "simulate_batch"]
 
@@ -88,19 +88,19 @@ def simulate_batch(
     laws = runs[0].law if len(runs) == 1 else [controller.law for controller in runs]
     flywheels = FixedRateFlywheels(laws, np.broadcast_to(velocities, (len(Q),)))
     with progress_bar(rates.duration, "simulating (batch)", progress) as bar:
-        record = _run(runs, laws, flywheels, plant, Q, V, rates, bar)
-    return _results(runs, plant, record, flywheels, rates)
+        run = _BatchRun(runs, laws, flywheels, plant, Q, V, rates)
+        sampling.run_periods(run, rates.clock, bar)  # looked up here: one core, which a test can mark
+    return _results(runs, plant, run.rows, flywheels, rates)
 
 
 class _Rates(NamedTuple):
-    """A batch's timing, checked: its duration [s], rates [Hz], RK4 steps per period and samples."""
+    """A batch's timing, checked: its duration [s], rates [Hz], RK4 steps per period and clock."""
 
     duration: float
     control_rate: float
     output_rate: float
     substeps: int
-    steps: int  # control periods
-    every: int  # periods per recorded sample
+    clock: Schedule  # the periods and the recorded samples, as simulate's
 
 
 def _checked(
@@ -126,9 +126,8 @@ def _checked(
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     substeps = positive_integer("plant_substeps", plant_substeps, maximum=MAX_PLANT_SUBSTEPS)
     at_least_one_period(duration, control_rate)
-    steps = int(round(duration * control_rate))
-    every = max(1, int(round(control_rate / output_rate)))
-    samples = steps // every + 1
+    clock = schedule(duration, control_rate, output_rate)
+    samples = clock.samples
     if isinstance(Q0, np.ndarray) and Q0.ndim == 2:  # before it is copied: a broadcast view may be huge
         _check_memory(Q0.shape[0], robot.nv, samples)
     Q, V = (_own_floats(name, x) for name, x in (("Q0", Q0), ("V0", V0)))
@@ -151,7 +150,7 @@ def _checked(
         )
     first_nonfinite_row("simulate_batch", {"flywheel_velocities": np.broadcast_to(velocities, (N,))})
     _check_memory(N, robot.nv, samples)
-    return runs, plant, Q, V, velocities, _Rates(duration, control_rate, output_rate, substeps, steps, every)
+    return runs, plant, Q, V, velocities, _Rates(duration, control_rate, output_rate, substeps, clock)
 
 
 def _controllers(controllers: PVFC | Sequence[PVFC]) -> list[PVFC]:
@@ -205,53 +204,67 @@ def _checked_plant(robot: Any, plant: PinocchioPlant | None) -> PinocchioPlant:
 _Record = list[tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]]
 
 
-def _run(
-    runs: list[PVFC],
-    laws: Any,
-    flywheels: FixedRateFlywheels,
-    plant: PinocchioPlant,
-    Q: np.ndarray,
-    V: np.ndarray,
-    rates: _Rates,
-    bar: tqdm,
-) -> _Record:
-    """The lock-step sampled loop: every period the batch's law, flywheels and one RK4 step of every run.
+class _BatchRun:
+    """The N runs' state between the steps of :func:`~pvfc.simulation.sampling.run_periods`, in lock-step.
 
-    Returns the record, one row per recorded sample: t and each run's Q, V, flywheel velocity,
-    torques and works (external, friction, control; (3, N)).
+    Every period the batch's law and flywheels (one :class:`FixedRateFlywheels` step) and one RK4
+    step of every run (:meth:`PinocchioPlant.step_rows`). ``rows`` is the record, one row per
+    recorded sample: t and each run's Q, V, flywheel velocity, torques and works (external,
+    friction, control; (3, N)).
     """
-    steps, every, dt = rates.steps, rates.every, 1.0 / rates.control_rate
-    accelerations = _aba_in_parallel(plant)
-    gravity = plant.robot.gravity_does_work
-    # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
-    # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
-    works = np.zeros((3, len(Q)))
-    potential0 = _potentials(plant, Q) if gravity else None
-    stored0 = flywheels._energy()
-    record: _Record = []
-    for k in range(steps + 1):
-        t = k / rates.control_rate
-        flywheels.settle(Q)
-        if k == steps:  # the last sample: record the torque without advancing the controllers
-            tau, tau_F = _last_torque(runs, laws, Q, V, flywheels.velocity, t, plant)
-        else:
-            tau = plant.saturate(flywheels.step(Q, V, dt, t))
-            tau_F = flywheels.last_flywheel_torque
-        if k % every == 0:
-            recorded = works.copy()
-            recorded[2] = control_work(
-                works[2], flywheels._energy(), stored0, _potentials(plant, Q) if gravity else None, potential0
-            )
-            record.append(
-                (t, Q.copy(), V.copy(), flywheels.velocity.copy(), tau.copy(), tau_F.copy(), recorded)
-            )
-            bar.update(every * dt)
-        if k == steps:
-            break
-        Q, V, friction_work, held_work = plant.step_rows(Q, V, tau, dt, rates.substeps, accelerations)
-        works[1] += friction_work
-        works[2] += held_work
-    return record
+
+    def __init__(
+        self,
+        runs: list[PVFC],
+        laws: Any,
+        flywheels: FixedRateFlywheels,
+        plant: PinocchioPlant,
+        Q: np.ndarray,
+        V: np.ndarray,
+        rates: _Rates,
+    ):
+        self.runs, self.laws, self.flywheels, self.plant = runs, laws, flywheels, plant
+        self.Q, self.V, self.dt, self.substeps = Q, V, 1.0 / rates.control_rate, rates.substeps
+        self.accelerations = _aba_in_parallel(plant)
+        # external (none here), friction, and the control work's Σ τᵀΔq: its other two terms, the
+        # flywheels' energy change and minus the potential energy's, telescope and are taken at the records
+        self.works = np.zeros((3, len(Q)))
+        self.potential0 = _potentials(plant, Q) if plant.robot.gravity_does_work else None
+        self.stored0 = flywheels._energy()
+        self.tau, self.tau_F = np.zeros_like(Q), np.zeros(len(Q))
+        self.rows: _Record = []
+
+    def hold(self, k: int, t: float, recorded: bool) -> None:
+        """Settle every run's held torque, and hold the next: the batch's law through its flywheels, saturated."""
+        flywheels = self.flywheels
+        flywheels.settle(self.Q)
+        self.tau = self.plant.saturate(flywheels.step(self.Q, self.V, self.dt, t))
+        self.tau_F = flywheels.last_flywheel_torque
+
+    def final(self, t: float) -> None:
+        """The last sample: settled, its torques recorded without advancing the controllers."""
+        self.flywheels.settle(self.Q)
+        self.tau, self.tau_F = _last_torque(
+            self.runs, self.laws, self.Q, self.V, self.flywheels.velocity, t, self.plant
+        )
+
+    def record(self, t: float) -> None:
+        flywheels, works = self.flywheels, self.works
+        recorded = works.copy()
+        potential = None if self.potential0 is None else _potentials(self.plant, self.Q)
+        recorded[2] = control_work(works[2], flywheels._energy(), self.stored0, potential, self.potential0)
+        velocity = flywheels.velocity.copy()
+        self.rows.append(
+            (t, self.Q.copy(), self.V.copy(), velocity, self.tau.copy(), self.tau_F.copy(), recorded)
+        )
+
+    def advance(self, k: int, t: float) -> None:
+        """One RK4 step of every run under its held torque (the plant's kernels row by row)."""
+        self.Q, self.V, friction_work, held_work = self.plant.step_rows(
+            self.Q, self.V, self.tau, self.dt, self.substeps, self.accelerations
+        )
+        self.works[1] += friction_work
+        self.works[2] += held_work
 
 
 def _own_floats(name: str, value: ArrayLike) -> np.ndarray:

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -35,11 +35,12 @@ from tqdm import tqdm
 from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.controller import Controller
 from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
+from . import sampling
 from .disturbances import ForceWindow, Outage
 from .energy_report import run_energy_report
 from .plant import ContinuousPlant, PinocchioPlant, Plant
 from .result import SimulationResult, judged
-from .sampling import control_work, progress_bar
+from .sampling import Schedule, control_work, progress_bar, schedule
 
 __all__ = ["MAX_CONTROL_STEPS", "MAX_RECORD_BYTES", "MODES", "simulate"]
 
@@ -452,83 +453,21 @@ class _Loop:
         bar: tqdm,
     ) -> _Samples:
         """The controller's fixed-rate ``step`` every 1/control_rate, its torque held over the period."""
-        steps = int(round(duration * control_rate))
-        # a sample in more than steps records only the first and last (and keeps inf out of round())
-        every = max(1, int(round(min(control_rate / output_rate, steps + 1.0))))
-        dt = 1.0 / control_rate
-        controller, plant = self.controller, self.plant
-        controller.reset(state0)
-        plant.reset()
-        q, v = q0.copy(), v0.copy()
-        # plain floats: this loop is the hot path. ``mechanical_work`` is the control work's Σ τᵀΔq;
-        # its other two terms, the state's energy change and minus the plant's potential energy
-        # change, are sums of differences that telescope: they are taken at the recorded samples only
-        external_work = friction_work = mechanical_work = 0.0
-        gravity = self.plant_gravity
-        potential0 = plant.potential_energy(q) if gravity else 0.0
-        edges = sorted({edge for window in self.forces for edge in (window.start, window.end)})
-        touched = self._touched(control_rate, steps, duration)
-        touch = 0  # the first range not yet left behind
-        record = []
-        state_energy = controller.state_energy
-        stored0 = state_energy(controller.state)
-        zero, no_state = self._zero_torque, self._zero_state
-        for k in range(steps + 1):
-            t = k / control_rate
-            recorded = k % every == 0 or k == steps  # the run's end too, where it is not on the grid
-            q_measured, v_measured = plant.measure(q, v, dt)  # the controller sees only what is sensed
-            controller.settle(
-                q_measured
-            )  # PVFC: the flywheel pays the held torque's work (control.fixed_rate)
-            if recorded or k == steps:
-                state = controller.state
-            powered = not self.outages or self.powered(t + 0.5 * dt)
-            state_torque = no_state
-            if k == steps:  # the last sample: record the torque without advancing the controller
-                tau, state_torque = self._final_action(q_measured, v_measured, state, t, powered)
-            elif powered:
-                tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
-            else:
-                tau = zero
-            if recorded:
-                if powered and k < steps:  # asked only for the record: it is the hot path
-                    state_torque = controller.last_state_torque
-                work = control_work(
-                    mechanical_work,
-                    state_energy(state),
-                    stored0,
-                    plant.potential_energy(q) if gravity else None,
-                    potential0 if gravity else None,
-                )
-                record.append((t, q, v, state, tau, state_torque, (external_work, friction_work, work)))
-                if k % (10 * every) == 0 and k:
-                    bar.update(10 * every * dt)
-            if k == steps:
-                break
-            # the held torque is constant over the period, so its work is exactly τᵀ(q_{k+1} − q_k)
-            while touch < len(touched) and touched[touch][1] < k:
-                touch += 1
-            if touch == len(touched) or k < touched[touch][0]:
-                q_next, v, friction_piece, actuator_work = plant.step(q, v, tau, dt, substeps)
-                friction_work += friction_piece
-                mechanical_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
-                q = q_next
-            else:
-                q, v, (external_work, friction_work, mechanical_work) = self._pushed_period(
-                    q, v, tau, t, dt, substeps, edges, (external_work, friction_work, mechanical_work)
-                )
-        return self._stacked(record)
+        clock = schedule(duration, control_rate, output_rate)
+        self.controller.reset(state0)
+        self.plant.reset()
+        run = _SampledRun(self, q0.copy(), v0.copy(), clock, substeps, self._touched(clock, duration))
+        sampling.run_periods(run, clock, bar)  # looked up here: one core, which a test can mark
+        return self._stacked(run.rows)
 
-    def _touched(self, control_rate: float, steps: int, duration: float) -> list[tuple[int, int]]:
+    def _touched(self, clock: Schedule, duration: float) -> list[tuple[int, int]]:
         """The periods k a force window touches, as ranges found once: the others skip the window logic.
 
         Ranges, not a set of every k: a set would grow with a long window.
         """
+        rate, steps = clock.control_rate, clock.steps
         return _merged(
-            (
-                max(0, int(window.start * control_rate) - 1),
-                min(steps, int(min(window.end, duration) * control_rate) + 1),
-            )
+            (max(0, int(window.start * rate) - 1), min(steps, int(min(window.end, duration) * rate) + 1))
             for window in self.forces
             if window.start <= duration
         )
@@ -610,3 +549,95 @@ class _Loop:
             state_torque={name: samples.state_torque[:, i] for i, name in enumerate(names)},
             meta=info,
         )
+
+
+class _SampledRun:
+    """One sampled run's state between the steps of :func:`~pvfc.simulation.sampling.run_periods`.
+
+    Plain floats for the works: this is the hot path. ``mechanical_work`` is the control work's
+    Σ τᵀΔq; its other two terms, the state's energy change and minus the plant's potential energy
+    change, are sums of differences that telescope: they are taken at the recorded samples only.
+    """
+
+    __slots__ = (
+        "controller", "dt", "edges", "external_work", "friction_work", "loop", "mechanical_work", "plant",
+        "potential0", "q", "rows", "state", "state_torque", "stored0", "substeps", "tau",
+        "v", "window", "windows",
+    )  # fmt: skip
+
+    def __init__(
+        self,
+        loop: _Loop,
+        q: np.ndarray,
+        v: np.ndarray,
+        clock: Schedule,
+        substeps: int,
+        touched: list[tuple[int, int]],
+    ):
+        self.loop, self.controller, self.plant = loop, loop.controller, loop.plant
+        self.q, self.v, self.dt, self.substeps = q, v, 1.0 / clock.control_rate, substeps
+        self.external_work = self.friction_work = self.mechanical_work = 0.0
+        self.potential0 = self.plant.potential_energy(q) if loop.plant_gravity else None
+        self.stored0 = self.controller.state_energy(self.controller.state)
+        self.edges = sorted({edge for window in loop.forces for edge in (window.start, window.end)})
+        # the periods force windows touch, as ranges: the first not yet left behind, and the rest
+        self.windows: Iterator[tuple[float, float]] = iter(touched)
+        self.window = next(self.windows, _NO_WINDOW)
+        self.tau, self.state, self.state_torque = loop._zero_torque, self.controller.state, loop._zero_state
+        self.rows: list[tuple[Any, ...]] = []
+
+    def hold(self, k: int, t: float, recorded: bool) -> None:
+        """Settle the held torque's work at the measured q (PVFC: the flywheel pays it), hold the next torque."""
+        controller, plant, dt = self.controller, self.plant, self.dt
+        q_measured, v_measured = plant.measure(self.q, self.v, dt)  # the controller sees only what is sensed
+        controller.settle(q_measured)
+        if recorded:
+            self.state = controller.state
+        outages = self.loop.outages
+        if not outages or self.loop.powered(t + 0.5 * dt):
+            self.tau = plant.saturate(controller.step(q_measured, v_measured, dt, t))
+            if recorded:  # asked only for the record: it is the hot path
+                self.state_torque = controller.last_state_torque
+        else:
+            self.tau = self.loop._zero_torque
+            self.state_torque = self.loop._zero_state
+
+    def final(self, t: float) -> None:
+        """The last sample: settled, its torque recorded without advancing the controller."""
+        controller, loop = self.controller, self.loop
+        q_measured, v_measured = self.plant.measure(self.q, self.v, self.dt)
+        controller.settle(q_measured)
+        self.state = controller.state
+        powered = not loop.outages or loop.powered(t + 0.5 * self.dt)
+        self.tau, self.state_torque = loop._final_action(q_measured, v_measured, self.state, t, powered)
+
+    def record(self, t: float) -> None:
+        potential = None if self.potential0 is None else self.plant.potential_energy(self.q)
+        stored = self.controller.state_energy(self.state)
+        work = control_work(self.mechanical_work, stored, self.stored0, potential, self.potential0)
+        works = (self.external_work, self.friction_work, work)
+        self.rows.append((t, self.q, self.v, self.state, self.tau, self.state_torque, works))
+
+    def advance(self, k: int, t: float) -> None:
+        """The plant over period k; the held torque is constant over it, so its work is exactly τᵀ(q_{k+1} − q_k)."""
+        if k >= self.window[0]:  # a force window may touch period k: the ranges left behind dropped first
+            while k > self.window[1]:
+                self.window = next(self.windows, _NO_WINDOW)
+            if k >= self.window[0]:
+                works = (self.external_work, self.friction_work, self.mechanical_work)
+                self.q, self.v, works = self.loop._pushed_period(
+                    self.q, self.v, self.tau, t, self.dt, self.substeps, self.edges, works
+                )
+                self.external_work, self.friction_work, self.mechanical_work = works
+                return
+        q, tau = self.q, self.tau
+        q_next, self.v, friction_piece, actuator_work = self.plant.step(
+            q, self.v, tau, self.dt, self.substeps
+        )
+        self.friction_work += friction_piece
+        self.mechanical_work += float(tau @ (q_next - q)) if actuator_work is None else actuator_work
+        self.q = q_next
+
+
+#: past the last force window's periods
+_NO_WINDOW = (math.inf, math.inf)

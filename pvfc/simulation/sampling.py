@@ -1,20 +1,93 @@
 """What the sampled loops of :func:`~pvfc.simulation.simulate` and :func:`~pvfc.simulation.simulate_batch` share.
 
-Both hold each sample's torque over the period (zero-order hold) and keep the control work
-``∫(τᵀq̇ + τ_stateᵀẋ_state − g_plantᵀq̇)`` as a running Σ τᵀΔq (exact for a held torque) plus two
-sums of differences that telescope: the state's energy change and minus the plant's potential
-energy change. Those two are taken at the recorded samples only, by :func:`control_work`, one
-formula for one run (floats) or a batch (one entry per run).
+Both run on one clock (:class:`Schedule`: the periods, and which samples are recorded) and in one
+order, :func:`run_periods`: at every sample the previous period's torque is settled and the next
+one held (zero-order hold), the sample recorded where the clock says, and the plant stepped over
+the period; the run's last sample is settled and recorded without advancing the controller. A
+loop says what each of those steps is for it (:class:`SampledLoop`): one run, or N in lock-step.
+
+Both keep the control work ``∫(τᵀq̇ + τ_stateᵀẋ_state − g_plantᵀq̇)`` as a running Σ τᵀΔq (exact
+for a held torque) plus two sums of differences that telescope: the state's energy change and
+minus the plant's potential energy change. Those two are taken at the recorded samples only, by
+:func:`control_work`, one formula for one run (floats) or a batch (one entry per run).
 """
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["control_work", "progress_bar"]
+__all__ = ["SampledLoop", "Schedule", "control_work", "progress_bar", "run_periods", "schedule"]
+
+
+class Schedule(NamedTuple):
+    """A sampled run's clock: its control periods and the samples it records.
+
+    Sample k is at t = k / control_rate, k = 0 … steps; recorded where k is a multiple of
+    ``every``, and at the run's end (k = steps) whether or not it is one.
+    """
+
+    control_rate: float  # [Hz]
+    steps: int  # control periods
+    every: int  # periods per recorded sample
+
+    @property
+    def samples(self) -> int:
+        """How many samples are recorded: every ``every``-th, and the last."""
+        return self.steps // self.every + 1 + (self.steps % self.every != 0)
+
+
+def schedule(duration: float, control_rate: float, output_rate: float) -> Schedule:
+    """The clock of a run of ``duration`` [s] at ``control_rate`` [Hz], recorded at about ``output_rate`` [Hz].
+
+    The periods are round(duration · control_rate); the output rate is rounded to a divisor of the
+    control rate (one sample in ``every``). An output rate below one sample per run records only
+    the first and the last (and keeps an infinite ratio out of ``round``). The arguments are
+    finite and positive (checked by the callers).
+    """
+    steps = int(round(duration * control_rate))
+    every = max(1, int(round(min(control_rate / output_rate, steps + 1.0))))
+    return Schedule(control_rate, steps, every)
+
+
+class SampledLoop(Protocol):
+    """What a sampled loop does at each step of :func:`run_periods`: one run, or N in lock-step."""
+
+    def hold(self, k: int, t: float, recorded: bool) -> None:
+        """At sample k < steps (time t): settle the last period's torque, and hold the next period's."""
+
+    def final(self, t: float) -> None:
+        """At the run's last sample: settle, and the torque there for the record, the controller not advanced."""
+
+    def record(self, t: float) -> None:
+        """Record the sample just held (or the final one)."""
+
+    def advance(self, k: int, t: float) -> None:
+        """The plant over period k, [t, t + 1/control_rate), under the held torque; the works added to."""
+
+
+def run_periods(loop: SampledLoop, clock: Schedule, bar: tqdm) -> None:
+    """The zero-order hold, period by period: hold → record (where ``clock`` says) → advance; the last sample recorded.
+
+    ``bar`` counts simulated seconds, updated every ten recorded samples.
+    """
+    rate, steps, every = clock
+    hold, record, advance = loop.hold, loop.record, loop.advance
+    for k in range(steps):
+        t = k / rate
+        recorded = k % every == 0
+        hold(k, t, recorded)
+        if recorded:
+            record(t)
+            if k % (10 * every) == 0 and k:
+                bar.update(10 * every / rate)
+        advance(k, t)
+    t = steps / rate
+    loop.final(t)
+    loop.record(t)
+
 
 _Work = TypeVar("_Work", float, np.ndarray)
 

@@ -10,8 +10,15 @@ import pvfc
 from pvfc.fields import JointCircleField, TwoTaskField
 from pvfc.simulation import JointFriction, PinocchioPlant, simulate, simulate_batch
 
+#: a batch run against simulate's, in q [rad] (the rest at 10×): one RK4 (the plant's kernels), one
+#: clock; what differs is the law's products with M and C (RNEA passes against crba and the Coriolis
+#: matrix) and ABA's convention (abaInParallel's WORLD, pin.aba's LOCAL), each in the last bits.
+#: 48 two-task runs of 2 s differed by at most 4e-15 rad in q, 2.4e-14 J in energy (the tolerance
+#: was 1e-12 on the SCARA and 1e-10 on the Panda when the batch had an RK4 of its own)
+RUN_TOLERANCE = 3e-14
 
-def assert_runs_equal(batch, single, atol):
+
+def assert_runs_equal(batch, single, atol=RUN_TOLERANCE):
     np.testing.assert_allclose(batch.q, single.q, rtol=0, atol=atol)
     np.testing.assert_allclose(batch.v, single.v, rtol=0, atol=10 * atol)
     np.testing.assert_allclose(batch.flywheel_velocity, single.flywheel_velocity, rtol=0, atol=10 * atol)
@@ -31,7 +38,7 @@ def test_initial_conditions_in_lock_step_equal_serial_runs(rng):
     batch = simulate_batch(controller, Q0, V0, 2.0, flywheel_velocities=F0, progress=False)
     for run, q0, v0, vF0 in zip(batch, Q0, V0, F0, strict=True):
         single = simulate(controller, q0, v0, 2.0, flywheel_velocity=vF0, mode="sampled", progress=False)
-        assert_runs_equal(run, single, atol=1e-12)
+        assert_runs_equal(run, single)
         assert abs(run.meta["energy_report"]["coupling"]) < 1e-12  # lossless, run by run
 
 
@@ -44,11 +51,31 @@ def test_a_batch_of_one_is_the_single_run():
     single = simulate(
         controller, [0.3, 0.1], [1.0, 0.0], 0.5, flywheel_velocity=1.0, mode="sampled", progress=False
     )
-    assert_runs_equal(run, single, atol=1e-12)
+    assert_runs_equal(run, single)
     np.testing.assert_allclose(
         controller.torque_batch([[0.3, 0.1]], [[1.0, 0.0]], [1.0])[0],
         controller.torque([0.3, 0.1], [1.0, 0.0], 1.0),
     )
+
+
+@pytest.mark.parametrize(
+    ("duration", "output_rate", "times"),
+    [(0.505, 100.0, [0.49, 0.5, 0.505]), (0.05, 1e-310, [0.0, 0.05]), (0.0123, 100.0, [0.0, 0.01, 0.012])],
+)
+def test_the_batch_records_on_simulates_clock(duration, output_rate, times):
+    """Its end off the output grid recorded, an output rate below one sample a run the first and last only."""
+    controller = pvfc.PVFC(load_robot("scara"), TwoTaskField(), energy=20.0, gamma=0.1)
+    (run,) = simulate_batch(
+        controller, [[0.3, 0.1]], [[1.0, 0.0]], duration, output_rate=output_rate, flywheel_velocities=[1.0],
+        progress=False,
+    )  # fmt: skip
+    single = simulate(
+        controller, [0.3, 0.1], [1.0, 0.0], duration, output_rate=output_rate, flywheel_velocity=1.0,
+        mode="sampled", progress=False,
+    )  # fmt: skip
+    np.testing.assert_allclose(run.t[-len(times) :], times, rtol=1e-12)
+    np.testing.assert_array_equal(run.t, single.t)
+    assert_runs_equal(run, single)
 
 
 def test_the_batch_flywheels_give_copies_and_copy_whole():
@@ -104,7 +131,7 @@ def test_parameter_sets_on_a_panda_with_gravity_friction_and_limits(rng):
             plant_substeps=2,
             progress=False,
         )
-        assert_runs_equal(run, single, atol=1e-10)
+        assert_runs_equal(run, single)
 
 
 def test_batch_refuses_what_it_cannot_run():
