@@ -55,8 +55,8 @@ class DemonstrationField(ContourField):
         length: L [data units]: y = (x − x*)/L.
         anchor_radius: ℓ, the radius about x* inside which f gives way to −k(x − x*) [data units].
         anchor_rate: k [1/s].
-        decrease: ρ₀ of ρ(y) = ρ₀r_ρ²(1 − exp(−|y|²/r_ρ²)), the least rate V must fall at [1/s].
-        decrease_radius: r_ρ, in units of L: ρ ≈ ρ₀|y|² within it, ρ₀r_ρ² beyond.
+        decrease: ρ₀ of ρ(y) = ρ₀r_ρ²(1 − exp(−V(y)/r_ρ²)), the least rate V must fall at [1/s].
+        decrease_radius: r_ρ (a value of √V): ρ ≈ ρ₀V where V ≪ r_ρ², ρ₀r_ρ² beyond.
         max_speed: s, the bound on |V| [data units/s].
         points: the demonstrations' samples (S, d) [data units], for :meth:`error`.
         lengths: each demonstration's number of samples in ``points``.
@@ -125,17 +125,17 @@ class DemonstrationField(ContourField):
                 [data units]; default 1 % of the data's extent.
             max_speed: s [data units/s]; default twice the demonstrations' peak speed.
             anchor_radius: ℓ [data units]; default 2 % of the data's extent.
-            decrease: ρ₀ as a fraction of k·λ_min(P⁰) (from 0 to 4/3: above it the correction
+            decrease: ρ₀ as a fraction of k, in (0, 4/3) (from 4/3 on the correction
                 would act at the target itself).
-            decrease_radius: r_ρ as a fraction of the extent: within it V must fall at least at
-                ρ₀|y|² (a brisk final approach), beyond it at ρ₀r_ρ² (a light touch on the data).
+            decrease_radius: r_ρ: where V ≪ r_ρ² (near the target) V must fall at least at ρ₀V,
+                an exponential approach; beyond, at ρ₀r_ρ² (a light touch on the data).
             asymmetric: the learned V's asymmetric terms (``lyapunov="learned"``).
             speed_floor: ε of the speed restoration, as a fraction of the demonstrations' median speed.
 
         Set ``OPENBLAS_NUM_THREADS=1`` on machines of few cores: the EM is several times faster.
         """
-        if not 0.0 < finite_number("decrease", decrease) <= 4.0 / 3.0:
-            raise InvalidParameterError(f"decrease = {decrease:g}; expected a number in (0, 4/3]")
+        if not 0.0 < finite_number("decrease", decrease) < 4.0 / 3.0:
+            raise InvalidParameterError(f"decrease = {decrease:g}; expected a number in (0, 4/3)")
         if lyapunov not in ("learned", "quadratic", "euclidean"):
             raise InvalidParameterError(
                 f"lyapunov = {lyapunov!r}; expected 'learned', 'quadratic' or 'euclidean'"
@@ -193,7 +193,7 @@ class DemonstrationField(ContourField):
             L,
             anchor_radius=radius,
             anchor_rate=rate,
-            decrease=settings.decrease * rate * V.smallest_curvature,
+            decrease=settings.decrease * rate,
             decrease_radius=settings.decrease_radius,
             max_speed=bound,
             speed_floor=settings.speed_floor * float(np.median(speeds)),

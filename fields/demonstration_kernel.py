@@ -58,8 +58,12 @@ def _mixture(y, mx, prec, gain, offset, logw, f, J):  # type: ignore[no-untyped-
 
 
 def _lyapunov(y, P0, Pl, mu, eps, grad, H):  # type: ignore[no-untyped-def]
-    """∇V and ∇²V of the WSAQF (C² max²) into grad (d,), H (d, d)."""
+    """V, and ∇V and ∇²V of the WSAQF (C² max²) into grad (d,), H (d, d)."""
     d = y.shape[0]
+    V = 0.0
+    for i in range(d):
+        for j in range(d):
+            V += y[i] * P0[i, j] * y[j]
     for i in range(d):
         grad[i] = 0.0
         for j in range(d):
@@ -76,13 +80,16 @@ def _lyapunov(y, P0, Pl, mu, eps, grad, H):  # type: ignore[no-untyped-def]
         if s <= 0.0:
             continue
         if s < eps:
+            V += s * s * s / (3.0 * eps)
             dpsi, ddpsi = s * s / eps, 2.0 * s / eps
         else:
+            V += s * s - eps * s + eps * eps / 3.0
             dpsi, ddpsi = 2.0 * s - eps, 2.0
         for i in range(d):
             grad[i] += dpsi * ds[i]
             for j in range(d):
                 H[i, j] += ddpsi * ds[i] * ds[j] + 2.0 * dpsi * Pl[index, i, j]
+    return V
 
 
 def _anchor(y, radius, rate, f, J):  # type: ignore[no-untyped-def]
@@ -101,7 +108,7 @@ def _anchor(y, radius, rate, f, J):  # type: ignore[no-untyped-def]
         f[i] = (1.0 - phi) * f[i] - phi * rate * y[i]
 
 
-def _correct(y, G, H, decrease, radius, F0, J0, F1, J1):  # type: ignore[no-untyped-def]
+def _correct(y, V, G, H, decrease, radius, F0, J0, F1, J1):  # type: ignore[no-untyped-def]
     """F1, J1 ← the smooth correction of F0, J0 along ∇V = G (Hessian H)."""
     d = y.shape[0]
     r2, n, a = 0.0, 0.0, 0.0
@@ -109,7 +116,7 @@ def _correct(y, G, H, decrease, radius, F0, J0, F1, J1):  # type: ignore[no-unty
         r2 += y[i] * y[i]
         n += G[i] * G[i]
         a += G[i] * F0[i]
-    e = math.exp(-r2 / (radius * radius))
+    e = math.exp(-V / (radius * radius))
     rho = decrease * radius * radius * (1.0 - e)
     a += rho
     w = 0.5 * rho
@@ -128,7 +135,7 @@ def _correct(y, G, H, decrease, radius, F0, J0, F1, J1):  # type: ignore[no-unty
     grad_m = np.empty(d)
     HG = np.zeros(d)
     for i in range(d):
-        grad_rho = 2.0 * decrease * e * y[i]
+        grad_rho = decrease * e * G[i]
         grad_a = grad_rho
         for j in range(d):
             grad_a += H[i, j] * F0[j] + J0[j, i] * G[j]
@@ -193,8 +200,8 @@ def field_rows(  # type: ignore[no-untyped-def]
             y[i] = (X[row, i] - target[i]) / length
         _MIXTURE(y, mx, prec, gain, offset, logw, f, Jf)
         _ANCHOR(y, anchor_radius, anchor_rate, f, Jf)
-        _LYAPUNOV(y, P0, Pl, mu, eps, grad, H)
-        _CORRECT(y, grad, H, decrease, decrease_radius, f, Jf, F1, J1)
+        V = _LYAPUNOV(y, P0, Pl, mu, eps, grad, H)
+        _CORRECT(y, V, grad, H, decrease, decrease_radius, f, Jf, F1, J1)
         _RESCALE(floor, speed, f, Jf, F1, J1)
         for i in range(d):
             F[row, i] = length * F1[i]

@@ -10,7 +10,7 @@ In coordinates y = (x − x*)/L centred on the target (docs/demonstrations.md de
 2. **The anchor** f₀ = (1 − φ)f + φ(−k y), φ = exp(−|y|²/(2ℓ²)): f₀(0) = 0 and ∂f₀/∂y(0) = −kI,
    whatever the regression f does at the target.
 3. **The correction** f̃ = f₀ − ∇V m(a, w)/|∇V|², a = ∇Vᵀf₀ + ρ, w = ρ/2,
-   ρ(y) = ρ₀r_ρ²(1 − exp(−|y|²/r_ρ²)) (ρ₀|y|² near the target, ρ₀r_ρ² far out), with the smooth max m(a, w) = 0 (a ≤ −w), (a + w)²/(4w) (|a| < w),
+   ρ(y) = ρ₀r_ρ²(1 − exp(−V(y)/r_ρ²)) (ρ₀V near the target, ρ₀r_ρ² far out), with the smooth max m(a, w) = 0 (a ≤ −w), (a + w)²/(4w) (|a| < w),
    a (a ≥ w): m ≥ max(a, 0), so ∇Vᵀf̃ = a − ρ − m ≤ −ρ, and m is C¹ wherever ρ > 0.
 4. **The bound** f̂ = σ f̃, σ = s/(s⁴ + |f̃|⁴)^¼ > 0: |f̂| < s, and ∇Vᵀf̂ = σ∇Vᵀf̃ ≤ −σρ < 0 for y ≠ 0.
 
@@ -70,11 +70,11 @@ def corrected(
     ∇m = m_a ∇a + m_w ∇ρ/2, ∇a = H f₀ + J₀ᵀ∇V + ∇ρ. Where m = 0 (near the target, and wherever
     f₀ already descends V fast enough) the correction and its Jacobian are 0.
     """
-    _, G, H = lyapunov.evaluate(Y)
+    V, G, H = lyapunov.evaluate(Y)
     n = np.einsum("ni,ni->n", G, G)
-    e = np.exp(-np.einsum("ni,ni->n", Y, Y) / radius**2)
+    e = np.exp(-V / radius**2)
     rho = decrease * radius**2 * (1.0 - e)
-    grad_rho = (2.0 * decrease * e)[:, None] * Y
+    grad_rho = (decrease * e)[:, None] * G
     a = np.einsum("ni,ni->n", G, F0) + rho
     grad_a = np.einsum("nij,nj->ni", H, F0) + np.einsum("nji,nj->ni", J0, G) + grad_rho
     m, m_a, m_w = smooth_max(a, 0.5 * rho)

@@ -202,6 +202,7 @@ def _line(n=50, end=(0.0, 0.0), start=(1.0, 2.0), d=2):
         ([_line(n=5), _line(n=5)], {"components": 6, "stride": 1}, InvalidParameterError, r"components = 6 with 10 samples"),
         ([_line()], {"lyapunov": "sos"}, InvalidParameterError, r"lyapunov = 'sos'"),
         ([_line()], {"components": 0}, InvalidParameterError, r"components = 0"),
+        ([_line()], {"decrease": 1.5}, InvalidParameterError, r"decrease = 1.5; expected a number in \(0, 4/3\)"),
         ([], {}, InvalidParameterError, r"expected a non-empty sequence of \(t, x\) pairs"),
         ([(np.zeros(3),)], {}, InvalidParameterError, r"demos\[0\] = .*expected a pair \(t, x\)"),
         ([(np.linspace(0, 1, 4), np.zeros((5, 2)))], {}, DimensionError, r"demos\[0\]: t \(4,\), x \(5, 2\)"),
