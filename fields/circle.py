@@ -126,7 +126,8 @@ class JointCircleField(ContourField):
 
     def contour_error(self, q: np.ndarray) -> np.ndarray:
         """Contour (radial) error |q_ij − c| − r [rad], Fig. 1's contouring error."""
-        return self.contour_radius(q) - self.radius
+        error: np.ndarray = self.contour_radius(q) - self.radius
+        return error
 
     def contouring_speed(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """ω = |q̇_ij| / |q_ij − c| [rad/s]; the paper's √(q̇ᵀq̇ / qᵀq) for a circle at the origin."""

@@ -95,9 +95,9 @@ class FunctionField(VelocityField):
         fn = self.fn
         if self.method == "complex":
             h = _COMPLEX_STEP
-            if self.time_varying:
-                return np.imag(np.asarray(fn(q + 1j * h * v, t + 1j * h))) / h
-            return np.imag(np.asarray(fn(q + 1j * h * v))) / h
+            shifted = fn(q + 1j * h * v, t + 1j * h) if self.time_varying else fn(q + 1j * h * v)
+            rate: np.ndarray = np.imag(np.asarray(shifted)) / h
+            return rate
         return self._central_difference(q, v, t)
 
     def value_and_rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:

@@ -52,4 +52,5 @@ class TwoTaskField(VelocityField):
 
     def link2_speed(self, q2: np.ndarray | float) -> np.ndarray:
         """V₂(q₂) = s(1 + m cos q₂), the spin rate of Figs. 5 and 8."""
-        return self.spin * (1.0 + self.modulation * np.cos(q2))
+        speed: np.ndarray = self.spin * (1.0 + self.modulation * np.cos(q2))
+        return speed

@@ -64,6 +64,7 @@ class FrictionCompensation:
     def torque(self, v: np.ndarray) -> np.ndarray:
         """C sgn(q̇) (or c tanh(q̇/ε)) ∈ Rⁿ [N·m]."""
         if self.smoothing > 0.0:
-            return self.coulomb * np.tanh(v / self.smoothing)
+            smooth: np.ndarray = self.coulomb * np.tanh(v / self.smoothing)
+            return smooth
         tau: np.ndarray = self.coulomb * np.sign(v)
         return tau

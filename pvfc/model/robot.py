@@ -499,7 +499,8 @@ class Robot:
                     pairs.append(math.cos(angle))
                     pairs.append(math.sin(angle))
                 return np.array(pairs)
-            return np.exp(1j * q).view(np.float64)
+            pairs_array: np.ndarray = np.exp(1j * q).view(np.float64)
+            return pairs_array
         pairs = np.exp(1j * q[self._wrapped_v]).view(np.float64)
         q_pin = np.empty(self.model.nq)
         q_pin[self._direct_q] = q[self._direct_v]

@@ -79,7 +79,10 @@ class MotionPush(ForceWindow):
         if speed == 0.0:
             return np.zeros_like(v)
         direction = v / speed
-        return self.magnitude * (self.robot.mass_matrix(q) @ direction if self.robot else direction)
+        force: np.ndarray = self.magnitude * (
+            self.robot.mass_matrix(q) @ direction if self.robot else direction
+        )
+        return force
 
 
 def push(time: float, impulse: Sequence[float], duration: float = 0.1) -> ForceWindow:
