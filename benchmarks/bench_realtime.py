@@ -11,19 +11,24 @@
    robot's clock at 1 kHz). Target: p99.9 ≤ 300 µs. Each figure is the median of three runs,
    with their range.
 3. ``--long``: 60 s of PVFC over loopback at 1 kHz, three times: reflex aborts (target 0) and the
-   robot's success rate (target ≥ 0.99).
+   robot's success rate (target ≥ 0.99). ``--franka``: the same against franka-sim (the FR3 on a
+   joint-space circle, both enforcement flags on; needs pylibfranka, builds franka-sim's
+   environment as the tests do).
 
     python benchmarks/bench_realtime.py            # 1 and 2
     python benchmarks/bench_realtime.py --alloc    # 1 only
     python benchmarks/bench_realtime.py --long     # 3 only
+    python benchmarks/bench_realtime.py --franka   # 3 against franka-sim
 """
 
 from __future__ import annotations
 
+import re
 import sys
 import time
 import tracemalloc
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -218,7 +223,45 @@ def long_runs() -> None:
             )
 
 
+def franka_runs(duration: float = 60.0) -> None:
+    """PVFC on the FR3's joint-space circle against franka-sim (enforcement on), three times."""
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests" / "realtime" / "franka_sim"))
+    import environment  # the tests' builder of franka-sim's own environment
+
+    from pvfc.realtime.franka import FrankaBackend
+
+    home = np.array([0.0, 0.0, 0.0, -1.57, 0.0, 1.57, 0.785])
+    print(f"{duration:g} s of PVFC on the FR3 against franka-sim 1.1.7, both enforcement flags on:")
+    with environment.Server() as server:
+        (urdf,) = Path(server.python).parent.parent.glob(
+            "lib/python3*/site-packages/franka_sim/models/fr3.urdf"
+        )
+        text = re.sub(r"<(visual|collision)>.*?</\1>", "", urdf.read_text(), flags=re.S)
+        fr3 = pvfc.Robot.from_urdf(text)
+        field = JointCircleField(
+            dimension=7, joints=(1, 3), centre=(0.3, -1.57), radius=0.3, rest=home[[0, 2, 4, 5, 6]]
+        )
+        for k in range(RUNS):
+            controller = pvfc.PVFC(fr3, field, energy=2.0, gamma=1.0, gravity_compensation=False)
+            state = controller.flywheel_velocity_on_field(home)
+            backend = FrankaBackend("127.0.0.1", model=fr3)
+            try:
+                done = run(controller, backend, duration=duration, state=state)
+                summary, reflex = done.summary, "none"
+            except RealtimeError as error:
+                done = error.run  # type: ignore[attr-defined]
+                summary, reflex = done.summary, done.stop.message.rsplit("[", 1)[-1].strip('"]')
+            print(
+                f"  run {k + 1}: reflex {reflex} at t = {done.result.t[-1]:.1f} s; the robot's success rate at "
+                f"least {backend.lowest_success_rate:.3f} (target ≥ 0.99); loop p99.9 "
+                f"{summary.get('latency_p999_us', float('nan')):.0f} µs"
+            )
+
+
 def main(arguments: list[str]) -> None:
+    if "--franka" in arguments:
+        franka_runs()
+        return
     if "--long" in arguments:
         long_runs()
         return

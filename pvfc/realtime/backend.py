@@ -81,6 +81,8 @@ class BackendInfo:
         gravity_compensated: whether the robot adds g(q) to the torque it is given itself (Franka
             does): a controller then commands no gravity compensation, and a safe stop holds none.
         torque_measured: whether :attr:`Measurement.applied_torque` is reported.
+        waits_for_first_command: whether the robot's clock starts with the first command (the
+            loopback and in-process robots), or runs from :meth:`Backend.connect` on (Franka).
     """
 
     joints: int
@@ -88,6 +90,7 @@ class BackendInfo:
     name: str
     gravity_compensated: bool = False
     torque_measured: bool = True
+    waits_for_first_command: bool = True
     details: dict[str, object] = field(default_factory=dict)
 
 

@@ -5,7 +5,10 @@
 the robot's state, joint by joint, naming the joints that disagree), and starts torque control.
 Each :meth:`~FrankaBackend.read` is libfranka's ``readOnce``: the measured q, q̇, the robot's clock
 and ``tau_J_d``, the torque command the robot holds (the passivity observer's port); a read that
-comes more than a cycle after the last counts the cycles between as lost. The robot compensates
+comes more than a cycle after the last counts the cycles between as lost (the robot's own
+``control_command_success_rate``, over its last 100 cycles, is kept at its lowest in
+``describe()``: a robot that slows its clock rather than drop states counts losses only there).
+The robot compensates
 gravity itself (``BackendInfo.gravity_compensated``): the controller commands none. A reflex
 (``communication_constraints_violation``, ``controller_torque_discontinuity``, …) is a
 :class:`~pvfc.errors.BackendError` under the robot's own name for it.
@@ -34,6 +37,8 @@ FRANKA_RATE = 1000.0
 _GRAVITY = [0.0, 0.0, -9.81]  # O_ddP_O, the gravity libfranka's model is asked for [m/s²]
 #: relative disagreement per joint above which pvfc's model and the robot's are called different
 MODEL_TOLERANCE = 0.02
+#: the cycles the robot's ``control_command_success_rate`` is taken over
+_WINDOW = 100
 
 
 def _pylibfranka() -> Any:
@@ -104,6 +109,8 @@ class FrankaBackend(Backend):
         self._control: Any = None
         self._pending = False
         self._command: Any = None
+        #: the lowest of the robot's ``control_command_success_rate`` (its last 100 cycles) seen so far
+        self.lowest_success_rate = 1.0
 
     def connect(self, rate: float) -> BackendInfo:
         """Connect, check the model, start torque control; the first state is read here."""
@@ -130,9 +137,16 @@ class FrankaBackend(Backend):
             raise InvalidParameterError(wrong)
         self._command = franka.Torques([0.0] * 7)
         self._lost_total, self._cycle = 0, 0
+        self.lowest_success_rate = 1.0
         self._fill(state, 1)
         self._pending = True
-        return BackendInfo(joints=7, rate=FRANKA_RATE, name=self.address, gravity_compensated=True)
+        return BackendInfo(
+            joints=7,
+            rate=FRANKA_RATE,
+            name=self.address,
+            gravity_compensated=True,
+            waits_for_first_command=False,
+        )
 
     def _check_model(self, state: Any) -> str | None:
         """What is wrong with pvfc's model against the robot's at ``state`` (the message), or None."""
@@ -160,6 +174,9 @@ class FrankaBackend(Backend):
         measurement.v[:] = state.dq
         measurement.applied_torque[:] = state.tau_J_d
         measurement.lost_commands, measurement.lost_total = cycles - 1, self._lost_total
+        rate = state.control_command_success_rate  # the robot's own, over its last 100 cycles
+        if self._cycle > _WINDOW and rate < self.lowest_success_rate:  # once its window is full
+            self.lowest_success_rate = rate
 
     def read(self) -> Measurement:
         """The robot's next state: libfranka's ``readOnce``."""
@@ -214,6 +231,7 @@ class FrankaBackend(Backend):
             "address": self.address,
             "realtime": self.realtime,
             "model": None if self.model is None else self.model.description,
+            "lowest_success_rate": self.lowest_success_rate,
         }
 
 

@@ -270,6 +270,9 @@ class _Loop:
                 try:
                     if self.record.count == 1:
                         self._warm_up(measurement)
+                        if not self._waits():  # the state went stale meanwhile: hold, start at the next
+                            self._write(measurement, None, 0.0, hold=True)
+                            continue
                     command = controller.step(measurement.q, measurement.v, period, t)
                 except Exception as error:  # any: the robot is stopped safely, then it is raised
                     self.error, self.healthy = error, False
@@ -280,11 +283,17 @@ class _Loop:
             self.error, self.healthy = error, False
             return Stop("error", f"{type(error).__name__}: {error}", self._time(), self.record.count - 1)
 
+    def _waits(self) -> bool:
+        return self.info is None or self.info.waits_for_first_command
+
     def _warm_up(self, measurement: Measurement) -> None:
         """Two steps and settles at the first state, then the reset: the controller's kernels load now.
 
-        A robot waits for its first command (the loopback robot does); the first cycles of a
-        controller whose compiled kernels load lazily would otherwise lose commands.
+        The first cycles of a controller whose compiled kernels load lazily would otherwise lose
+        commands. A robot that waits for its first command (the loopback robot, the in-process
+        one) then gets the controller's; one that does not (the FCI runs from the start of torque
+        control) gets the torque it holds for this stale state, and the controller starts at the
+        next.
         """
         controller, q, v = self.controller, measurement.q, measurement.v
         for k in range(2):
@@ -411,12 +420,23 @@ class _Loop:
             unpaid += float(self.unpaid_change @ (q1 - q0))
         record.unpaid_work[k] = unpaid
 
-    def _write(self, measurement: Measurement, command: np.ndarray | None, blend: float) -> None:
-        """Blend, damp, limit, pay and write the torque for the sample just taken; the rest of its row."""
+    def _write(
+        self, measurement: Measurement, command: np.ndarray | None, blend: float, hold: bool = False
+    ) -> None:
+        """Blend, damp, limit, pay and write the torque for the sample just taken; the rest of its row.
+
+        ``command`` None: the brake alone, or with ``hold`` the torque the robot holds.
+        """
         record, controller = self.record, self.controller
         k = record.count - 1
         target = self.target
-        if command is None:
+        held = measurement.applied_torque
+        # the rate limit's reference: the torque the robot holds, as it reports it (after a lost
+        # command, the one before), as libfranka's own limiter takes tau_J_d; else the last written
+        reference = self.previous if np.isnan(held[0]) else held
+        if hold:
+            np.copyto(target, reference)
+        elif command is None:
             self._brake(measurement)
             np.copyto(target, self.brake)
         elif blend > 0.0:
@@ -427,10 +447,7 @@ class _Loop:
             np.copyto(target, command)
         record.passivity_damping[k] = self.observer.passivity_torque(measurement.v, self.damping)
         target += self.damping
-        # the rate limit's reference: the torque the robot holds, as it reports it (after a lost
-        # command, the one before), as libfranka's own limiter takes tau_J_d; else the last written
-        held = measurement.applied_torque
-        flags = self.guards.limit(target, self.previous if np.isnan(held[0]) else held, self.written)
+        flags = self.guards.limit(target, reference, self.written)
         written = self.written
         paid = record.tau_paid[k]
         np.subtract(written, self.damping, out=paid)  # what the controller's ledger pays for
