@@ -1,7 +1,8 @@
 """DemonstrationField on the LASA handwriting set, leave-one-out: swept error area, reaching, fit time.
 
 For each of the 30 shapes and each of its 7 demonstrations, the field is fitted on the other 6
-and integrated (RK4, the held-out demonstration's own time stamps, then 4 more of its durations)
+and integrated (RK4, the held-out demonstration's own time stamps, then 4 more of its durations
+at about the same step)
 from the held-out demonstration's start: 210 fits and rollouts. Reported:
 
 - the median swept error area over the 210 reproductions [mm²]: Khansari-Zadeh, Khansari-Zadeh &
@@ -36,6 +37,9 @@ from pvfc.fields.demonstration_rollout import rollout  # noqa: E402
 
 REACH = 1.0  # [mm]
 EXTRA_DURATIONS = 4  # the rollout goes on for this many more of the demonstration's durations
+#: RK4 steps between the tail's 400 samples: about the demonstration's own step (where the field
+#: turns sharply, |∂V/∂x| reaches ~100/s, and 4T/400 steps would make RK4 itself go round in circles)
+TAIL_SUBSTEPS = 10
 
 
 def regression_only(field: DemonstrationField):
@@ -54,10 +58,12 @@ def leave_one_out(name: str, options: dict, variant: str) -> list[tuple[float, f
     out = []
     for index, (t, x) in enumerate(demos):
         field = DemonstrationField.fit(demos[:index] + demos[index + 1 :], **options)
-        tail = t[-1] + np.linspace(0.0, EXTRA_DURATIONS * t[-1], 400)[1:]
+        tail = t[-1] + np.linspace(0.0, EXTRA_DURATIONS * t[-1], 400)
         evaluate = field.evaluate if variant == "field" else regression_only(field)
         with np.errstate(all="ignore"):  # the unstable regression may run off to infinity
-            path = rollout(evaluate, field.dimension, x[0], np.concatenate([t, tail]))
+            path = rollout(evaluate, field.dimension, x[0], t)
+            after = rollout(evaluate, field.dimension, path[-1], tail, substeps=TAIL_SUBSTEPS)
+        path = np.vstack((path, after[1:]))
         finite = bool(np.all(np.isfinite(path)))
         area = swept_error_area(x, path[: t.size]) if np.all(np.isfinite(path[: t.size])) else np.inf
         out.append((area, float(np.linalg.norm(path[-1] - field.target)) if finite else np.inf))
