@@ -35,6 +35,23 @@ STEP = (
     Safety().torque_rate / 1000.0
 )  # N·m a cycle: Franka's 1000 N·m/s at 1 kHz, less the margin for rounding
 LOADED = 0.9  # the least success rate asked on this busy machine (Franka's "many lost": < 0.95)
+TRIES = 3  # runs of a test's motion when the machine, not the controller, made the robot stop
+
+
+def patient(*arguments, **options):
+    """``run(...)``, tried again where the robot stopped with ``communication_constraints_violation``.
+
+    That reflex says a process was starved of the CPU for 20 ms (a machine shared with other
+    work, at normal priority), not that the controller misbehaved; any other outcome is returned
+    or raised at once, and the reflex itself after TRIES runs.
+    """
+    for attempt in range(TRIES):
+        try:
+            return run(*arguments, **options)
+        except RealtimeError as error:
+            if "communication_constraints_violation" not in str(error) or attempt == TRIES - 1:
+                raise
+    raise AssertionError("unreachable")
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +98,7 @@ def circle_pvfc(robot: pvfc.Robot) -> pvfc.PVFC:
 
 def test_pvfc_holds_a_joint_space_circle(franka_sim, fr3):
     controller = circle_pvfc(fr3)
-    done = run(
+    done = patient(
         controller,
         FrankaBackend("127.0.0.1", model=fr3),
         duration=2.0,
@@ -119,11 +136,11 @@ class Step(StaticController):
 
 
 def test_a_torque_step_is_rate_limited_not_aborted(franka_sim, fr3):
-    done = run(Step(fr3), FrankaBackend("127.0.0.1"), duration=0.6, safety=Safety(watchdog_cycles=19))
+    done = patient(Step(fr3), FrankaBackend("127.0.0.1"), duration=0.6, safety=Safety(watchdog_cycles=19))
     assert done.completed, done.stop
     assert done.summary["rate_limited_cycles"] >= 4
     with pytest.raises(RealtimeError, match="discontinuity") as caught:
-        run(
+        patient(
             Step(fr3),
             FrankaBackend("127.0.0.1"),
             duration=0.6,

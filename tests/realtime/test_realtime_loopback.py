@@ -30,11 +30,16 @@ from pvfc.simulation import SimulationResult
 STEP = Safety().torque_rate / 1000.0  # 1 N·m a cycle, less the margin for rounding
 LOADED = 0.8  # the least success rate asked of a run on a busy machine (Franka's "many lost": < 0.95)
 WAIT = 1.0  # [s] without a state before the link counts as lost: a busy machine starves the robot for 0.1 s
-#: the watchdog just before the robot's own reflex: a busy machine stalls a process 10 ms at times
-LENIENT = Safety(watchdog_cycles=19)
+#: the robot's reflex and the watchdog here: a machine shared with other work starves a process
+#: for 20 ms and more at times, which Franka's 20 cycles would stop on; these tests are about the
+#: loop, the Ctrl-C and the link, and the 20-cycle reflex itself is tested in-process
+#: (test_realtime_safety.py), where no scheduler can stall it
+REFLEX_AFTER = 200
+LENIENT = Safety(watchdog_cycles=REFLEX_AFTER - 1)
 
 
 def robot_server(**options) -> LoopbackServer:
+    options.setdefault("reflex_after", REFLEX_AFTER)
     return LoopbackServer(pvfc.robots.urdf_path("scara"), START, torque_rate=FRANKA_TORQUE_RATE, **options)
 
 
@@ -81,7 +86,7 @@ def test_a_torque_step_is_rate_limited_not_aborted(server, tmp_path):
             Step(robot, 20.0, at=0.2),
             server.backend(timeout=WAIT),
             duration=0.6,
-            safety=Safety(torque_rate=None, watchdog_cycles=19),
+            safety=Safety(torque_rate=None, watchdog_cycles=REFLEX_AFTER - 1),
             out=tmp_path / "step.npz",
         )
     assert caught.value.reason == "backend"
@@ -113,7 +118,7 @@ CHILD = """
 import json, sys
 import pvfc
 from pvfc.fields import JointCircleField
-from pvfc.realtime import run
+from pvfc.realtime import Safety, run
 from pvfc.realtime.loopback import LoopbackBackend
 
 
@@ -128,7 +133,8 @@ class Announcing(pvfc.PVFC):
 
 
 controller = Announcing(pvfc.robots.scara(), JointCircleField(normal_gain=3.0), energy=5.0, gamma=1.0)
-done = run(controller, LoopbackBackend(int(sys.argv[1]), timeout=1.0), duration=60.0, state=2.5, out=sys.argv[2])
+backend = LoopbackBackend(int(sys.argv[1]), timeout=1.0)
+done = run(controller, backend, duration=60.0, state=2.5, safety=Safety(watchdog_cycles=199), out=sys.argv[2])
 print(json.dumps({"reason": done.stop.reason, "at_rest": done.stop.at_rest, "time": done.stop.time}), flush=True)
 """
 
