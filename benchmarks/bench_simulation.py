@@ -4,6 +4,13 @@ Target: the sampled two-task run at 1 kHz (SCARA, Pinocchio plant, simulated in-
 time. Each run is timed RUNS times in this one process (CPU time, so another process's load does not
 count against it); printed as best and range.
 
+Then issue 24's row: the sampled two-task loop (``simulate``, 1 s at 1 kHz: 1000 periods, the
+record and the result included) over the raw Pinocchio calls it needs, 1000 periods of them: the
+law's M (crba) and C (the Coriolis matrix), the plant's four ABA a RK4 step; target ≤ 2.0×. Both
+timed in the same run, interleaved (:func:`common.report`), beside what a period of the loop's two
+halves costs alone (the controller's settle and step, the plant's step) and the kernel call every
+compiled kernel costs (numba's dispatch, with an RK4 stage's arguments).
+
     python benchmarks/bench_simulation.py
 """
 
@@ -13,7 +20,8 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from common import RUNS, panda, panda_circle_field
+import pinocchio as pin
+from common import RUNS, panda, panda_circle_field, report
 
 import pvfc
 from pvfc.experiments.two_task import two_task
@@ -62,5 +70,72 @@ def main() -> None:
         print(f"{name:{width}s}  {max(values):11.1f}  {min(values):.1f}–{max(values):.1f}")
 
 
+def loop_row() -> None:
+    """The sampled two-task loop / its raw Pinocchio calls, per period, in one run (RUNS times)."""
+    from pvfc.experiments.two_task import TWO_TASK
+    from pvfc.fields import TwoTaskField
+    from pvfc.simulation import PinocchioPlant
+    from pvfc.simulation.plant import _ROWS, rk4_kernels
+
+    setting, robot = TWO_TASK, pvfc.robots.scara()
+    controller = pvfc.PVFC(
+        robot,
+        TwoTaskField(),
+        energy=setting.energy,
+        gamma=setting.gamma,
+        flywheel_inertia=setting.flywheel_inertia,
+    )
+    plant = PinocchioPlant(robot)
+    periods, dt = 1000, 1e-3
+    q0, v0 = np.array(setting.q0), np.array(setting.v0)  # the force window (8–12 s) lies beyond 1 s
+    model, law_data, plant_data = robot.model, robot.model.createData(), robot.model.createData()
+    q_pin, tau = robot.to_pinocchio(q0), controller.torque(q0, v0, 0.0)[:-1]
+
+    def loop() -> None:
+        simulate(controller, q0, v0, periods * dt, mode="sampled", plant=plant, progress=False)
+
+    def pinocchio_calls() -> None:
+        for _ in range(periods):
+            pin.crba(model, law_data, q_pin)
+            pin.computeCoriolisMatrix(model, law_data, q_pin, v0)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+
+    def controller_steps() -> None:
+        for _ in range(periods):
+            controller.settle(q0)
+            controller.step(q0, v0, dt)
+
+    def plant_steps() -> None:
+        for _ in range(periods):
+            plant.step(q0, v0, tau, dt)
+
+    # a stage's arguments: a work array (every coordinate continuous, ε = 1), k, c, an acceleration
+    stage, work, acceleration = rk4_kernels().stage, np.ones((_ROWS, 4)), np.zeros(2)
+
+    def kernel_calls() -> None:
+        for _ in range(periods):
+            stage(work, 1, 0.5, acceleration)
+
+    controller.reset(np.array([1.0]))
+    calls = {
+        "sampled two-task loop, 1000 periods": loop,
+        "its Pinocchio calls, 1000 periods": pinocchio_calls,
+        "controller settle + step ×1000": controller_steps,
+        "plant step ×1000": plant_steps,
+        "one RK4 stage kernel call ×1000": kernel_calls,
+    }
+    names = list(calls)
+    rows = {
+        "loop / its Pinocchio calls (≤ 2.0)": (names[0], names[1]),
+        "controller settle + step / the loop": (names[2], names[0]),
+        "plant step / the loop": (names[3], names[0]),
+    }
+    report(rows, calls, number=1, title="sampled two-task loop, SCARA at 1 kHz (µs per 1000 periods)")
+
+
 if __name__ == "__main__":
     main()
+    loop_row()

@@ -218,11 +218,6 @@ class PinocchioPlant(ContinuousPlant):
 
     def _work(self) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
         """The calling thread's work array and its views, made at its first step."""
-        try:
-            work: tuple[np.ndarray, tuple[np.ndarray, ...]] = self._buffers.work
-            return work
-        except AttributeError:
-            pass
         n, nq = self.robot.nv, self.robot.model.nq
         rows = self._new_work(1)[0]
         views = (*(rows[k, :n] for k in range(4)), rows[_TORQUE, :n], rows[_CONFIGURATION, :nq])
@@ -278,7 +273,10 @@ class PinocchioPlant(ContinuousPlant):
         model, data = self.robot.model, self.robot.data
         kernels = _KERNELS or _compile_kernels()
         aba, begin, stage, end = pin.aba, kernels.begin, kernels.stage, kernels.end
-        work, (v1, v2, v3, v4, u, q_pin) = self._work()
+        try:  # the calling thread's work array, made at its first step
+            work, (v1, v2, v3, v4, u, q_pin) = self._buffers.work
+        except AttributeError:
+            work, (v1, v2, v3, v4, u, q_pin) = self._work()
         q, v, tau = _step_inputs(self.robot, q, v, tau)
         h, empty, n = dt / substeps, np.empty, q.shape[0]
         half, sixth = 0.5 * h, h / 6.0
@@ -298,7 +296,7 @@ class PinocchioPlant(ContinuousPlant):
             friction_piece, held_piece = end(work, a4, sixth, q, v)
             friction_work += friction_piece
             held_work += held_piece
-        return PlantStep(q, v, friction_work, held_work)
+        return _new_tuple(PlantStep, (q, v, friction_work, held_work))  # PlantStep(...), in one C call
 
     def step_rows(
         self,
@@ -377,6 +375,7 @@ def _rows_inputs(robot: Robot, Q: ArrayLike, V: ArrayLike, U: ArrayLike) -> tupl
 
 
 _FLOAT = np.dtype(np.float64)
+_new_tuple = tuple.__new__
 
 
 class PlantSteps(NamedTuple):
