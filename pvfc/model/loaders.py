@@ -131,22 +131,23 @@ def expand_xacro(
     else:
         allowed = [os.path.realpath(folder) for folder in default_mesh_dirs(text.directory, explicit)]
         sandbox = untrusted_xacro(text.name, search, allowed)
-    try:
-        with XACRO_LOCK, sandbox:
-            xacro.init_stacks(filename)
-            document = xacro.parse(text.text)
-            xacro.process_doc(document, mappings=mappings)
-            urdf = document.documentElement.toxml()
-    except URDFError:
-        raise
-    except Exception as err:  # xacro raises XacroException, and bare errors from its expressions
-        inner = _wrapped_description_error(err)
-        if inner is not None:
-            raise inner from None
-        raise URDFError(text.name, "xacro", f"could not be expanded: {_xacro_message(err)}") from None
-    finally:
-        xacro.init_stacks(None)
-        xacro.substitution_args_context["arg"] = {}
+    with XACRO_LOCK:  # xacro's stacks and arguments are module globals: set, used and cleared under one lock
+        try:
+            with sandbox:
+                xacro.init_stacks(filename)
+                document = xacro.parse(text.text)
+                xacro.process_doc(document, mappings=mappings)
+                urdf = document.documentElement.toxml()
+        except URDFError:
+            raise
+        except Exception as err:  # xacro raises XacroException, and bare errors from its expressions
+            inner = _wrapped_description_error(err)
+            if inner is not None:
+                raise inner from None
+            raise URDFError(text.name, "xacro", f"could not be expanded: {_xacro_message(err)}") from None
+        finally:
+            xacro.init_stacks(None)
+            xacro.substitution_args_context["arg"] = {}
     return URDFSource(xml=urdf, name=f"{text.name} (expanded by xacro)", directory=text.directory)
 
 

@@ -294,12 +294,15 @@ def test_xacro_globals_are_restored_and_expansions_serialized(tmp_path):
         except Exception as err:  # noqa: BLE001  (collected and asserted below)
             errors.append(err)
 
-    threads = [threading.Thread(target=load, args=(0.3 + 0.1 * k,)) for k in range(4)]
+    # each expansion sets, uses and clears xacro's global arguments under the one lock: a thread that
+    # cleared them outside it left another's $(arg length) unset
+    threads = [threading.Thread(target=load, args=(0.3 + 0.1 * (k % 4),)) for k in range(16)]
     for thread in threads:
         thread.start()
     for thread in threads:
         thread.join()
     assert not errors
+    assert len(results) == len(threads)
     for length, x in results:
         assert x == pytest.approx(length)
 
