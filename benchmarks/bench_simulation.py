@@ -11,6 +11,13 @@ timed in the same run, interleaved (:func:`common.report`), beside what a period
 halves costs alone (the controller's settle and step, the plant's step) and the kernel call every
 compiled kernel costs (numba's dispatch, with an RK4 stage's arguments).
 
+And the floor under that target: a period of the fewest calls any loop that steps Pinocchio's ABA
+from Python can make: the six Pinocchio calls, the field's ``value_and_rate`` and six compiled
+kernels that do nothing (one for the law and the payment together, one before each ABA, one
+after the last: the RK4's stages need their arithmetic between the calls), with no checks, no
+clock and no record. It is measured beside the loop; what it leaves for everything else is the
+distance of the target from it.
+
     python benchmarks/bench_simulation.py
 """
 
@@ -25,6 +32,7 @@ from common import RUNS, panda, panda_circle_field, report
 
 import pvfc
 from pvfc.experiments.two_task import two_task
+from pvfc.jit import compiled
 from pvfc.simulation import simulate
 
 
@@ -119,6 +127,25 @@ def loop_row() -> None:
         for _ in range(periods):
             stage(work, 1, 0.5, acceleration)
 
+    field, nothing = controller.law.field, compiled(_nothing)
+    law_arguments = (np.eye(2), np.eye(2), v0, v0, v0, v0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, work)
+
+    def floor() -> None:
+        for _ in range(periods):
+            pin.crba(model, law_data, q_pin)
+            pin.computeCoriolisMatrix(model, law_data, q_pin, v0)
+            field.value_and_rate(q0, v0, 0.0)
+            nothing(*law_arguments)  # the law and the payment, one kernel
+            nothing(work, 0, 0.0, acceleration)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            nothing(work, 1, 0.5, acceleration)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            nothing(work, 2, 0.5, acceleration)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            nothing(work, 3, 1.0, acceleration)
+            pin.aba(model, plant_data, q_pin, v0, tau)
+            nothing(work, 4, 1.0, acceleration)
+
     controller.reset(np.array([1.0]))
     calls = {
         "sampled two-task loop, 1000 periods": loop,
@@ -126,14 +153,20 @@ def loop_row() -> None:
         "controller settle + step ×1000": controller_steps,
         "plant step ×1000": plant_steps,
         "one RK4 stage kernel call ×1000": kernel_calls,
+        "the floor: Pinocchio, field, six empty kernels ×1000": floor,
     }
     names = list(calls)
     rows = {
         "loop / its Pinocchio calls (≤ 2.0)": (names[0], names[1]),
+        "the floor / its Pinocchio calls": (names[5], names[1]),
         "controller settle + step / the loop": (names[2], names[0]),
         "plant step / the loop": (names[3], names[0]),
     }
     report(rows, calls, number=1, title="sampled two-task loop, SCARA at 1 kHz (µs per 1000 periods)")
+
+
+def _nothing(*arguments: object) -> None:
+    """A kernel that does nothing: what calling one costs (numba's dispatch of its arguments)."""
 
 
 if __name__ == "__main__":
