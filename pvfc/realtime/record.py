@@ -33,17 +33,20 @@ torques (the environment, friction, the model's error).
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
 
 from ..control.controller import Controller
 from ..control.fixed_rate import EnergyLedger
+from ..control.tank import TankLedger
+from ..errors import InvalidParameterError
 from ..simulation.energy_report import run_energy_report
 from ..simulation.plant import PinocchioPlant
 from ..simulation.result import SimulationResult, judged
 
-__all__ = ["LEDGER_ENTRIES", "Record", "energy_report_of"]
+__all__ = ["LEDGER_ENTRIES", "Record", "energy_report_of", "saved_ledger"]
 
 #: the ledger's entries the record keeps at every sample
 LEDGER_ENTRIES = ("coupling", "regulation", "friction_compensation", "gravity_compensation")
@@ -183,5 +186,22 @@ def energy_report_of(result: SimulationResult) -> dict[str, float]:
     """
     meta = result.meta
     return run_energy_report(
-        result, EnergyLedger(**meta["ledger"]), potential_change=float(meta["potential_change"])
+        result, saved_ledger(meta["ledger"]), potential_change=float(meta["potential_change"])
+    )
+
+
+def saved_ledger(entries: dict[str, Any]) -> EnergyLedger:
+    """The ledger a record saved (``meta["ledger"]``, its ``as_dict``): a flywheel's or a tank's, by its entries.
+
+    Raises:
+        InvalidParameterError: the entries are neither an `EnergyLedger`'s nor a
+            [`TankLedger`][pvfc.control.tank.TankLedger]'s (a damaged or foreign file).
+    """
+    for kind in (EnergyLedger, TankLedger):
+        if set(entries) == {field.name for field in fields(kind)}:
+            return kind(**entries)
+    raise InvalidParameterError(
+        f"the record's meta['ledger'] has the entries {sorted(entries)}; expected those of an EnergyLedger "
+        f"({[field.name for field in fields(EnergyLedger)]}) or a TankLedger (those and "
+        f"{[field.name for field in fields(TankLedger)][len(fields(EnergyLedger)) :]})"
     )

@@ -13,6 +13,12 @@ For a run of [`pvfc.simulation.simulate`][pvfc.simulation.simulate] in sampled m
 - the environment (external forces) and the plant's friction;
 - discretization: what the plant integrator (RK4 at the given substeps) adds, the remainder.
 
+A tank controller's report ([`TankLedger`][pvfc.control.tank.TankLedger]: `PassiveDS`,
+`EnergyTankImpedance`) has the same lines: its ``coupling`` is the controller's net work on k̄
+(Σ τ_ctrlᵀΔq plus the tank's change, ≤ 0), and the report adds ``tank_dissipated`` (≥ 0, what the
+controller took out for good) and ``tank_created`` (their sum: 0 to rounding for the
+energy-consistent update), which `format_energy_report` shows in the tank's words.
+
 The plant's line is ``Σ τ_appliedᵀΔq − Σ τ_paidᵀΔq_m``: the work the actuators did on the true
 motion less what the controller paid for, on the positions it measured. With τ_cmd the torque the
 plant was given, it splits, exactly, into
@@ -40,7 +46,14 @@ if TYPE_CHECKING:
     from .plant import Plant
     from .result import SimulationResult
 
-__all__ = ["EFFECT_LINES", "REPORT_LINES", "energy_report", "format_energy_report", "run_energy_report"]
+__all__ = [
+    "EFFECT_LINES",
+    "REPORT_LINES",
+    "TANK_LINES",
+    "energy_report",
+    "format_energy_report",
+    "run_energy_report",
+]
 
 #: report key → how the summary names it
 REPORT_LINES = {
@@ -53,6 +66,12 @@ REPORT_LINES = {
     "plant_friction": "plant friction",
     "discretization": "discretization (plant integration)",
     "kinetic_energy_change": "= change of k̄",
+}
+#: a tank controller's words for the lines that differ (`TankLedger`): its coupling is the net of what it stores and dissipates
+TANK_LINES = {
+    "coupling": "controller's net work (stored − dissipated)",
+    "tank_dissipated": "dissipated by the controller (≥ 0)",
+    "tank_created": "created by the controller (net + dissipated)",
 }
 #: the plant line's split (``effect_`` + a :data:`~pvfc.simulation.hardware.EFFECTS` name) → its name
 EFFECT_LINES = {
@@ -81,8 +100,12 @@ def energy_report(
     ``control_work`` is the simulator's own ``Σ τ_appliedᵀΔq + ΔE_F − ΔU_plant`` and ``ledger``
     the controller's `pvfc.fixed_rate.EnergyLedger`. ``effects``, the plant's
     [`effect_work`][pvfc.simulation.plant.Plant.effect_work] by effect, adds ``effect_<name>`` for each and
-    ``effect_payment`` = ``plant_clipping`` − their sum; none or empty adds nothing.
+    ``effect_payment`` = ``plant_clipping`` − their sum; none or empty adds nothing. A tank
+    controller's ledger ([`TankLedger`][pvfc.control.tank.TankLedger]) adds ``tank_dissipated`` and
+    ``tank_created``.
     """
+    from ..control.tank import TankLedger  # here: the report module stays light to import
+
     gravity = ledger.gravity_compensation - potential_change
     intended = ledger.coupling + ledger.regulation + ledger.friction_compensation + gravity
     report = {
@@ -99,6 +122,9 @@ def energy_report(
     report["flywheel_debt"] = ledger.debt
     report["flywheel_max_debt"] = ledger.max_debt
     report["scaled_samples"] = ledger.scaled_samples
+    if isinstance(ledger, TankLedger):
+        report["tank_dissipated"] = ledger.dissipated
+        report["tank_created"] = ledger.created
     if effects:  # a split of plant_clipping, after the sources: the sources' sum stays k̄'s change
         for name, work in effects.items():
             report[f"effect_{name}"] = work
@@ -161,10 +187,17 @@ def format_energy_report(report: Mapping[str, float], update: str) -> list[str]:
     """Summary lines for a report; the plant line's split, where the report has one, indented under it.
 
     Effects that did nothing (exactly 0: off) are left out; the payment remainder is always shown.
+    A tank controller's report (one with ``tank_dissipated``) is worded for its tank, and shows
+    what the controller dissipated and created under its net work.
     """
-    lines = [f"  energy report ({update} flywheel update) [J]:"]
+    tank = "tank_dissipated" in report
+    store = "tank" if tank else "flywheel"
+    lines = [f"  energy report ({update} {store} update) [J]:"]
     for key, label in REPORT_LINES.items():
-        lines.append(f"    {label:48s} {report[key]:+.3e}")
+        lines.append(f"    {TANK_LINES.get(key, label) if tank else label:48s} {report[key]:+.3e}")
+        if key == "coupling" and tank:
+            for part in ("tank_dissipated", "tank_created"):
+                lines.append(f"      {TANK_LINES[part]:46s} {report[part]:+.3e}")
         if key == "plant_clipping":
             split = [
                 (name, report[effect])
@@ -174,7 +207,7 @@ def format_energy_report(report: Mapping[str, float], update: str) -> list[str]:
             for i, (name, value) in enumerate(split):
                 lines.append(f"      {'of which:' if i == 0 else '':9s} {name:36s} {value:+.3e}")
     lines.append(
-        f"    flywheel on credit: at most {report['flywheel_max_debt']:.3e} J, owed at the end "
+        f"    {store} on credit: at most {report['flywheel_max_debt']:.3e} J, owed at the end "
         f"{report['flywheel_debt']:.3e} J; torque scaled in {int(report['scaled_samples'])} samples"
     )
     return lines

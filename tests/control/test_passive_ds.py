@@ -11,7 +11,7 @@ import pvfc
 from pvfc.control.passive_ds import PassiveDS
 from pvfc.errors import InvalidParameterError, PVFCError
 from pvfc.fields import CircleContour, FunctionField, JointCircleField
-from pvfc.simulation import ForceWindow, push, simulate
+from pvfc.simulation import ForceWindow, format_energy_report, push, simulate
 
 TORQUE_TOL = 1e-12  # N·m: the same arithmetic, reordered
 PASSIVITY_TOL = 1e-9  # J per J handled: what an exact claim allows (the plant's RK4 included)
@@ -185,6 +185,16 @@ def test_sampled_passivity_with_the_published_gates_under_pushes():
     report = result.meta["energy_report"]
     np.testing.assert_allclose(report["coupling"], -controller.ledger.dissipated, atol=PASSIVITY_TOL * scale)
     assert abs(report["discretization"]) <= PASSIVITY_TOL * scale
+    assert report["tank_dissipated"] == controller.ledger.dissipated > 0.0
+    assert abs(report["tank_created"]) <= PASSIVITY_TOL * scale
+    # and its summary speaks of the tank: no flywheel, no coupling law (16)
+    lines = format_energy_report(report, controller.tank_update)
+    assert lines[0] == "  energy report (energy-consistent tank update) [J]:"
+    assert not [line for line in lines if "flywheel" in line or "(16)" in line]
+    dissipated = [line for line in lines if "dissipated by the controller (≥ 0)" in line]
+    assert len(dissipated) == 1 and float(dissipated[0].split()[-1]) == pytest.approx(
+        report["tank_dissipated"], rel=1e-3
+    )
 
 
 def test_continuous_law_is_passive_without_the_dead_band_and_is_not_with_it():

@@ -10,9 +10,11 @@ from realtime_cases import FLYWHEEL, START, circle_pvfc, created_beyond_ledger, 
 
 import pvfc
 from pvfc.control import DCCL
+from pvfc.control.passive_ds import PassiveDS
 from pvfc.errors import InvalidParameterError, NonFiniteError
 from pvfc.fields import CircleTrajectory, JointCircleField
 from pvfc.realtime import PassivityObserver, Safety, energy_report_of, run
+from pvfc.realtime.record import saved_ledger
 from pvfc.simulation import SimulationResult, format_energy_report, load_runs, simulate
 
 RATE = 1000.0
@@ -117,6 +119,31 @@ def test_the_saved_record_reads_as_a_simulation(circle_run, tmp_path):
     )
     lines = format_energy_report(loaded.meta["energy_report"], loaded.meta["flywheel_update"])
     assert any("coupling law" in line for line in lines)
+
+
+def test_a_tank_controllers_record_has_its_report_from_the_file_alone(tmp_path):
+    """PassiveDS on the robot: its tank's ledger is saved, read back as a TankLedger, and reported in its words."""
+    controller = PassiveDS(scara(), JointCircleField(normal_gain=3.0))
+    path = tmp_path / "passive_ds.npz"
+    done = run(controller, simulated(), duration=0.5, state=controller.initial_state, out=path)
+    assert done.completed
+    report = done.result.meta["energy_report"]
+    assert report["tank_dissipated"] == controller.ledger.dissipated
+    assert report["tank_created"] == controller.ledger.created
+    assert sum(report[key] for key in list(report)[:8]) == pytest.approx(
+        report["kinetic_energy_change"], abs=ROUNDING
+    )
+    loaded = SimulationResult.load(path)
+    assert energy_report_of(loaded) == pytest.approx(report, abs=1e-15)
+    lines = format_energy_report(report, controller.tank_update)
+    assert "tank update" in lines[0] and not [line for line in lines if "flywheel" in line]
+
+
+def test_a_damaged_ledger_in_a_record_is_named():
+    with pytest.raises(
+        InvalidParameterError, match=r"meta\['ledger'\] has the entries \['coupling', 'spare'\]"
+    ):
+        saved_ledger({"coupling": 0.0, "spare": 1.0})
 
 
 def test_the_plots_and_the_viewer_take_the_record(circle_run, tmp_path):

@@ -151,6 +151,11 @@ def test_every_effect_on_each_has_its_share_and_the_summary_shows_them():
     assert all(share != 0.0 for share in shares) and abs(report["effect_payment"]) > 1e-3  # the clipping
     assert sum(shares) + report["effect_payment"] == pytest.approx(report["plant_clipping"], abs=1e-15)
     lines = format_energy_report(report, "energy-consistent")
+    assert (
+        lines[0] == "  energy report (energy-consistent flywheel update) [J]:"
+        and "tank_created" not in report
+    )
+    assert "created by the coupling law (16)" in lines[1]
     plant = next(i for i, line in enumerate(lines) if "plant actuators" in line)
     assert "of which:" in lines[plant + 1]
     split = lines[plant + 1 : plant + 1 + len(EFFECT_LINES)]
