@@ -179,6 +179,13 @@ def _add_sweep(commands: Any) -> None:
         default=None,
         help="rerun the cases the table holds as failed",
     )
+    sweep.add_argument(
+        "--case-time-limit",
+        type=float,
+        metavar="SECONDS",
+        help="stop a case's simulations after this much wall time and record it as failed "
+        "(default: [sweep] case_time_limit, else none)",
+    )
     sweep.add_argument("--scheduler", help="address of a running Dask scheduler, e.g. tcp://10.0.0.5:8786")
     sweep.add_argument("--plot", type=Path, help="folder for the figure of the chosen metric")
     sweep.add_argument("--metric", help="the metric to plot (default: the file's [plot] metric)")
@@ -388,6 +395,7 @@ def _sweep(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         max_cases=args.max_cases,
         retry_failed=args.retry_failed,
+        case_time_limit=args.case_time_limit,
     )
     failed = table[table["status"] != "ok"] if len(table) else table
     print(

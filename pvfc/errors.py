@@ -25,6 +25,7 @@ __all__ = [
     "ResourceNotFoundError",
     "ResultsTableError",
     "SweepError",
+    "TimeLimitError",
     "URDFError",
     "UnsafeDescriptionError",
     "URDFWarning",
@@ -120,6 +121,14 @@ class MissingDependencyError(PVFCError, ImportError):
 
 class IntegrationError(PVFCError, RuntimeError):
     """The simulator's integrator failed on an interval."""
+
+
+class TimeLimitError(PVFCError, TimeoutError):
+    """A simulation ran past the wall-time limit it was given ([`pvfc.time_limit.time_limit`][pvfc.time_limit.time_limit]).
+
+    A sweep's ``[sweep] case_time_limit`` sets one for each case: the case is recorded as failed
+    with this error, and the sweep goes on.
+    """
 
 
 class ViewerError(PVFCError, RuntimeError):

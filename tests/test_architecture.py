@@ -17,11 +17,12 @@ ALLOWED = {
     "arguments": {"errors"},
     "files": {"errors"},
     "jit": {"errors", "arguments"},
+    "time_limit": {"errors"},
     "model": {"errors", "arguments", "files"},
     "fields": {"errors", "arguments", "files", "jit", "model"},
     "robots": {"errors", "arguments", "model"},
     "control": {"errors", "arguments", "jit", "model", "fields"},
-    "simulation": {"errors", "arguments", "files", "jit", "model", "fields", "control"},
+    "simulation": {"errors", "arguments", "files", "jit", "time_limit", "model", "fields", "control"},
     "realtime": {"errors", "arguments", "files", "jit", "model", "fields", "control", "simulation"},
     "viz": {"errors", "arguments", "files", "model", "fields", "simulation"},
     "experiments": {
@@ -36,7 +37,7 @@ ALLOWED = {
         "realtime",  # `pvfc hardware`'s runs (docs/architecture.md: experiments import all of the above)
         "viz",
     },
-    "sweep": {"errors", "arguments", "files", "experiments", "viz"},
+    "sweep": {"errors", "arguments", "files", "time_limit", "experiments", "viz"},
     "cli": {"errors", "arguments", "files", "experiments", "sweep"},
 }
 LIBRARY = ("model", "fields", "robots", "control", "simulation")

@@ -35,6 +35,7 @@ from tqdm import tqdm
 from ..arguments import at_least_one_period, finite_number, positive_integer
 from ..control.controller import Controller
 from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
+from ..time_limit import current_deadline
 from . import sampling
 from .disturbances import ForceWindow, Outage
 from .energy_report import run_energy_report
@@ -378,6 +379,7 @@ class _Loop:
         t_out = np.linspace(0.0, duration, int(round(duration * output_rate)) + 1)
         y = np.concatenate([q0, v0, state0, [0.0, 0.0, 0.0]])  # q, q̇, controller state, work integrals
         times = self.event_times(duration)
+        deadline = current_deadline()  # read once: the right-hand side only compares the clock with it
         ts, ys = [], []
         for start, end in zip(times[:-1], times[1:], strict=True):
             middle = 0.5 * (start + end)
@@ -392,6 +394,8 @@ class _Loop:
                 pushing: list[ForceWindow] = pushing,
                 powered: bool = powered,
             ) -> np.ndarray:
+                if deadline is not None:
+                    deadline.check(f"at t = {t:.6g} s of a {duration:g} s adaptive run")
                 q, v, state = y[:n], y[n : 2 * n], y[2 * n : 2 * n + r]
                 velocity = state[p:]
                 tau_e = sum((window.torque_at(q, v) for window in pushing), self._zero_torque)

@@ -20,7 +20,22 @@ from typing import Any, NamedTuple, Protocol, TypeVar
 import numpy as np
 from tqdm import tqdm
 
-__all__ = ["SampledLoop", "Schedule", "bar_label", "control_work", "progress_bar", "run_periods", "schedule"]
+from ..time_limit import current_deadline
+
+__all__ = [
+    "CHECK_PERIODS",
+    "SampledLoop",
+    "Schedule",
+    "bar_label",
+    "control_work",
+    "progress_bar",
+    "run_periods",
+    "schedule",
+]
+
+
+#: under a time limit, the periods run between two looks at the clock (a few ms of a run's work)
+CHECK_PERIODS = 256
 
 
 class Schedule(NamedTuple):
@@ -72,19 +87,26 @@ class SampledLoop(Protocol):
 def run_periods(loop: SampledLoop, clock: Schedule, bar: tqdm) -> None:
     """The zero-order hold, period by period: hold → record (where ``clock`` says) → advance; the last sample recorded.
 
-    ``bar`` counts simulated seconds, updated every ten recorded samples.
+    ``bar`` counts simulated seconds, updated every ten recorded samples. Under a
+    [`time_limit`][pvfc.time_limit.time_limit] the clock is looked at every `CHECK_PERIODS` periods
+    (between them the periods run with no check at all).
     """
     rate, steps, every = clock
     hold, record, advance = loop.hold, loop.record, loop.advance
-    for k in range(steps):
-        t = k / rate
-        recorded = k % every == 0
-        hold(k, t, recorded)
-        if recorded:
-            record(t)
-            if k % (10 * every) == 0 and k:
-                bar.update(10 * every / rate)
-        advance(k, t)
+    deadline = current_deadline()
+    stride = steps if deadline is None else CHECK_PERIODS
+    for first in range(0, steps, max(stride, 1)):
+        if deadline is not None:
+            deadline.check(f"at t = {first / rate:g} s of a {steps / rate:g} s sampled run")
+        for k in range(first, min(first + stride, steps)):
+            t = k / rate
+            recorded = k % every == 0
+            hold(k, t, recorded)
+            if recorded:
+                record(t)
+                if k % (10 * every) == 0 and k:
+                    bar.update(10 * every / rate)
+            advance(k, t)
     t = steps / rate
     loop.final(t)
     loop.record(t)

@@ -23,6 +23,7 @@ axes = ["plant.inertia_scale", "plant.coulomb"]   # default: the first two [grid
 max_cases = 20000                   # the case cap (default MAX_CASES)
 retry_failed = false                # rerun the cases the table holds as failed
 worker_timeout = 30.0               # seconds with no live Dask worker before the sweep stops
+case_time_limit = 600.0             # seconds of wall time a case's simulations may take (default: none)
 ```
 
 Nested tables (``[grid.plant] coulomb = [...]``) are the same as dotted names. Every value is
@@ -72,7 +73,7 @@ MAX_CASES = 10_000
 WORKER_TIMEOUT = 30.0
 _TOP_LEVEL = ("scenario", "config", "settings", "grid", "random", "plot", "sweep")
 _TABLES = ("settings", "grid", "random", "plot", "sweep")
-_SWEEP_KEYS = ("max_cases", "retry_failed", "worker_timeout")
+_SWEEP_KEYS = ("max_cases", "retry_failed", "worker_timeout", "case_time_limit")
 
 
 @dataclass(frozen=True)
@@ -128,6 +129,7 @@ class SweepConfig:
     max_cases: int = MAX_CASES
     retry_failed: bool = False
     worker_timeout: float = WORKER_TIMEOUT
+    case_time_limit: float | None = None
 
     @property
     def study(self) -> Sweepable:
@@ -345,7 +347,7 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
                 f"{source}: {both[0]!r} is in both [{first}] and [{second}]; give each setting in one place"
             )
     metric, axes = _plot(source, table, grid)
-    max_cases, retry_failed, worker_timeout = _how_it_runs(source, table)
+    max_cases, retry_failed, worker_timeout, case_time_limit = _how_it_runs(source, table)
     return SweepConfig(
         scenario=scenario,
         config=config,
@@ -360,6 +362,7 @@ def read_sweep_config(path_or_table: str | Path | Mapping[str, Any]) -> SweepCon
         max_cases=max_cases,
         retry_failed=retry_failed,
         worker_timeout=worker_timeout,
+        case_time_limit=case_time_limit,
     )
 
 
@@ -481,8 +484,8 @@ def _plot(source: str, table: dict[str, Any], grid: Mapping[str, Any]) -> tuple[
     return metric, tuple(axes)
 
 
-def _how_it_runs(source: str, table: dict[str, Any]) -> tuple[int, bool, float]:
-    """``[sweep]``: the case cap, whether failed cases rerun, and the worker timeout [s]."""
+def _how_it_runs(source: str, table: dict[str, Any]) -> tuple[int, bool, float, float | None]:
+    """``[sweep]``: the case cap, whether failed cases rerun, the worker timeout and the case time limit [s]."""
     run = _table(source, table, "sweep")
     unknown_run = sorted(set(run) - set(_SWEEP_KEYS))
     if unknown_run:
@@ -498,7 +501,23 @@ def _how_it_runs(source: str, table: dict[str, Any]) -> tuple[int, bool, float]:
         raise InvalidParameterError(
             f"{source}: [sweep] retry_failed = {retry_failed!r}; expected true or false"
         )
-    return max_cases, retry_failed, check_worker_timeout(run.get("worker_timeout", WORKER_TIMEOUT), source)
+    worker_timeout = check_worker_timeout(run.get("worker_timeout", WORKER_TIMEOUT), source)
+    limit = run.get("case_time_limit")
+    return (
+        max_cases,
+        retry_failed,
+        worker_timeout,
+        None if limit is None else check_case_time_limit(limit, source),
+    )
+
+
+def check_case_time_limit(value: Any, source: str = "sweep") -> float:
+    """``case_time_limit``: seconds > 0 of wall time a case's simulations may take."""
+    if _kind(value) != "number" or not math.isfinite(value) or value <= 0:
+        raise InvalidParameterError(
+            f"{source}: [sweep] case_time_limit = {value!r}; expected a finite number of seconds > 0"
+        )
+    return float(value)
 
 
 def check_worker_timeout(value: Any, source: str = "sweep") -> float:

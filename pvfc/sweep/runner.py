@@ -11,11 +11,17 @@ Dask faults: a case whose worker dies is rescheduled by Dask on another worker, 
 failed with ``error = "worker died: ..."``. With no live worker for ``worker_timeout`` seconds, or
 with the scheduler lost, the sweep stops with a [`SweepError`][pvfc.errors.SweepError]; the rows already
 finished are in the table, and a rerun resumes from them.
+
+A case that would run on for hours (an adaptive integrator at an extreme setting) would hold its
+worker as long: with ``case_time_limit`` its simulations stop once they have taken that much wall
+time ([`pvfc.time_limit`][pvfc.time_limit]), and the case is recorded as failed with a
+``TimeLimitError``.
 """
 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import json
 import logging
 import os
@@ -30,7 +36,8 @@ import numpy as np
 from tqdm import tqdm
 
 from ..errors import InvalidParameterError, MissingDependencyError, SweepError
-from .config import Case, SweepConfig, check_worker_timeout, read_sweep_config
+from ..time_limit import time_limit
+from .config import Case, SweepConfig, check_case_time_limit, check_worker_timeout, read_sweep_config
 from .table import SUFFIXES, lock_table, read_table, table_path, write_table
 
 if TYPE_CHECKING:
@@ -59,7 +66,8 @@ def run_case(config: SweepConfig, case: Case) -> dict[str, Any]:
     started = time.perf_counter()
     try:
         study = config.study
-        metrics = study.run(study.complete(case.settings, config.scenario))
+        with time_limit(config.case_time_limit):
+            metrics = study.run(study.complete(case.settings, config.scenario))
         row.update(status="ok", error="", **{name: float(value) for name, value in metrics.items()})
     except Exception as err:  # noqa: BLE001 - any failure of one case is that case's result
         row.update(status="failed", error=f"{type(err).__name__}: {err}")
@@ -124,6 +132,7 @@ def run(
     max_cases: int | None = None,
     retry_failed: bool | None = None,
     worker_timeout: float | None = None,
+    case_time_limit: float | None = None,
 ) -> pd.DataFrame:
     """Run every case of a sweep not already in ``out``; returns the whole table, one row per case.
 
@@ -143,6 +152,9 @@ def run(
         retry_failed: rerun the cases the table holds as failed (default: ``[sweep] retry_failed``).
         worker_timeout: seconds with no live Dask worker before the sweep stops with a
             [`SweepError`][pvfc.errors.SweepError] (default: ``[sweep] worker_timeout``).
+        case_time_limit: seconds of wall time each case's simulations may take; a case past it is
+            recorded as failed with a ``TimeLimitError`` (default: ``[sweep] case_time_limit``, else
+            none).
 
     Raises:
         SweepError: the scheduler was lost or no worker was alive; the table holds the finished rows.
@@ -152,10 +164,8 @@ def run(
 
     sweep = config if isinstance(config, SweepConfig) else read_sweep_config(config)
     _check_workers(workers, scheduler)
-    if retry_failed is not None and not isinstance(retry_failed, bool):
-        raise InvalidParameterError(f"retry_failed = {retry_failed!r}; expected True or False")
-    retry = sweep.retry_failed if retry_failed is None else retry_failed
-    timeout = sweep.worker_timeout if worker_timeout is None else check_worker_timeout(worker_timeout, "run")
+    sweep = _overridden(sweep, retry_failed, worker_timeout, case_time_limit)
+    retry, timeout = sweep.retry_failed, sweep.worker_timeout
     cases = sweep.cases(max_cases)
     order = [case.key for case in cases]
     path = None if out is None else table_path(out)
@@ -192,6 +202,25 @@ def run(
             if path is not None and unwritten:  # what finished is kept, whatever stopped the sweep
                 write_table(_table(list(rows.values()), order), path, sweep.scenario)
     return _table(list(rows.values()), order)
+
+
+def _overridden(
+    sweep: SweepConfig, retry_failed: Any, worker_timeout: Any, case_time_limit: Any
+) -> SweepConfig:
+    """The sweep with `run`'s options (checked) in place of its file's; None keeps the file's.
+
+    The cases read the time limit from the config they are sent with.
+    """
+    if retry_failed is not None and not isinstance(retry_failed, bool):
+        raise InvalidParameterError(f"retry_failed = {retry_failed!r}; expected True or False")
+    changes: dict[str, Any] = {}
+    if retry_failed is not None:
+        changes["retry_failed"] = retry_failed
+    if worker_timeout is not None:
+        changes["worker_timeout"] = check_worker_timeout(worker_timeout, "run")
+    if case_time_limit is not None:
+        changes["case_time_limit"] = check_case_time_limit(case_time_limit, "run")
+    return dataclasses.replace(sweep, **changes) if changes else sweep
 
 
 def _rows(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import time
 
 import numpy as np
@@ -266,6 +267,16 @@ def test_the_cap_has_an_explicit_override():
             config(grid=grid, sweep={"max_cases": bad})
 
 
+@pytest.mark.parametrize("bad", [0, -1.0, float("inf"), True, "600"])
+def test_the_case_time_limit_is_a_positive_number_of_seconds(bad):
+    assert config(sweep={"case_time_limit": 600}).case_time_limit == 600.0
+    assert config().case_time_limit is None  # no limit unless asked
+    with pytest.raises(
+        pvfc.InvalidParameterError, match=rf"\[sweep\] case_time_limit = {re.escape(repr(bad))}; expected"
+    ):
+        config(sweep={"case_time_limit": bad})
+
+
 @pytest.mark.parametrize(
     ("options", "match"),
     [
@@ -276,6 +287,11 @@ def test_the_cap_has_an_explicit_override():
         ({"workers": 1, "scheduler": "tcp://127.0.0.1:1"}, r"give one or the other"),
         ({"scheduler": ""}, r"scheduler = ''; expected an address"),
         ({"worker_timeout": 0}, r"worker_timeout = 0"),
+        (
+            {"case_time_limit": -5.0},
+            r"run: \[sweep\] case_time_limit = -5.0; expected a finite number of seconds > 0",
+        ),
+        ({"case_time_limit": "1 h"}, r"case_time_limit = '1 h'"),
         ({"retry_failed": "yes"}, r"retry_failed = 'yes'"),
     ],
 )

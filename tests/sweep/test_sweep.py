@@ -172,6 +172,45 @@ def test_a_failing_case_is_recorded_and_the_sweep_goes_on(tmp_path):
     assert (table.loc[table["status"] == "ok", "pvfc_rms_contour_error"] >= 0).all()
 
 
+#: 2 cases: one of 0.5 s, one of an hour (minutes of computing) under a 3 s limit
+TIME_LIMITED = """
+scenario = "contour-speed"
+
+[settings]
+"plant.kind" = "exact"
+
+[grid]
+"simulation.duration" = [0.5, 3600.0]
+
+[sweep]
+case_time_limit = 3.0
+"""
+
+
+def test_a_case_past_its_time_limit_is_recorded_as_such_and_the_sweep_goes_on(tmp_path):
+    """The hour-long case fails with the limit, here and on a Dask worker; the other is a row as usual."""
+    config = write(tmp_path, TIME_LIMITED)
+    pvfc.sweep.run(write(tmp_path, SWEEP, "warm.toml"), workers=0, max_cases=8, progress=False)  # compiled
+    for workers in (0, 1):
+        started = time.monotonic()
+        table = pvfc.sweep.run(config, workers=workers, progress=False)
+        assert time.monotonic() - started < 60.0  # not the hour's minutes
+        long = table["setting.simulation.duration"] == 3600.0
+        assert len(table) == 2 and table.loc[~long, "status"].tolist() == ["ok"]
+        assert table.loc[long, "status"].tolist() == ["failed"]
+        assert (
+            table.loc[long, "error"]
+            .str.match(r"TimeLimitError: ran past its time limit of 3 s \(at t = ")
+            .all()
+        )
+        assert (table.loc[long, "wall_time"] < 3.0 + 3.0).all()
+    # the limit given to run() wins over the file's
+    table = pvfc.sweep.run(config, workers=0, progress=False, case_time_limit=1.0)
+    assert (
+        table.loc[table["setting.simulation.duration"] == 3600.0, "error"].str.contains("limit of 1 s").all()
+    )
+
+
 @pytest.mark.parametrize(
     ("edit", "match"),
     [
@@ -227,6 +266,25 @@ def test_the_cli_writes_the_table_and_the_figure(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert len(pvfc.sweep.read_table(out)) == 8 and (figures / "rms_contour_error.png").is_file()
+
+
+def test_the_cli_takes_a_case_time_limit_and_refuses_a_bad_one_in_a_line(tmp_path):
+    config = write(tmp_path, TIME_LIMITED)
+    bad = pvfc_command("sweep", str(config), "--case-time-limit", "-1", "--workers", "0", "--no-progress")
+    assert bad.returncode == 2 and bad.stdout == ""
+    assert bad.stderr.strip().splitlines() == [
+        "pvfc: error: run: [sweep] case_time_limit = -1.0; expected a finite number of seconds > 0"
+    ]
+    out = tmp_path / "limited.parquet"
+    good = pvfc_command(
+        "sweep", str(config), "--case-time-limit", "0.5", "--workers", "0", "--out", str(out), "--no-progress"
+    )
+    assert good.returncode == 0, good.stderr
+    assert "ran past its time limit of 0.5 s" in good.stdout
+    assert (
+        "limit of 0.5 s"
+        in pvfc.sweep.read_table(out).set_index("setting.simulation.duration").loc[3600.0, "error"]
+    )
 
 
 def test_an_oscillating_or_saturated_case_is_marked_and_kept_off_the_colour_scale(serial, tmp_path):
