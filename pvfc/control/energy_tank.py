@@ -269,7 +269,9 @@ class EnergyTankImpedance(Controller):
         impedance = TaskMap.torque(point, force)
         gravity = self.robot.gravity(q) if self._gravity_works else np.zeros(self.robot.nv)
         damping = TaskMap.torque(point, -(self.damping * point.x_dot))
-        self._held = (q, v, impedance, damping, gravity, dt, t)
+        # copies: a robot's interface refills one measurement array in place, so the caller's q would
+        # be the next sample's by the time it is settled (and the tank would pay for no motion)
+        self._held = (q.copy(), v.copy(), impedance, damping, gravity, dt, t)
         x_dot = point.x_dot
         power = -float(x_dot @ force) - (1.0 - self.fill_gate(self._level)) * float(
             x_dot @ (self.damping * x_dot)

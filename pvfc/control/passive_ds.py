@@ -330,7 +330,9 @@ class PassiveDS(Controller):
             if predicted > allowance:
                 parts = parts._replace(drive_torque=parts.drive_torque * (allowance / predicted))
                 self.tank.ledger.scaled_samples += 1
-        self._held = (q, parts, dt)
+        # a copy: a robot's interface refills one measurement array in place, so the caller's q would
+        # be the next sample's by the time it is settled (and the tank would pay for no motion)
+        self._held = (q.copy(), parts, dt)
         x_t = self.tank.velocity
         self._last_state_torque = np.array([self.tank_rate(parts) / max(x_t, TANK_FLOOR)])
         torque: np.ndarray = parts.gravity + parts.damping_torque + parts.drive_torque

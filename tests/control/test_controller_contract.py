@@ -109,3 +109,46 @@ def test_a_plant_that_only_steps_is_refused_in_adaptive_mode():
     controller = pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1)
     with pytest.raises(pvfc.InvalidParameterError, match="MuJoCoPlant steps itself"):
         simulate(controller, [np.pi, 0.0], [1.0, 0.0], 0.5, plant=MuJoCoPlant(robot), progress=False)
+
+
+def stateful_controllers() -> dict[str, Controller]:
+    """The controllers that keep something of a sample until the next one settles it."""
+    from pvfc.control import EnergyTankImpedance, PassiveDS
+    from pvfc.fields import SuspendedCurveField, figure_eight
+
+    robot = load_robot("scara")
+    curve = SuspendedCurveField(figure_eight([0.0, 1.2], 0.8, 0.4), speed=1.0, gain=4.0, robot=robot)
+    return {
+        "PVFC": pvfc.PVFC(robot, TwoTaskField(), energy=20.0, gamma=0.1, speed_gain=0.3),
+        "SuspendedPVFC": pvfc.SuspendedPVFC(robot, curve, energy=10.0, gamma=1.0, speed_gain=0.5),
+        "PassiveDS": PassiveDS(robot, JointCircleField(normal_gain=3.0)),
+        "EnergyTankImpedance": EnergyTankImpedance(robot, CircleTrajectory(), stiffness=100.0, damping=20.0),
+    }
+
+
+@pytest.mark.parametrize("name", ["PVFC", "SuspendedPVFC", "PassiveDS", "EnergyTankImpedance"])
+def test_a_measurement_refilled_in_place_is_a_fresh_one(name):
+    """A robot's interface refills one q and one q̇ array each cycle: the controller must keep copies.
+
+    The same 50 samples, once in fresh arrays and once in one pair refilled in place: the torques,
+    the state and the ledger are the same (a controller that kept the caller's q paid for no motion).
+    """
+    path = [(np.array([1.0 + 0.002 * k, 0.3 - 0.001 * k]), np.array([2.0, -1.0])) for k in range(50)]
+    runs = {}
+    for refilled in (False, True):
+        controller = stateful_controllers()[name]
+        controller.reset(None)
+        q, v = np.empty(2), np.empty(2)
+        torques = []
+        for k, (q_k, v_k) in enumerate(path):
+            if refilled:
+                q[:], v[:] = q_k, v_k
+            else:
+                q, v = q_k.copy(), v_k.copy()
+            controller.settle(q)
+            torques.append(controller.step(q, v, 1e-3, 1e-3 * k).copy())
+        runs[refilled] = (np.array(torques), controller.state.copy(), controller.ledger.as_dict())
+    np.testing.assert_array_equal(runs[True][0], runs[False][0])
+    np.testing.assert_array_equal(runs[True][1], runs[False][1])
+    assert runs[True][2] == runs[False][2]
+    assert any(value != 0.0 for value in runs[False][2].values())  # the ledger booked the motion

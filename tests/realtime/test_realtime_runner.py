@@ -128,6 +128,8 @@ def test_a_tank_controllers_record_has_its_report_from_the_file_alone(tmp_path):
     done = run(controller, simulated(), duration=0.5, state=controller.initial_state, out=path)
     assert done.completed
     report = done.result.meta["energy_report"]
+    # the tank paid for the robot's motion (it once paid for none: the runner's q refilled in place)
+    assert controller.ledger.drawn > 1e-3 and controller.ledger.stored > 1e-3
     assert report["tank_dissipated"] == controller.ledger.dissipated
     assert report["tank_created"] == controller.ledger.created
     assert sum(report[key] for key in list(report)[:8]) == pytest.approx(
