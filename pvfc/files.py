@@ -10,7 +10,7 @@ from pathlib import Path
 
 from .errors import OutputError
 
-__all__ = ["atomic_path"]
+__all__ = ["atomic_path", "check_writable"]
 
 
 @contextlib.contextmanager
@@ -22,6 +22,42 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
     missing. Any ``OSError`` becomes an [`OutputError`][pvfc.errors.OutputError] naming the path.
     """
     target = Path(path)
+    temporary_path = _temporary_beside(target)
+    try:
+        yield temporary_path
+        # mkstemp made it private (0600); the file written is an ordinary output: the umask's mode
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(temporary_path, 0o666 & ~umask)
+        os.replace(temporary_path, target)
+    except OSError as err:
+        raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            temporary_path.unlink()
+
+
+def check_writable(path: str | os.PathLike[str]) -> Path:
+    """Check now that `atomic_path` could write ``path`` (its folder made, a file created and removed beside it).
+
+    For work whose output comes at its end (a robot's run): a path that cannot be written is
+    refused before the work starts, not after it. Returns the path.
+
+    Raises:
+        OutputError: as `atomic_path` would, naming the path.
+    """
+    target = Path(path)
+    _temporary_beside(target).unlink()
+    return target
+
+
+def _temporary_beside(target: Path) -> Path:
+    """An empty temporary file beside ``target`` (its folder made), or the `OutputError` that says why not."""
+    existing = next((folder for folder in target.parents if folder.exists()), None)
+    if existing is not None and not existing.is_dir():  # mkdir would say only "File exists"
+        raise OutputError(
+            f"cannot write {str(target)!r}: {str(existing)!r} is a file; expected a folder to write in"
+        )
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         if target.exists() and not target.is_file():
@@ -36,16 +72,4 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
         raise
     except OSError as err:
         raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
-    temporary_path = Path(temporary)
-    try:
-        yield temporary_path
-        # mkstemp made it private (0600); the file written is an ordinary output: the umask's mode
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(temporary_path, 0o666 & ~umask)
-        os.replace(temporary_path, target)
-    except OSError as err:
-        raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            temporary_path.unlink()
+    return Path(temporary)

@@ -98,6 +98,16 @@ class Controller(abc.ABC):
         inertia: list[float] = self.state_inertia.tolist()
         return 0.5 * sum(i * x * x for i, x in zip(inertia, velocity, strict=True))
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether the torque `step` gives includes g(q) of its model (where gravity does work on it).
+
+        A robot that compensates gravity itself (a Franka: ``BackendInfo.gravity_compensated``)
+        would then get g twice, so [`pvfc.realtime.run`][pvfc.realtime.run] refuses the pair. False by
+        default.
+        """
+        return False
+
     def initial_state_positions(self, q: np.ndarray) -> np.ndarray:
         """Where the state's positions start when a run starts at q (∈ Rᵖ; empty when p = 0)."""
         return _EMPTY

@@ -64,6 +64,11 @@ class DCCL(StaticController):
         self.friction = FrictionCompensation.for_robot(robot, friction_compensation, friction_smoothing)
         self.contour = contour
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): where gravity does work (the feedforward's inverse dynamics include it)."""
+        return self.robot.gravity_does_work
+
     def torque(self, q: ArrayLike, v: ArrayLike, t: float = 0.0) -> np.ndarray:
         """τ_DCCL ∈ Rⁿ at the measured (q, q̇) and time t on the trajectory [N·m]."""
         robot = self.robot

@@ -281,8 +281,16 @@ class EnergyTankImpedance(Controller):
         return torque
 
     def settle(self, q: ArrayLike) -> None:
-        """Settle the held force's work up to the measured q and choose the next stiffness (idempotent)."""
+        """Settle the held force's work up to the measured q and choose the next stiffness (idempotent).
+
+        Before the first sample, with H not given (``reset(None)``), the first measured q fixes it
+        (H = s₀ + V at t = 0, as the first `step` at t = 0 would): a loop that records the state
+        before it steps (a robot's run) then records H, not NaN.
+        """
         if self._held is None:
+            if not self._started and math.isnan(self._storage):
+                _, error, _ = self.point(q, np.zeros(self.robot.nv), 0.0)
+                self._storage = self._level + self.spring_energy(error, self.stiffness(0.0))
             return
         q_k, v_k, impedance, damping, gravity, dt, t = self._held
         self._held = None
@@ -338,6 +346,11 @@ class EnergyTankImpedance(Controller):
         ledger.stored += max(-work, 0.0)
         ledger.samples += 1
         self._storage = storage
+
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): gravity compensation on, where gravity does work."""
+        return self._gravity_works
 
     def describe(self) -> dict[str, object]:
         """The law's settings, for ``result.meta``."""

@@ -169,6 +169,11 @@ class FieldImpedance(StaticController):
         self.form = form
         self.contour = field if isinstance(field, ContourField) else None
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): always, where gravity does work (the law adds it)."""
+        return self.robot.gravity_does_work
+
     def torque(self, q: ArrayLike, v: ArrayLike, t: float = 0.0) -> np.ndarray:
         """τ at the measured (q, q̇) and time t on the reference [N·m]."""
         robot = self.robot

@@ -366,6 +366,11 @@ class PassiveDS(Controller):
             )
         return True
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): gravity compensation on, where gravity does work."""
+        return self._gravity_works
+
     def describe(self) -> dict[str, object]:
         """The law's settings, for ``result.meta``."""
         return {

@@ -118,6 +118,11 @@ class PVFC(Controller):
         """Whether g(q) is added to τ."""
         return self.law.gravity_compensation
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): gravity compensation on, on a robot where gravity does work."""
+        return self.law.gravity_compensation and self.robot.gravity_does_work
+
     # ------------------------------------------------------------------ the law (pure)
     def torque(self, q: ArrayLike, v: ArrayLike, flywheel_velocity: float, t: float = 0.0) -> np.ndarray:
         """τ̄ ∈ Rⁿ⁺¹ at one state, eqs. (16)–(17) with R of (22) [N·m]; see `PVFCLaw.torque`."""

@@ -58,6 +58,11 @@ class ReferenceVelocityControl(StaticController):
         )
         self.friction = FrictionCompensation.for_robot(robot, friction_compensation, friction_smoothing)
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): gravity compensation on, where gravity does work."""
+        return self.gravity_compensation and self.robot.gravity_does_work
+
     def torque(self, q: ArrayLike, v: ArrayLike, t: float = 0.0) -> np.ndarray:
         """τ ∈ Rⁿ of eq. (20) [N·m]."""
         robot = self.robot

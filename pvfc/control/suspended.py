@@ -248,6 +248,11 @@ class SuspendedPVFC(Controller):
         """The flywheel's energy ledger, on the suspended system."""
         return self.pvfc.ledger
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q) (the inner PVFC's gravity compensation)."""
+        return self.pvfc.adds_gravity
+
     def describe(self) -> dict[str, object]:
         """The controller's name, its flywheel update, m_s and M_F."""
         return {

@@ -128,6 +128,11 @@ class ComputedTorque(StaticController):
         self.position_gain = _gain(position_gain, n, "position_gain")
         self.velocity_gain = _gain(velocity_gain, n, "velocity_gain")
 
+    @property
+    def adds_gravity(self) -> bool:
+        """Whether τ includes g(q): where gravity does work (RNEA's q̈_ref term includes it)."""
+        return self.robot.gravity_does_work
+
     def torque(self, q: ArrayLike, v: ArrayLike, t: float = 0.0) -> np.ndarray:
         """τ ∈ Rⁿ at the measured (q, q̇) and time t on the reference [N·m]: RNEA(q, q̇, a_ref)."""
         robot = self.robot

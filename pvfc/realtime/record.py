@@ -76,6 +76,18 @@ class Record:
         state_torques: its number of torques (velocities).
     """
 
+    @staticmethod
+    def sample_bytes(n: int, state_size: int, state_torques: int) -> int:
+        """The bytes one sample's row takes in the record's arrays (a run keeps about three times that: `pvfc.realtime.run`)."""
+        return 8 * (
+            len(_FLOATS)
+            + len(_INTEGERS)
+            + len(_TORQUES) * n
+            + state_size
+            + state_torques
+            + len(LEDGER_ENTRIES)
+        )
+
     def __init__(self, capacity: int, n: int, state_size: int, state_torques: int):
         self.capacity, self.count = capacity, 0
         for name in _FLOATS:
@@ -185,6 +197,13 @@ def energy_report_of(result: SimulationResult) -> dict[str, float]:
     measured motion shows beyond the torques.
     """
     meta = result.meta
+    if "ledger" not in meta or "potential_change" not in meta:
+        controller = meta.get("controller", "its controller")
+        raise InvalidParameterError(
+            f"the record has no controller ledger ({controller} keeps none, or it is not a robot's record): "
+            "expected a record of pvfc.realtime.run with a controller that has a ledger (PVFC, SuspendedPVFC, "
+            "PassiveDS, EnergyTankImpedance)"
+        )
     return run_energy_report(
         result, saved_ledger(meta["ledger"]), potential_change=float(meta["potential_change"])
     )

@@ -26,6 +26,7 @@ from __future__ import annotations
 import contextlib
 import gc
 import math
+import os
 import signal
 import threading
 import time
@@ -39,7 +40,9 @@ from numpy.typing import ArrayLike
 
 from ..arguments import at_least_one_period, finite_number
 from ..control.controller import Controller
-from ..errors import BackendError, InvalidParameterError, RealtimeError
+from ..errors import BackendError, DimensionError, InvalidParameterError, NonFiniteError, RealtimeError
+from ..files import check_writable
+from ..simulation.loop import MAX_RECORD_BYTES
 from ..simulation.result import SimulationResult
 from .backend import FRANKA_SUCCESS_RATE, Backend, BackendInfo, Measurement
 from .observer import PassivityObserver
@@ -113,6 +116,8 @@ def run(
             the partial record (saved to ``out`` first), its ``reason`` the stop's.
     """
     loop = _Loop.checked(controller, backend, duration, rate, state, safety, observer)
+    if out is not None:  # checked before the robot moves: the record is written only at the end
+        out = _checked_out(out)
     loop.prepare()
     try:
         loop.start(backend.connect(loop.rate))
@@ -131,6 +136,32 @@ def run(
             finished,
         ) from loop.error
     return finished
+
+
+def _check_record_size(duration: float, rate: float, capacity: int, sample_bytes: int) -> None:
+    """Refuse a run whose record would not fit in memory, before anything is allocated or connected.
+
+    The record's arrays, the result made of them and the file's payload: about three copies.
+    """
+    needed = 3 * capacity * sample_bytes
+    limit = MAX_RECORD_BYTES
+    with contextlib.suppress(
+        AttributeError, OSError, ValueError
+    ):  # not on this platform: the fixed cap alone
+        limit = min(limit, os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
+    if needed > limit:
+        raise InvalidParameterError(
+            f"duration = {duration:g} s at rate = {rate:g} Hz is {capacity} samples, about {needed / 2**30:.3g} GiB "
+            f"of record; expected at most {limit / 2**30:.3g} GiB: a shorter duration (runs of that length in parts)"
+        )
+
+
+def _checked_out(out: object) -> Path:
+    """``out`` as the path `SimulationResult.save` writes (``.npz`` appended as numpy does), checked writable."""
+    if not isinstance(out, str | os.PathLike):
+        raise InvalidParameterError(f"out = {out!r}; expected a path for the record (.npz) or None")
+    path = Path(out)
+    return check_writable(path if path.suffix == ".npz" else path.with_name(path.name + ".npz"))
 
 
 @contextlib.contextmanager
@@ -174,7 +205,9 @@ class _Loop:
         stopping = safety.ramp_time + safety.stop_timeout
         capacity = int(math.ceil(duration * rate)) + int(math.ceil(stopping * rate)) + 4
         m = len(controller.state_names)
-        self.record = Record(capacity, n, m + len(controller.state_position_names), m)
+        state_size = m + len(controller.state_position_names)
+        _check_record_size(duration, rate, capacity, Record.sample_bytes(n, state_size, m))
+        self.record = Record(capacity, n, state_size, m)
         self.previous = np.zeros(n)  # the last torque written
         self.target, self.damping, self.written, self.change = (np.zeros(n) for _ in range(4))
         self.brake, self.unpaid_change = np.zeros(n), np.zeros(n)
@@ -220,11 +253,18 @@ class _Loop:
         return cls(controller, backend, seconds, hertz, state, safety, observer)
 
     def start(self, info: BackendInfo) -> None:
-        """Check the robot against the controller's model."""
-        robot = self.controller.robot
+        """Check the robot against the controller's model, and against what the controller adds itself."""
+        controller = self.controller
+        robot = controller.robot
         if info.joints != robot.nv:
             raise InvalidParameterError(
                 f"backend {info.name} has {info.joints} joints; the controller's robot '{robot.name}' has {robot.nv}"
+            )
+        if info.gravity_compensated and controller.adds_gravity:
+            raise InvalidParameterError(
+                f"backend {info.name} compensates gravity itself, and {type(controller).__name__} adds g(q) to its "
+                "torque too: the robot would get it twice; expected a controller without gravity compensation "
+                "(e.g. gravity_compensation=False)"
             )
         self.info = info
 
@@ -281,13 +321,14 @@ class _Loop:
                     self.record.phase[self.record.count - 1] = STOPPING
                     return Stop(reason[0], reason[1], t, self.record.count - 1)
                 try:
-                    if self.record.count == 1:
-                        self._book()
+                    if self.record.count == 1:  # compiled, then reset to start here: the first row booked so
                         self._warm_up(measurement.q, measurement.v)
+                        controller.settle(measurement.q)  # nothing held: a state set by the first q is set
+                        self._book()
                         if not self._waits():  # the state went stale meanwhile: hold, start at the next
                             self._write(measurement, None, 0.0, hold=True)
                             continue
-                    command = controller.step(measurement.q, measurement.v, period, t)
+                    command = self._checked(controller.step(measurement.q, measurement.v, period, t))
                 except Exception as error:  # any: the robot is stopped safely, then it is raised
                     self._book()
                     self.error, self.healthy = error, False
@@ -298,6 +339,25 @@ class _Loop:
         except Exception as error:  # the runner's own: stop as safely as the robot allows
             self.error, self.healthy = error, False
             return Stop("error", f"{type(error).__name__}: {error}", self._time(), self.record.count - 1)
+
+    def _checked(self, command: object) -> np.ndarray:
+        """The controller's torque, if it is n finite numbers: anything else is the controller's failure.
+
+        A NaN would pass every limit (each comparison with it is false) to the robot.
+        """
+        n = self.controller.robot.nv
+        if type(command) is np.ndarray and command.shape == (n,) and math.isfinite(sum(command.tolist())):
+            return command
+        torque = np.asarray(command, dtype=float)  # refused below if it has another shape or type
+        if torque.shape != (n,):
+            raise DimensionError(
+                f"{type(self.controller).__name__}.step gave a torque of shape {torque.shape}; expected ({n},)"
+            )
+        if not np.all(np.isfinite(torque)):
+            raise NonFiniteError(
+                f"{type(self.controller).__name__}.step gave the torque {torque.tolist()}; expected {n} finite numbers"
+            )
+        return torque
 
     def _waits(self) -> bool:
         return self.info is None or self.info.waits_for_first_command
@@ -316,7 +376,25 @@ class _Loop:
         for k in range(2):
             controller.step(q, v, self.period, k * self.period)
             controller.settle(q)
-        controller.reset(None if self.initial_state is None else np.atleast_1d(self.initial_state))
+        controller.reset(self._start_state(q))
+
+    def _start_state(self, q: np.ndarray) -> np.ndarray | None:
+        """The controller state the run starts from at the measured q: the one given, or the default.
+
+        A default state with positions (a suspended curve's parameter) starts them where the
+        controller says for q ([`initial_state_positions`][pvfc.control.controller.Controller.initial_state_positions]:
+        the curve point nearest the robot), as `simulate` does; its velocities stay the default's.
+        """
+        if self.initial_state is not None:
+            return np.atleast_1d(np.asarray(self.initial_state, dtype=float))
+        controller = self.controller
+        positions = len(controller.state_position_names)
+        if not positions:
+            return None
+        controller.reset(None)
+        state = np.array(controller.state, dtype=float)
+        state[:positions] = controller.initial_state_positions(q)
+        return state
 
     def _check(
         self, measurement: Measurement, t: float, interrupted: list[bool], duration: float
@@ -351,7 +429,9 @@ class _Loop:
             command = None
             if self.healthy:
                 try:
-                    command = self.controller.step(measurement.q, measurement.v, self.period, t)
+                    command = self._checked(
+                        self.controller.step(measurement.q, measurement.v, self.period, t)
+                    )
                 except Exception as error:
                     self.error, self.healthy = error, False
                     stop = Stop(
