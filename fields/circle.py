@@ -71,6 +71,11 @@ class JointCircleField(ContourField):
         self._scale = abs(speed) * self.radius * _SQRT2
         self._others = [k for k in range(dimension) if k not in self.joints]
         self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
+        if self.rest.shape != (len(self._others),) or not np.all(np.isfinite(self.rest)):
+            raise InvalidParameterError(
+                f"rest = {np.asarray(rest).tolist()}; expected {len(self._others)} finite positions, one per "
+                f"coordinate off the circle's joints {self.joints} (coordinates {self._others})"
+            )
         self.rest_gain = float(rest_gain)
         # what value_and_rate reads, as center and rest are at construction: floats, one whole vector
         self._center = (float(self.center[0]), float(self.center[1]))

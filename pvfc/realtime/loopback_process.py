@@ -76,13 +76,17 @@ class LoopbackServer:
         ready, _, _ = select.select([process.stdout], [], [], self.startup_timeout)
         line = process.stdout.readline() if ready else ""
         if not line.startswith("listening on "):
+            exited = process.poll()  # before close, which ends it either way
             self.close(grace=0.5)
             self._errors.seek(0)
             error = self._errors.read()
-            raise BackendError(
-                f"the loopback robot did not start within {self.startup_timeout:g} s: {(line + error).strip()!r}",
-                "not_started",
+            said = (line + error).strip()
+            why = (
+                f"it exited with status {exited}"
+                if exited is not None
+                else f"it did not start within {self.startup_timeout:g} s"
             )
+            raise BackendError(f"the loopback robot failed to start ({why}): {said!r}", "not_started")
         self.port = int(line.rsplit(":", 1)[1])
         return self
 

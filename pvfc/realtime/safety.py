@@ -105,9 +105,13 @@ class Safety:
                     f"Safety.{name} = {value!r}; expected 'urdf', one limit per joint or None"
                 )
             if value is not None and not isinstance(value, str):
-                object.__setattr__(
-                    self, name, tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
-                )
+                try:
+                    limits = tuple(float(x) for x in np.asarray(value, dtype=float).ravel())
+                except (TypeError, ValueError):
+                    raise InvalidParameterError(
+                        f"Safety.{name} = {value!r}; expected 'urdf', one limit per joint (numbers > 0) or None"
+                    ) from None
+                object.__setattr__(self, name, limits)
         if isinstance(self.position_limit, str) and self.position_limit != "urdf":
             raise InvalidParameterError(
                 f"Safety.position_limit = {self.position_limit!r}; expected 'urdf', (lower, upper) or None"

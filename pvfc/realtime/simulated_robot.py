@@ -76,6 +76,10 @@ class SimulatedRobot:
         self.v0 = robot.check_vector(v0, "v0").copy()
         self.substeps = positive_integer("substeps", substeps)
         self.delay_cycles = whole_number("delay_cycles", delay_cycles, maximum=100_000)
+        if not isinstance(lost, Collection) or isinstance(lost, str):
+            raise InvalidParameterError(
+                f"lost = {lost!r}; expected the cycles whose command is lost, e.g. (5, 6)"
+            )
         self.lost = frozenset(whole_number("lost cycle", k) for k in lost)
         self.reflex_after = positive_integer("reflex_after", reflex_after)
         self.torque_rate = (

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import os
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -191,14 +193,23 @@ def judged(
 
 
 def _read(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+    if not isinstance(path, str | os.PathLike):
+        raise InvalidParameterError(f"path = {path!r}; expected the path of a results file (.npz)")
     try:
         with np.load(path) as data:
             arrays = {name: data[name] for name in data.files if name not in ("meta", "units")}
             meta = json.loads(str(data["meta"])) if "meta" in data.files else {}
     except FileNotFoundError:
         raise ResourceNotFoundError(f"no results file {str(path)!r}") from None
-    except (OSError, ValueError) as err:
-        raise InvalidParameterError(f"{str(path)!r} is not a results file written by pvfc: {err}") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as err:  # a truncated or foreign file
+        raise InvalidParameterError(
+            f"{str(path)!r} is not a results file written by pvfc ({type(err).__name__}: {err}); "
+            "expected a whole .npz that pvfc saved"
+        ) from None
+    if not isinstance(meta, dict):
+        raise InvalidParameterError(
+            f"{str(path)!r} is not a results file written by pvfc: its meta is not a table"
+        )
     return arrays, meta
 
 

@@ -144,3 +144,38 @@ def test_default_states_start_where_the_robot_is():
     suspended = pvfc.SuspendedPVFC(robot, field, energy=10.0, gamma=1.0, speed_gain=2.0)
     done = run(suspended, simulated(start=curve.point(1.0)), duration=0.1)
     assert done.result.state_position["curve_parameter"][0] == pytest.approx(1.0, abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (
+            lambda: Safety(torque_limit=("a", "b")),
+            r"Safety.torque_limit = \('a', 'b'\); expected 'urdf', one limit per joint",
+        ),
+        (lambda: Safety(velocity_limit={"a": 1}), r"Safety.velocity_limit = \{'a': 1\}; expected"),
+        (lambda: simulated(lost=5), r"lost = 5; expected the cycles whose command is lost"),
+        (
+            lambda: pvfc.fields.JointCircleField(dimension=7, joints=(1, 3), rest=np.zeros(7)),
+            r"rest = \[0.0, .*\]; expected 5 finite positions, one per coordinate off the circle's joints \(1, 3\)",
+        ),
+    ],
+)
+def test_settings_a_user_might_mistype_are_refused_by_name(make, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        make()
+
+
+def test_a_damaged_or_foreign_record_is_named(tmp_path):
+    from pvfc.simulation import load_runs
+
+    path = tmp_path / "truncated.npz"
+    run(circle_pvfc(), simulated(), duration=0.1, out=path)
+    path.write_bytes(path.read_bytes()[:300])
+    for load in (SimulationResult.load, load_runs):
+        with pytest.raises(
+            InvalidParameterError, match=r"truncated.npz' is not a results file written by pvfc \(BadZipFile"
+        ):
+            load(path)
+    with pytest.raises(InvalidParameterError, match=r"path = \[.*\]; expected the path of a results file"):
+        load_runs([path])
