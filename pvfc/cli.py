@@ -31,6 +31,7 @@ from . import __version__
 from .arguments import check_environment
 from .errors import InvalidParameterError, OutputError, PVFCError
 from .experiments.registry import OPTIONS, REGISTRY, Scenario
+from .files import check_writable
 
 DEFAULT_FOLDER = Path("pvfc-out")
 
@@ -128,7 +129,10 @@ def _add_run(commands: Any, chosen: str | None) -> None:
         choices=sorted(REGISTRY),
         help="default: two-task",
     )
-    run.add_argument("--out", type=Path, help=f"arrays as .npz (default {DEFAULT_FOLDER}/SCENARIO.npz)")
+    run.add_argument(
+        "--out",
+        help=f"arrays as .npz, or a folder (ending in /) for SCENARIO.npz (default {DEFAULT_FOLDER}/SCENARIO.npz)",
+    )
     run.add_argument(
         "--plot", type=Path, help=f"folder for the PNG figures (default {DEFAULT_FOLDER}/SCENARIO/)"
     )
@@ -233,7 +237,8 @@ def _add_hardware(commands: Any) -> None:
     )
     franka.add_argument("--config", type=Path, help="a scenario file (TOML), as `pvfc run custom --config`")
     franka.add_argument(
-        "--out", type=Path, help=f"the record as .npz (default {DEFAULT_FOLDER}/hardware-franka.npz)"
+        "--out",
+        help=f"the record as .npz, or a folder ending in / (default {DEFAULT_FOLDER}/hardware-franka.npz)",
     )
     franka.add_argument(
         "--watchdog-cycles",
@@ -392,7 +397,7 @@ def _sweep(args: argparse.Namespace) -> int:
         out=out,
         workers=args.workers,
         scheduler=args.scheduler,
-        progress=not args.no_progress,
+        progress=False if args.no_progress else None,  # None: shown only on a terminal
         max_cases=args.max_cases,
         retry_failed=args.retry_failed,
         case_time_limit=args.case_time_limit,
@@ -434,13 +439,19 @@ def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -
     return 0
 
 
-def _npz_path(given: Path | None, name: str) -> Path:
-    """Where the arrays go: a folder gets ``NAME.npz`` inside it, a name without a suffix gets ``.npz``."""
+def _npz_path(given: str | None, name: str) -> Path:
+    """Where the arrays go, checked writable now: the run's files come at its end.
+
+    A folder (one that exists, or a name ending in /) gets ``NAME.npz`` inside it, a name without a
+    suffix gets ``.npz``.
+    """
     if given is None:
-        return DEFAULT_FOLDER / f"{name}.npz"
-    if given.is_dir():
-        return given / f"{name}.npz"
-    return _file_path(given, ".npz", "--out")
+        path = DEFAULT_FOLDER / f"{name}.npz"
+    elif given.endswith(("/", os.sep)) or Path(given).is_dir():
+        path = Path(given) / f"{name}.npz"
+    else:
+        path = _file_path(Path(given), ".npz", "--out")
+    return check_writable(path)
 
 
 def _file_path(given: Path, suffix: str, option: str) -> Path:

@@ -16,6 +16,8 @@
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import json
 import os
 import sys
@@ -120,7 +122,11 @@ def read_table(path: str | os.PathLike[str], scenario: str | None = None) -> pd.
                 first = handle.readline()
                 prefix = f"# {MARK} "
                 _check_mark(path, first[len(prefix) :] if first.startswith(prefix) else None, scenario)
-                table = pd.read_csv(handle, dtype={"key": str, "status": str, "error": str, "run": str})
+                text = handle.read()
+            _check_rows_whole(path, text)
+            table = pd.read_csv(
+                io.StringIO(text), dtype={"key": str, "status": str, "error": str, "run": str}
+            )
         except ResultsTableError:
             raise
         except (OSError, UnicodeDecodeError, ValueError, pd.errors.ParserError) as err:
@@ -148,6 +154,22 @@ def read_table(path: str | os.PathLike[str], scenario: str | None = None) -> pd.
         twice = table.loc[table["key"].duplicated(), "key"].iloc[0]
         raise ResultsTableError(f"{str(path)!r} is damaged: it holds case {twice!r} twice; {_REMEDY}")
     return table
+
+
+def _check_rows_whole(path: Path, text: str) -> None:
+    """Refuse a CSV table cut mid-row: pandas would fill the cut row's missing cells with NaN and keep it.
+
+    Every write ends with a newline, and every row has the header's number of cells.
+    """
+    if text and not text.endswith("\n"):
+        raise ResultsTableError(f"{str(path)!r} is damaged: its last row is cut (no line end); {_REMEDY}")
+    rows = csv.reader(io.StringIO(text))
+    header = next(rows, None)
+    for number, row in enumerate(rows, start=1):
+        if header is not None and len(row) != len(header):
+            raise ResultsTableError(
+                f"{str(path)!r} is damaged: row {number} has {len(row)} cells, the header {len(header)}; {_REMEDY}"
+            )
 
 
 def _uniform(table: pd.DataFrame) -> pd.DataFrame:

@@ -98,12 +98,23 @@ def test_a_damaged_table_is_named_with_what_to_do(tmp_path, suffix):
         sweep(tmp_path, out)
 
 
-def test_a_csv_cut_mid_row_is_refused(tmp_path):
+@pytest.mark.parametrize("kept", [20, -200])
+def test_a_csv_cut_mid_row_is_refused_and_left_alone(tmp_path, kept):
+    """Cut early in the last row (its key cut) or late (its metrics cut): pandas would keep it with NaNs."""
     out = tmp_path / "t.csv"
     sweep(tmp_path, out)
     text = out.read_text()
-    out.write_text(text[: text.rindex("\n", 0, len(text) - 1) + 20])  # the last row cut after 20 characters
-    with pytest.raises(pvfc.errors.ResultsTableError, match=r"t.csv' is damaged: row 2 has key"):
+    start = text.rindex("\n", 0, len(text) - 1) + 1
+    cut = text[: start + kept] if kept > 0 else text[:kept]
+    assert start < len(cut) < len(text)  # inside the last row
+    out.write_text(cut)
+    with pytest.raises(pvfc.errors.ResultsTableError, match=r"t.csv' is damaged: its last row is cut"):
+        sweep(tmp_path, out)
+    assert out.read_text() == cut
+    out.write_text(cut + "\n")  # a line end after the cut: the row's cells are too few
+    with pytest.raises(
+        pvfc.errors.ResultsTableError, match=r"t.csv' is damaged: row 2 has \d+ cells, the header \d+"
+    ):
         sweep(tmp_path, out)
 
 
