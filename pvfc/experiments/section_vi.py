@@ -420,6 +420,12 @@ def contour_push(
             f"contour-push: duration = {duration:g} s; the pushes need at least {last:g} s"
         )
     _check_plant(plant)
+    if setting.sensing != Sensing() or setting.actuation != Actuation():
+        raise InvalidParameterError(
+            "contour-push: setting 'hardware' (sensing and actuation effects) cannot be pushed: the pushes are "
+            "force windows, which the effects' plant would delay and lag as if they were the controller's "
+            "torque; expected setting 'paper' (outage and contour-speed take 'hardware')"
+        )
     model = scara()
     controller = pvfc_controller(model, None, plant, setting)
     pushes = [MotionPush(t, t + PUSH_LENGTH, magnitude=a, robot=model) for t, a in PUSHES]

@@ -163,6 +163,38 @@ def _section_vi_setting(settings: Mapping[str, Any]) -> Any:
     )
 
 
+def _section_vi_validate(pushed: bool) -> Callable[[Mapping[str, Any], str], None]:
+    """A Section VI scenario's settings checked as its run will check them, before any case runs.
+
+    The setting is built (the sensing's and actuation's own checks: a delay of 2.5 samples, a
+    cutoff of 0 Hz); a pushed scenario refuses the hardware effects (its pushes are force windows,
+    which they would delay); a settle time given explicitly must leave the metrics a window (a run
+    takes them after min(settle, duration/2), so a longer one would be cut silently).
+    """
+
+    def validate(settings: Mapping[str, Any], scenario: str) -> None:
+        from .section_vi import SECTION_VI
+
+        try:
+            setting = _section_vi_setting(settings)
+        except InvalidParameterError as err:
+            raise InvalidParameterError(f"scenario {scenario!r}: {err}") from None
+        if pushed and (setting.sensing != SECTION_VI.sensing or setting.actuation != SECTION_VI.actuation):
+            raise InvalidParameterError(
+                f"scenario {scenario!r}: setting = {settings['setting']!r} (sensing and actuation effects) cannot be "
+                "pushed: the pushes are force windows, which the effects' plant would delay and lag; expected "
+                "setting 'paper' (outage and contour-speed take 'hardware')"
+            )
+        settle, duration = settings["simulation.settle"], settings["simulation.duration"]
+        if settle != SECTION_VI.settle and duration is not None and settle >= 0.5 * duration:
+            raise InvalidParameterError(
+                f"scenario {scenario!r}: simulation.settle = {settle:g} s with simulation.duration = {duration:g} s; "
+                f"the metrics are taken after min(settle, duration/2): expected settle < {0.5 * duration:g} s"
+            )
+
+    return validate
+
+
 def _contour_speed(settings: Mapping[str, Any]) -> dict[str, float]:
     """PVFC and DCCL at ω_d, and DCCL again at PVFC's achieved speed (``dccl_matched_*``).
 
@@ -421,19 +453,23 @@ def two_task_study() -> Sweepable:
 @functools.cache
 def contour_push_study() -> Sweepable:
     """Section VI's settings, for Figs. 9–10's pushes."""
-    return Sweepable(_section_vi_defaults(None), _contour_push, _section_vi_checks())
+    return Sweepable(
+        _section_vi_defaults(None), _contour_push, _section_vi_checks(), _section_vi_validate(True)
+    )
 
 
 @functools.cache
 def contour_speed_study() -> Sweepable:
     """Section VI's settings at one ω_d (default 2 rad/s), PVFC against DCCL."""
-    return Sweepable(_section_vi_defaults(2.0), _contour_speed, _section_vi_checks())
+    return Sweepable(
+        _section_vi_defaults(2.0), _contour_speed, _section_vi_checks(), _section_vi_validate(False)
+    )
 
 
 @functools.cache
 def outage_study() -> Sweepable:
     """Section VI's settings at ω_d (default 1 rad/s), the torques cut for 1 s."""
-    return Sweepable(_section_vi_defaults(1.0), _outage, _section_vi_checks())
+    return Sweepable(_section_vi_defaults(1.0), _outage, _section_vi_checks(), _section_vi_validate(False))
 
 
 @functools.cache

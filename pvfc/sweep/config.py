@@ -185,7 +185,13 @@ class SweepConfig:
         for point in points:
             for draw in draws:
                 settings = {**values, **point, **draw}
-                key = case_key(self.scenario, file_hash, study.complete(settings, self.scenario))
+                try:
+                    complete = study.complete(settings, self.scenario)
+                except InvalidParameterError as err:
+                    if str(err).startswith(self.source):
+                        raise
+                    raise InvalidParameterError(f"{self.source}: {err}") from None  # the file first: where to fix it
+                key = case_key(self.scenario, file_hash, complete)
                 if key in seen:
                     raise InvalidParameterError(
                         f"{self.source}: the cases {seen[key]} and {settings} are the same case; "

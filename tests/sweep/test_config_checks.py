@@ -369,3 +369,39 @@ def test_a_file_that_is_not_one_is_refused(tmp_path):
         pvfc.sweep.read_sweep_config(binary)
     with pytest.raises(pvfc.InvalidParameterError, match="expected a TOML file's path"):
         pvfc.sweep.read_sweep_config(3)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("scenario", "settings", "match"),
+    [
+        (
+            "contour-speed",
+            {"setting": "hardware", "actuation.delay_samples": 2.5},
+            r"sweep: scenario 'contour-speed': delay_samples = 2.5; expected a whole number",
+        ),
+        (
+            "outage",
+            {"setting": "hardware", "sensing.velocity_cutoff": 0.0},
+            r"velocity_cutoff = 0.0; expected a number > 0",
+        ),
+        (
+            "contour-speed",
+            {"setting": "hardware", "sensing.counts_per_revolution": 0},
+            r"counts_per_revolution = 0; expected a whole number from 1",
+        ),
+        (
+            "contour-push",
+            {"setting": "hardware"},
+            r"setting = 'hardware' \(sensing and actuation effects\) cannot be pushed",
+        ),
+        (
+            "contour-speed",
+            {"simulation.duration": 3.0, "simulation.settle": 2.9},
+            r"simulation.settle = 2.9 s with simulation.duration = 3 s; .* expected settle < 1.5 s",
+        ),
+    ],
+)
+def test_what_the_run_would_refuse_is_refused_before_any_case_runs(scenario, settings, match):
+    """A value each case would fail on (a whole sweep of failed rows) is one error naming the file, at once."""
+    with pytest.raises(pvfc.InvalidParameterError, match=match):
+        pvfc.sweep.read_sweep_config({"scenario": scenario, "settings": settings}).cases()

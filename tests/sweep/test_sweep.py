@@ -275,16 +275,27 @@ def test_the_cli_takes_a_case_time_limit_and_refuses_a_bad_one_in_a_line(tmp_pat
     assert bad.stderr.strip().splitlines() == [
         "pvfc: error: run: [sweep] case_time_limit = -1.0; expected a finite number of seconds > 0"
     ]
+    # the hour-long case alone: it fails under the flag's limit, and a sweep whose every case failed exits 2
+    long_only = write(tmp_path, TIME_LIMITED.replace("[0.5, 3600.0]", "[3600.0]"), "long.toml")
     out = tmp_path / "limited.parquet"
-    good = pvfc_command(
-        "sweep", str(config), "--case-time-limit", "0.5", "--workers", "0", "--out", str(out), "--no-progress"
+    limited = pvfc_command(
+        "sweep",
+        str(long_only),
+        "--case-time-limit",
+        "2",
+        "--workers",
+        "0",
+        "--out",
+        str(out),
+        "--no-progress",
     )
-    assert good.returncode == 0, good.stderr
-    assert "ran past its time limit of 0.5 s" in good.stdout
-    assert (
-        "limit of 0.5 s"
-        in pvfc.sweep.read_table(out).set_index("setting.simulation.duration").loc[3600.0, "error"]
+    assert limited.returncode == 2
+    assert "ran past its time limit of 2 s" in limited.stdout
+    assert len(limited.stderr.strip().splitlines()) == 1
+    assert limited.stderr.startswith(
+        "pvfc: error: all 1 cases failed; the first: TimeLimitError: ran past its time limit of 2 s"
     )
+    assert pvfc.sweep.read_table(out)["status"].tolist() == ["failed"]  # the row is kept, as any failure's
 
 
 def test_an_oscillating_or_saturated_case_is_marked_and_kept_off_the_colour_scale(serial, tmp_path):
