@@ -501,11 +501,17 @@ class RobotView:
         self._viewer._extents[self.name] = self.extent(np.atleast_2d(q))
 
     def extent(self, q: np.ndarray) -> np.ndarray:
-        """World points bounding the visuals at each row of q (k × n): their boxes' corners [m]."""
+        """World points bounding the visuals at each row of q (k × n): their boxes' corners [m].
+
+        A robot without visuals (a URDF of links with inertia only) is bounded by its joints'
+        origins instead, so the camera still frames where it moves.
+        """
         points = []
         for qk in np.atleast_2d(np.asarray(q, dtype=float)):
             for (_, pose), corners in zip(self.placements(qk), self._corners, strict=True):
                 points.append(corners @ pose[:3, :3].T + pose[:3, 3])
+            if not self._corners:  # placements ran the kinematics at qk: the joints' origins
+                points.append(np.array([placement.translation for placement in self._data.oMi]))
         bounds: np.ndarray = np.vstack(points) + self.offset
         return bounds
 

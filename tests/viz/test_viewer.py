@@ -431,3 +431,28 @@ def test_no_server_is_left_running():
             continue
         if b"pvfc.viz.meshcat_server" in cmdline:
             assert mine.encode() not in cmdline, f"server {proc.name} of this test process still running"
+
+
+def test_a_robot_without_visuals_is_animated_and_framed_by_its_joints(tmp_path):
+    """A URDF of links with inertia only (robots/rrpc_arm.urdf): the page is written, the camera on its joints."""
+    import pvfc
+
+    robot = pvfc.Robot.from_urdf(Path(__file__).resolve().parents[2] / "robots" / "rrpc_arm.urdf")
+    assert robot.visuals.visual_model().ngeoms == 0
+    q0 = np.zeros(robot.nv)
+    controller = pvfc.PVFC(
+        robot, JointCircleField(dimension=robot.nv, joints=(0, 1), radius=0.3), energy=5.0, gamma=1.0
+    )
+    result = simulate(
+        controller,
+        q0 + [0.3, 0, 0, 0][: robot.nv],
+        np.zeros(robot.nv),
+        0.3,
+        flywheel_velocity=1.0,
+        progress=False,
+    )
+    with animate_run(robot, result) as viewer:
+        page = viewer.save_html(tmp_path / "bare.html")
+        extent = viewer._extents["robot"]
+    assert page.stat().st_size > 10_000 and "set_animation" in page.read_text()
+    assert extent.shape[1] == 3 and np.all(np.isfinite(extent)) and np.ptp(extent, axis=0).max() > 0.05
