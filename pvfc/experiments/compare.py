@@ -30,18 +30,35 @@ TASKS = ("circle", "lasa", "figure-eight", "wall")
 
 
 def make_task(name: str, duration: float | None = None) -> CompareTask:
-    """The task called ``name`` ([`TASKS`][pvfc.experiments.compare.TASKS]), its runs ``duration`` long (None: the task's own) [s]."""
-    if name == "circle":
-        return circle_task(duration)
-    if name == "lasa":
-        return lasa_task(duration)
-    if name == "figure-eight":
-        return eight_task(duration)
-    if name == "wall":
-        from .compare_wall import wall_task
+    """The task called ``name`` ([`TASKS`][pvfc.experiments.compare.TASKS]), its runs ``duration`` long (None: the task's own) [s].
 
+    A duration too short for the task's figures is refused here, before any run: the figures are
+    taken after the task's ``settle``, and the wall's after the wall is gone (its overshoot).
+    """
+    if name == "circle":
+        task = circle_task(duration)
+    elif name == "lasa":
+        task = lasa_task(duration)
+    elif name == "figure-eight":
+        task = eight_task(duration)
+    elif name == "wall":
+        from .compare_wall import MIN_WALL_DURATION, wall_task
+        from .wall import REMOVE_AT
+
+        if duration is not None and duration < MIN_WALL_DURATION:
+            raise InvalidParameterError(
+                f"the wall task's duration = {duration:g} s; the wall goes at {REMOVE_AT:g} s and the "
+                f"overshoot is measured after it: expected at least {MIN_WALL_DURATION:g} s"
+            )
         return wall_task(duration)
-    raise InvalidParameterError(f"task = {name!r}{nearest(name, TASKS)}; expected one of {', '.join(TASKS)}")
+    else:
+        raise InvalidParameterError(f"task = {name!r}{nearest(name, TASKS)}; expected one of {', '.join(TASKS)}")
+    if duration is not None and duration <= task.settle:
+        raise InvalidParameterError(
+            f"the {name} task's duration = {duration:g} s; its figures are taken after {task.settle:g} s: "
+            "expected a longer duration"
+        )
+    return task
 
 
 def _check(task: str, controller: str | None, condition: str, duration: float | None) -> tuple[str, ...]:

@@ -13,6 +13,7 @@ import functools
 from collections.abc import Mapping
 from typing import Any
 
+from ..errors import InvalidParameterError
 from .registry import Sweepable
 from .scenario_file import MAX_DURATION, choice, number
 
@@ -53,4 +54,14 @@ def compare_study() -> Sweepable:
         "condition": choice(*CONDITIONS),
         "simulation.duration": number(0.0, above=True, high=MAX_DURATION, unit="s"),
     }
-    return Sweepable(defaults, _run, checks)
+    return Sweepable(defaults, _run, checks, validate=_validate)
+
+
+def _validate(settings: Mapping[str, Any], scenario: str) -> None:
+    """The case's task made with its duration, before any case runs: a duration too short for its figures is refused."""
+    from .compare import make_task
+
+    try:
+        make_task(settings["task"], settings["simulation.duration"])
+    except InvalidParameterError as err:
+        raise InvalidParameterError(f"scenario {scenario!r}: {err}") from None

@@ -28,7 +28,7 @@ from ..model.robot import Robot
 from ..simulation import HardwarePlant, SimulationResult, simulate
 from .compare_tasks import SPEED, CompareTask
 
-__all__ = ["CONTACT_FIGURES", "WALL_SUBSTEPS", "run_on_wall", "wall_task"]
+__all__ = ["CONTACT_FIGURES", "MIN_WALL_DURATION", "WALL_SUBSTEPS", "run_on_wall", "wall_task"]
 
 #: MuJoCo steps per 1 ms control period (the wall experiment's)
 WALL_SUBSTEPS = 4
@@ -39,6 +39,11 @@ CONTACT_FIGURES = {
     "injected_energy": "J",
     "overshoot": "m",
 }
+
+
+#: the shortest wall run whose figures mean something: the wall goes at REMOVE_AT (0.8 s), and the
+#: overshoot past its plane is measured in the 0.2 s after it
+MIN_WALL_DURATION = 1.0
 
 
 @functools.lru_cache(maxsize=4)

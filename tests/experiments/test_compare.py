@@ -178,3 +178,25 @@ def test_a_bad_duration_is_refused_by_name():
         compare(task="circle", duration=-1.0, progress=False)
     with pytest.raises(InvalidParameterError, match="taken after 1 s"):
         compare(task="circle", controller="dccl", duration=0.5, progress=False)
+
+
+@pytest.mark.parametrize(
+    ("task", "duration", "match"),
+    [
+        ("wall", 0.3, r"the wall task's duration = 0.3 s; the wall goes at 0.8 s .* expected at least 1 s"),
+        ("circle", 0.5, r"the circle task's duration = 0.5 s; its figures are taken after 1 s"),
+    ],
+)
+def test_a_run_too_short_for_its_figures_is_refused_before_it_runs(task, duration, match):
+    """The wall's overshoot once came out NaN for every controller; a sweep's case is refused as early."""
+    import time
+
+    import pvfc.sweep
+
+    started = time.perf_counter()
+    with pytest.raises(InvalidParameterError, match=match):
+        compare(task=task, duration=duration, progress=False)
+    assert time.perf_counter() - started < 5.0  # before any run
+    sweep = {"scenario": "compare", "settings": {"task": task, "simulation.duration": duration}}
+    with pytest.raises(InvalidParameterError, match=r"sweep: scenario 'compare': " + match):
+        pvfc.sweep.read_sweep_config(sweep).cases()
