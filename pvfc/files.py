@@ -38,16 +38,29 @@ def atomic_path(path: str | os.PathLike[str]) -> Iterator[Path]:
 
 
 def check_writable(path: str | os.PathLike[str]) -> Path:
-    """Check now that `atomic_path` could write ``path`` (its folder made, a file created and removed beside it).
+    """Check now that `atomic_path` could write ``path``, leaving nothing behind. Returns the path.
 
-    For work whose output comes at its end (a robot's run): a path that cannot be written is
-    refused before the work starts, not after it. Returns the path.
+    For work whose output comes at its end (a robot's run, a scenario): a path that cannot be
+    written is refused before the work starts, not after it. Where the folder exists a file is
+    created and removed in it; where it does not, the nearest folder above that exists must be one
+    this process may create folders in (nothing is created: a run refused later leaves no folder).
 
     Raises:
         OutputError: as `atomic_path` would, naming the path.
     """
     target = Path(path)
-    _temporary_beside(target).unlink()
+    if target.parent.is_dir():
+        _temporary_beside(target).unlink()
+        return target
+    existing = next((folder for folder in target.parents if folder.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise OutputError(
+            f"cannot write {str(target)!r}: {str(existing)!r} is a file; expected a folder to write in"
+        )
+    if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
+        raise OutputError(
+            f"cannot write {str(target)!r}: no permission to create folders in {str(existing)!r}"
+        )
     return target
 
 

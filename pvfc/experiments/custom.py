@@ -121,7 +121,7 @@ def _run_spec(
         gravity_compensation=ctrl.get("gravity_compensation"),
     )
     forces = [ForceWindow(f["start"], f["end"], f["torque"]) for f in spec.get("force", [])]
-    if not spec.get("force") and not config:
+    if not spec.get("force") and not config and float(sim["duration"]) > 2.0:  # the default push, if reached
         forces = [push(2.0, np.r_[0.5, np.zeros(robot.nv - 1)])]
     outages = [Outage(o["start"], o["end"]) for o in spec.get("outage", [])]
     flywheel0 = float(initial.get("flywheel_velocity", controller.flywheel_velocity_on_field(q0)))
@@ -220,6 +220,21 @@ def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: st
         raise InvalidParameterError(f"{where}: cannot be read: {err}") from None
 
 
+def _check_within_limits(q: np.ndarray, robot: Robot, key: str) -> None:
+    """Refuse a configuration outside the robot's joint limits (a start or a target), naming the joint.
+
+    Outside them the run would carry on with the robot where it cannot be (a telescope at 5 m of
+    0.3), or blame the energy for what the field asks there.
+    """
+    outside = np.flatnonzero((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9))
+    if outside.size:
+        i = int(outside[0])
+        raise InvalidParameterError(
+            f"{key} = {q.tolist()}: joint '{robot.joint_names[i]}' at {q[i]:g} is outside its limits "
+            f"[{robot.lower[i]:g}, {robot.upper[i]:g}]; expected a configuration within the robot's limits"
+        )
+
+
 def _check_lengths(spec: dict[str, Any], robot: Robot) -> None:
     """The arrays whose length is the robot's: one number per joint (``rest``: per joint off the circle)."""
     n = robot.nv
@@ -239,6 +254,17 @@ def _check_lengths(spec: dict[str, Any], robot: Robot) -> None:
             raise InvalidParameterError(
                 f"[{table}] {key} = {value!r}; expected {length} numbers, {each} of '{robot.name}' "
                 f"({n} joints: {', '.join(robot.joint_names)})"
+            )
+    for table, key in (("initial", "q"), ("field", "target")):
+        value = spec.get(table, {}).get(key)
+        if value is not None:
+            _check_within_limits(np.asarray(value, dtype=float), robot, f"[{table}] {key}")
+    duration = float({**SIMULATION_DEFAULTS, **spec.get("simulation", {})}["duration"])
+    for index, window in enumerate(spec.get("force", []), start=1):
+        if window["start"] >= duration:
+            raise InvalidParameterError(
+                f"[[force]] #{index} start = {window['start']:g} s is not before the run's end ({duration:g} s): the run "
+                "would never reach it; expected start < [simulation] duration"
             )
     for index, window in enumerate(spec.get("force", []), start=1):
         if len(window["torque"]) != n:

@@ -168,8 +168,8 @@ def _section_vi_validate(pushed: bool) -> Callable[[Mapping[str, Any], str], Non
 
     The setting is built (the sensing's and actuation's own checks: a delay of 2.5 samples, a
     cutoff of 0 Hz); a pushed scenario refuses the hardware effects (its pushes are force windows,
-    which they would delay); a settle time given explicitly must leave the metrics a window (a run
-    takes them after min(settle, duration/2), so a longer one would be cut silently).
+    which they would delay); a settle time given explicitly must be at most half the duration (a
+    run takes its metrics after min(settle, duration/2), so a longer one would be cut silently).
     """
 
     def validate(settings: Mapping[str, Any], scenario: str) -> None:
@@ -186,10 +186,10 @@ def _section_vi_validate(pushed: bool) -> Callable[[Mapping[str, Any], str], Non
                 "setting 'paper' (outage and contour-speed take 'hardware')"
             )
         settle, duration = settings["simulation.settle"], settings["simulation.duration"]
-        if settle != SECTION_VI.settle and duration is not None and settle >= 0.5 * duration:
+        if settle != SECTION_VI.settle and duration is not None and settle > 0.5 * duration:
             raise InvalidParameterError(
                 f"scenario {scenario!r}: simulation.settle = {settle:g} s with simulation.duration = {duration:g} s; "
-                f"the metrics are taken after min(settle, duration/2): expected settle < {0.5 * duration:g} s"
+                f"the metrics are taken after min(settle, duration/2): expected settle ≤ {0.5 * duration:g} s"
             )
 
     return validate

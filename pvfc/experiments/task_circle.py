@@ -73,7 +73,9 @@ def task_circle(
         raise InvalidParameterError(f"task_circle: arm = {arm!r}; expected one of {sorted(ARMS)}")
     name = f"{arm}-circle"
     duration, control_rate = run_length(name, duration, mode, control_rate)
-    desired_speed = _prefixed(name, lambda: finite_number("desired_speed", desired_speed, unit="rad/s"))
+    desired_speed = _prefixed(
+        name, lambda: finite_number("desired_speed", desired_speed, positive=True, unit="rad/s")
+    )  # a negative ω_d would regulate to a speed the circle's sense cannot have
     if energy is not None:
         energy = _prefixed(name, lambda: finite_number("energy", energy, positive=True, unit="J"))
     setting = ARMS[arm]

@@ -245,3 +245,35 @@ def test_a_scenario_file_argument_that_is_not_a_path_is_refused(config):
 def test_the_cli_refuses_dev_zero_as_a_scenario_file_at_once():
     result = pvfc_command("run", "custom", "--config", "/dev/zero", "--no-plot", timeout=60)
     assert result.returncode == 2 and "not a regular file" in result.stderr, result.stderr
+
+
+RRPC = f'[robot]\nurdf = "{Path(__file__).resolve().parents[2] / "robots" / "rrpc_arm.urdf"}"\n'
+REACH_PROBES = [
+    (
+        "start beyond a joint's limit",
+        "[initial]\nq = [0.0, 0.5, 5.0, 0.0]\n",
+        ["[initial] q = [0.0, 0.5, 5.0, 0.0]", "joint 'telescope' at 5 is outside its limits [0, 0.3]"],
+    ),
+    (
+        "target beyond a joint's limit",
+        '[field]\nkind = "regulation"\ntarget = [0.0, 2.5, 0.1, 0.0]\n',
+        ["[field] target", "joint 'shoulder' at 2.5 is outside its limits [-2, 2]"],
+    ),
+    (
+        "a push after the run's end",
+        "[[force]]\nstart = 5.0\nend = 5.1\ntorque = [1.0, 0.0, 0.0, 0.0]\n",
+        ["[[force]] #1 start = 5 s is not before the run's end (0.1 s)"],
+    ),
+]
+
+
+@pytest.mark.parametrize(("probe", "text", "words"), REACH_PROBES, ids=[p[0] for p in REACH_PROBES])
+def test_what_the_run_could_never_do_is_refused_naming_the_key(tmp_path, probe, text, words):
+    """Once ran on (a telescope at 5 m of 0.3, a push the run never reached) or blamed the energy."""
+    path = _write(tmp_path, RRPC + SHORT + text)
+    with pytest.raises(InvalidParameterError) as caught:
+        custom(path, progress=False)
+    message = str(caught.value)
+    assert message.startswith(str(path)), message
+    for word in words:
+        assert word in message, message

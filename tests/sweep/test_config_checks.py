@@ -397,7 +397,7 @@ def test_a_file_that_is_not_one_is_refused(tmp_path):
         (
             "contour-speed",
             {"simulation.duration": 3.0, "simulation.settle": 2.9},
-            r"simulation.settle = 2.9 s with simulation.duration = 3 s; .* expected settle < 1.5 s",
+            r"simulation.settle = 2.9 s with simulation.duration = 3 s; .* expected settle ≤ 1.5 s",
         ),
     ],
 )
