@@ -27,6 +27,9 @@ from pvfc.realtime.loopback import LoopbackBackend
 from pvfc.realtime.loopback_process import LoopbackServer
 from pvfc.simulation import SimulationResult
 
+#: a robot process at 1 kHz on two shared cores: no other test beside it (tests/conftest.py's MachineShare)
+pytestmark = pytest.mark.alone
+
 STEP = Safety().torque_rate / 1000.0  # 1 N·m a cycle, less the margin for rounding
 LOADED = 0.8  # the least success rate asked of a run on a busy machine (Franka's "many lost": < 0.95)
 WAIT = 1.0  # [s] without a state before the link counts as lost: a busy machine starves the robot for 0.1 s
