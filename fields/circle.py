@@ -71,6 +71,8 @@ class JointCircleField(ContourField):
         self._scale = abs(speed) * self.radius * _SQRT2
         self._others = [k for k in range(dimension) if k not in self.joints]
         self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
+        if self.rest.ndim == 0:  # one posture for every other coordinate
+            self.rest = np.full(len(self._others), float(self.rest))
         if self.rest.shape != (len(self._others),) or not np.all(np.isfinite(self.rest)):
             raise InvalidParameterError(
                 f"rest = {np.asarray(rest).tolist()}; expected {len(self._others)} finite positions, one per "

@@ -410,7 +410,10 @@ def _sweep(args: argparse.Namespace) -> int:
         print(f"  failed {row['key']}: {row['error']}")
     print(f"  results: {out}")
     if len(table) and len(failed) == len(table):  # nothing to look at: a failure, not a result
-        print(f"pvfc: error: all {len(table)} cases failed; the first: {failed['error'].iloc[0]}", file=sys.stderr)
+        print(
+            f"pvfc: error: all {len(table)} cases failed; the first: {failed['error'].iloc[0]}",
+            file=sys.stderr,
+        )
         return 2
     if args.plot is not None:
         print(f"  figure: {sweep_figure(table, config, args.plot, args.metric)}")

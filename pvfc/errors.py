@@ -123,7 +123,7 @@ class IntegrationError(PVFCError, RuntimeError):
     """The simulator's integrator failed on an interval."""
 
 
-class TimeLimitError(PVFCError, TimeoutError):
+class TimeLimitError(PVFCError, RuntimeError):  # not a TimeoutError: an OSError, which `except OSError` takes
     """A simulation ran past the wall-time limit it was given ([`pvfc.time_limit.time_limit`][pvfc.time_limit.time_limit]).
 
     A sweep's ``[sweep] case_time_limit`` sets one for each case: the case is recorded as failed

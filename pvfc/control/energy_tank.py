@@ -251,7 +251,7 @@ class EnergyTankImpedance(Controller):
         dt = finite_number("dt", dt, positive=True, unit="s")
         q = self.robot.check_vector(q, "q")
         v = self.robot.check_vector(v, "v")
-        self.settle(q)
+        self._settle_held(q)  # not settle(): a first step sets H up at its own t, below
         point, error, reference_velocity = self.point(q, v, t)
         if not self._started:  # the first sample: K(t), and H from s₀ unless the state gave it
             self._started = True
@@ -287,10 +287,14 @@ class EnergyTankImpedance(Controller):
         (H = s₀ + V at t = 0, as the first `step` at t = 0 would): a loop that records the state
         before it steps (a robot's run) then records H, not NaN.
         """
+        if self._held is None and not self._started and math.isnan(self._storage):
+            _, error, _ = self.point(q, np.zeros(self.robot.nv), 0.0)
+            self._storage = self._level + self.spring_energy(error, self.stiffness(0.0))
+        self._settle_held(q)
+
+    def _settle_held(self, q: ArrayLike) -> None:
+        """`settle`'s payment: the held force's work up to q, and the next stiffness."""
         if self._held is None:
-            if not self._started and math.isnan(self._storage):
-                _, error, _ = self.point(q, np.zeros(self.robot.nv), 0.0)
-                self._storage = self._level + self.spring_energy(error, self.stiffness(0.0))
             return
         q_k, v_k, impedance, damping, gravity, dt, t = self._held
         self._held = None

@@ -52,7 +52,9 @@ def make_task(name: str, duration: float | None = None) -> CompareTask:
             )
         return wall_task(duration)
     else:
-        raise InvalidParameterError(f"task = {name!r}{nearest(name, TASKS)}; expected one of {', '.join(TASKS)}")
+        raise InvalidParameterError(
+            f"task = {name!r}{nearest(name, TASKS)}; expected one of {', '.join(TASKS)}"
+        )
     if duration is not None and duration <= task.settle:
         raise InvalidParameterError(
             f"the {name} task's duration = {duration:g} s; its figures are taken after {task.settle:g} s: "

@@ -59,9 +59,15 @@ def compare_study() -> Sweepable:
 
 def _validate(settings: Mapping[str, Any], scenario: str) -> None:
     """The case's task made with its duration, before any case runs: a duration too short for its figures is refused."""
-    from .compare import make_task
-
     try:
-        make_task(settings["task"], settings["simulation.duration"])
+        _task_checked(settings["task"], settings["simulation.duration"])
     except InvalidParameterError as err:
         raise InvalidParameterError(f"scenario {scenario!r}: {err}") from None
+
+
+@functools.cache
+def _task_checked(task: str, duration: float | None) -> None:
+    """`make_task` once per task and duration: a sweep's cases share them (a LASA task loads its data)."""
+    from .compare import make_task
+
+    make_task(task, duration)

@@ -154,11 +154,13 @@ def _run_spec(
 def _energy(energy: Any, robot: Robot, field_: VelocityField, middle: np.ndarray) -> float:
     """Ē [J] of ``[controller] energy``: the number given, or for ``"auto"`` the suggested one.
 
-    ``"auto"``: [`suggest_energy`][pvfc.suggest_energy] over the joints' ranges (2π wide where unlimited).
+    ``"auto"``: [`suggest_energy`][pvfc.suggest_energy] over the joints' ranges (2π wide where unlimited
+    or unset).
     """
     if energy != "auto":
         return float(energy)
-    span = np.where(np.isfinite(robot.upper - robot.lower), robot.upper - robot.lower, 2 * math.pi)
+    width = robot.upper - robot.lower  # 2π where unbounded, or where the limits are unset ([0, 0])
+    span = np.where(np.isfinite(width) & (width > 0.0), width, 2 * math.pi)
     return suggest_energy(
         robot, field_, middle - 0.5 * span, middle + 0.5 * span, margin=2.0, samples=500
     ).energy
@@ -226,7 +228,10 @@ def _check_within_limits(q: np.ndarray, robot: Robot, key: str) -> None:
     Outside them the run would carry on with the robot where it cannot be (a telescope at 5 m of
     0.3), or blame the energy for what the field asks there.
     """
-    outside = np.flatnonzero((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9))
+    bounded = (
+        robot.lower < robot.upper
+    )  # an unset limit reads as [0, 0]: unbounded, as Safety and sampling_box take it
+    outside = np.flatnonzero(bounded & ((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9)))
     if outside.size:
         i = int(outside[0])
         raise InvalidParameterError(
@@ -275,7 +280,8 @@ def _check_lengths(spec: dict[str, Any], robot: Robot) -> None:
 
 
 def _middle(robot: Robot) -> np.ndarray:
-    finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
+    """The middle of the joints' ranges (0 where a joint is unbounded, or its limits unset: [0, 0])."""
+    finite = np.isfinite(robot.lower) & np.isfinite(robot.upper) & (robot.lower < robot.upper)
     middle = np.zeros(robot.nv)
     middle[finite] = 0.5 * (robot.lower[finite] + robot.upper[finite])
     return middle

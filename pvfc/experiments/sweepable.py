@@ -173,7 +173,7 @@ def _section_vi_validate(pushed: bool) -> Callable[[Mapping[str, Any], str], Non
     """
 
     def validate(settings: Mapping[str, Any], scenario: str) -> None:
-        from .section_vi import SECTION_VI
+        from .section_vi import SECTION_VI, SETTINGS
 
         try:
             setting = _section_vi_setting(settings)
@@ -186,7 +186,12 @@ def _section_vi_validate(pushed: bool) -> Callable[[Mapping[str, Any], str], Non
                 "setting 'paper' (outage and contour-speed take 'hardware')"
             )
         settle, duration = settings["simulation.settle"], settings["simulation.duration"]
-        if settle != SECTION_VI.settle and duration is not None and settle > 0.5 * duration:
+        base = SETTINGS[settings["setting"]]  # known: the setting was built above
+        if (
+            settle not in (SECTION_VI.settle, base.settle)
+            and duration is not None
+            and settle > 0.5 * duration
+        ):
             raise InvalidParameterError(
                 f"scenario {scenario!r}: simulation.settle = {settle:g} s with simulation.duration = {duration:g} s; "
                 f"the metrics are taken after min(settle, duration/2): expected settle ≤ {0.5 * duration:g} s"

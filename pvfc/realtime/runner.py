@@ -141,14 +141,14 @@ def run(
 def _check_record_size(duration: float, rate: float, capacity: int, sample_bytes: int) -> None:
     """Refuse a run whose record would not fit in memory, before anything is allocated or connected.
 
-    The record's arrays, the result made of them and the file's payload: about three copies.
+    The record's arrays, and the result and the file's payload made of them: about two copies, in
+    at most half of the machine's memory (a robot's hour at 1 kHz is about 1.6 GiB on a 7-joint
+    arm). Where the machine's memory is not known, the simulator's fixed cap.
     """
-    needed = 3 * capacity * sample_bytes
+    needed = 2 * capacity * sample_bytes
     limit = MAX_RECORD_BYTES
-    with contextlib.suppress(
-        AttributeError, OSError, ValueError
-    ):  # not on this platform: the fixed cap alone
-        limit = min(limit, os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2)
+    with contextlib.suppress(AttributeError, OSError, ValueError):  # unknown here: the fixed cap
+        limit = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE") // 2
     if needed > limit:
         raise InvalidParameterError(
             f"duration = {duration:g} s at rate = {rate:g} Hz is {capacity} samples, about {needed / 2**30:.3g} GiB "

@@ -160,7 +160,7 @@ class Guards:
         if safety.stop_time_constant <= period:  # the discrete brake q̇ ← q̇(1 − dt/T) overshoots at T ≤ dt
             raise InvalidParameterError(
                 f"Safety.stop_time_constant = {safety.stop_time_constant:g} s at {rate:g} Hz; expected more than "
-                f"the period {period:g} s (the brake is stable only for T > dt; several periods for a smooth stop)"
+                f"the period {period:g} s (at T ≤ dt the discrete brake q̇ ← q̇(1 − dt/T) stops or reverses the joints in one cycle; several periods for a smooth stop)"
             )
         self.torque_limit = _per_joint(robot, "torque_limit", safety.torque_limit, robot.effort_limit)
         rate_limit = math.inf if safety.torque_rate is None else safety.torque_rate * period

@@ -76,7 +76,7 @@ class SimulatedRobot:
         self.v0 = robot.check_vector(v0, "v0").copy()
         self.substeps = positive_integer("substeps", substeps)
         self.delay_cycles = whole_number("delay_cycles", delay_cycles, maximum=100_000)
-        if not isinstance(lost, Collection) or isinstance(lost, str):
+        if isinstance(lost, str | int | float) or not hasattr(lost, "__iter__"):
             raise InvalidParameterError(
                 f"lost = {lost!r}; expected the cycles whose command is lost, e.g. (5, 6)"
             )

@@ -193,7 +193,9 @@ def judged(
 
 
 def _read(path: str | Path) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
-    if not isinstance(path, str | os.PathLike):
+    if not isinstance(path, str | os.PathLike) and not hasattr(
+        path, "read"
+    ):  # np.load takes a file object too
         raise InvalidParameterError(f"path = {path!r}; expected the path of a results file (.npz)")
     try:
         with np.load(path) as data:

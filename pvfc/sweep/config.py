@@ -190,7 +190,9 @@ class SweepConfig:
                 except InvalidParameterError as err:
                     if str(err).startswith(self.source):
                         raise
-                    raise InvalidParameterError(f"{self.source}: {err}") from None  # the file first: where to fix it
+                    raise InvalidParameterError(
+                        f"{self.source}: {err}"
+                    ) from None  # the file first: where to fix it
                 key = case_key(self.scenario, file_hash, complete)
                 if key in seen:
                     raise InvalidParameterError(

@@ -277,3 +277,22 @@ def test_what_the_run_could_never_do_is_refused_naming_the_key(tmp_path, probe, 
     assert message.startswith(str(path)), message
     for word in words:
         assert word in message, message
+
+
+def test_a_joint_whose_limits_are_unset_is_unbounded(tmp_path):
+    """A URDF revolute joint with no lower or upper reads as [0, 0]: unbounded, as the safety layer takes it."""
+    urdf = tmp_path / "free.urdf"
+    urdf.write_text(
+        '<robot name="free"><link name="base"/><link name="arm"><inertial><mass value="1"/>'
+        '<origin xyz="0.5 0 0"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<link name="tip"><inertial><mass value="1"/><origin xyz="0.5 0 0"/>'
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        '<joint name="j1" type="revolute"><parent link="base"/><child link="arm"/><axis xyz="0 0 1"/>'
+        '<limit effort="10" velocity="5"/></joint>'
+        '<joint name="j2" type="revolute"><parent link="arm"/><child link="tip"/><origin xyz="1 0 0"/><axis xyz="0 0 1"/>'
+        '<limit effort="10" velocity="5"/></joint></robot>'
+    )
+    path = _write(
+        tmp_path, f'[robot]\nurdf = "{urdf}"\n' + SHORT + "[initial]\nq = [0.5, -0.4]\n", "free.toml"
+    )
+    assert custom(path, progress=False).result.q[0].tolist() == [0.5, -0.4]

@@ -179,3 +179,24 @@ def test_a_damaged_or_foreign_record_is_named(tmp_path):
             load(path)
     with pytest.raises(InvalidParameterError, match=r"path = \[.*\]; expected the path of a results file"):
         load_runs([path])
+
+
+def test_what_the_refusals_still_take():
+    """Inputs that worked before the checks above still work (an independent review's list)."""
+    from pvfc.errors import TimeLimitError
+
+    circle = pvfc.fields.JointCircleField(
+        dimension=4, joints=(0, 1), rest=0.5
+    )  # one rest for every other joint
+    assert circle.rest.tolist() == [0.5, 0.5]
+    backend = simulated(lost=(k for k in (5, 6)))  # any iterable of cycles
+    assert backend.robot.lost == {5, 6}
+    assert not issubclass(TimeLimitError, OSError)  # an `except OSError` around a run must not take it
+
+
+def test_a_tank_stepped_first_at_a_later_time_starts_full():
+    """Its storage is set up by the first step at that step's t (a settle first sets it at t = 0, as a robot's run)."""
+    tank = EnergyTankImpedance(scara(), CircleTrajectory(), stiffness=100.0, damping=20.0)
+    tank.reset(None)
+    tank.step(np.array(START), np.zeros(2), 1e-3, t=1.0)
+    assert tank.tank_level == pytest.approx(tank.tank_level0, abs=1e-12)
