@@ -422,6 +422,8 @@ def _sweep(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -> int:
     """Run one scenario and write what it made; every failure is a PVFCError with what went wrong."""
+    if args.plot is not None and args.no_plot:
+        raise InvalidParameterError(f"--plot {str(args.plot)!r} and --no-plot together; expected one of them")
     name = scenario.output_name(values)
     out = _npz_path(args.out, name)
     figures = _folder_path(args.plot, DEFAULT_FOLDER / name, "--plot")
@@ -435,7 +437,7 @@ def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -
     print("\n".join(output.summary))
     print(f"  wall time {elapsed:.2f} s ({output.result.t[-1] / elapsed:.1f}× real time)")
     print(f"  arrays: {out}")
-    for path in output.save_text(out.parent):
+    for path in output.save_text(out.parent, out.stem):
         print(f"  table: {path}")
     if html is not None:
         print(f"  animation: {output.save_html(html)}")

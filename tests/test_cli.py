@@ -137,6 +137,17 @@ def test_bad_urdf_gives_a_clear_error_and_exit_code(tmp_path):
     assert f"pvfc: error: {urdf}: link 'link1': mass = -2.0 kg" in result.stderr
 
 
+def test_plot_and_no_plot_together_are_refused_before_the_run(tmp_path):
+    result = pvfc_command(
+        "run", "two-task", "--plot", str(tmp_path / "figs"), "--no-plot", "--out", str(tmp_path / "a.npz")
+    )
+    assert result.returncode == 2 and not (tmp_path / "a.npz").exists()
+    assert (
+        result.stderr.strip()
+        == f"pvfc: error: --plot {str(tmp_path / 'figs')!r} and --no-plot together; expected one of them"
+    )
+
+
 def test_list_and_usage_errors():
     listing = pvfc_command("list")
     assert listing.returncode == 0 and "two-task" in listing.stdout and "custom" in listing.stdout
@@ -151,7 +162,7 @@ def test_run_contour_speed_writes_both_controllers_runs_and_the_table(tmp_path):
         assert data[f"{label}_q"].shape == (len(data[f"{label}_t"]), 2)
         assert f"{label}_contour_error" in data
     assert "pvfc_w1_flywheel_velocity" in data and "dccl_w1_flywheel_velocity" not in data  # DCCL has none
-    assert (tmp_path / "contour-speed_table.txt").read_text().count("\n") == 7
+    assert (tmp_path / "run_table.txt").read_text().count("\n") == 7  # named after --out run.npz
     names = sorted(p.name for p in figures.glob("*.png"))
     assert names == ["fig11_speed_1.png", "fig12_speed_2.png", "fig13_speed_3.png", "table_speed.png"]
     for path in figures.glob("*.png"):

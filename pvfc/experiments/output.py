@@ -65,11 +65,15 @@ class ScenarioOutput:
             self.scene(viewer)
             return viewer.save_html(path)
 
-    def save_text(self, folder: str | Path) -> list[Path]:
-        """Write the text files (tables) into ``folder`` as ``{scenario}_{name}``."""
+    def save_text(self, folder: str | Path, stem: str | None = None) -> list[Path]:
+        """Write the text files (tables) into ``folder`` as ``{stem}_{name}`` (``stem``: the scenario's name by default).
+
+        The CLI gives the arrays' file stem, so two runs written to one folder under their own
+        ``--out`` names keep their own tables.
+        """
         paths = []
         for name, content in self.text.items():
-            path = Path(folder) / f"{self.name}_{name}"
+            path = Path(folder) / f"{self.name if stem is None else stem}_{name}"
             with atomic_path(path) as temporary:
                 temporary.write_text(content + "\n", encoding="utf-8")
             paths.append(path)
