@@ -11,6 +11,7 @@ and the peak torque [N·m].
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -109,10 +110,15 @@ def compare_table(rows: dict[str, dict[str, float]]) -> str:
     head = f"  {'controller':15s}" + "".join(f" {COLUMNS[name]:>12s}" for name in shown)
     unit_line = f"  {'':15s}" + "".join(f" {'[' + units[name] + ']':>12s}" for name in shown)
     body = [
-        f"  {CONTROLLER_LABELS[name]:15s}" + "".join(f" {values[key]:12.4g}" for key in shown)
+        f"  {CONTROLLER_LABELS[name]:15s}" + "".join(f" {_cell(values[key])}" for key in shown)
         for name, values in rows.items()
     ]
     return "\n".join([head, unit_line, *body])
+
+
+def _cell(value: float) -> str:
+    """A figure in the table: a number, or a dash where the controller has none (DCCL's regulation: NaN)."""
+    return f"{'—':>12s}" if math.isnan(value) else f"{value:12.4g}"
 
 
 def compare(
@@ -143,12 +149,7 @@ def compare(
             nearest valid one), a bad duration, or a controller this installation lacks.
     """
     names = _check(task, controller, condition, duration)
-    case = make_task(task, duration)
-    if case.duration <= case.settle:
-        raise InvalidParameterError(
-            f"duration = {case.duration:g} s; the {task} task's figures are taken after {case.settle:g} s: "
-            "expected a longer duration"
-        )
+    case = make_task(task, duration)  # a duration too short for the task's figures is refused there
     runs: dict[str, SimulationResult] = {}
     rows: dict[str, dict[str, float]] = {}
     from tqdm import tqdm
@@ -161,7 +162,9 @@ def compare(
     metrics = {f"{name}_{key}": value for name, values in rows.items() for key, value in values.items()}
     table = compare_table(rows)
     main = runs[names[0]]
-    main.meta.update({"task": task, "condition": condition, "controllers": list(names), "table": table})
+    main.meta.update(
+        {"task": task, "condition": condition, "controllers": list(names), "table": table, "run": names[0]}
+    )  # "run": load_runs names the main run by its controller, as it names the others
     extras = {
         key: value
         for name in names[1:]

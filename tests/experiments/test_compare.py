@@ -88,6 +88,9 @@ def test_the_command_writes_the_runs_and_the_figures(tmp_path):
     np.testing.assert_allclose(meta["metrics"]["dccl_peak_torque"], np.abs(tau).max(), rtol=1e-12)
     assert q.shape == (int(round(SHORT * 1000)) + 1, 2)  # every 1 kHz period recorded
     assert (tmp_path / "compare_table.txt").read_text().count("DCCL") == 1
+    from pvfc.simulation import load_runs
+
+    assert list(load_runs(out)) == ["dccl"]  # the main run named by its controller, not "compare"
 
 
 def test_figures_are_those_of_the_recorded_arrays(circle, dccl_run):
@@ -200,3 +203,11 @@ def test_a_run_too_short_for_its_figures_is_refused_before_it_runs(task, duratio
     sweep = {"scenario": "compare", "settings": {"task": task, "simulation.duration": duration}}
     with pytest.raises(InvalidParameterError, match=r"sweep: scenario 'compare': " + match):
         pvfc.sweep.read_sweep_config(sweep).cases()
+
+
+def test_a_figure_a_controller_does_not_have_is_a_dash_in_the_table():
+    from pvfc.experiments.compare import compare_table
+
+    table = compare_table({"pvfc": {"energy_regulation": 0.5}, "dccl": {"energy_regulation": float("nan")}})
+    lines = table.splitlines()
+    assert lines[2].split()[-1] == "0.5" and lines[3].split()[-1] == "—" and "nan" not in table
