@@ -19,6 +19,7 @@ C¹ (its Jacobian is exact, so [`rate`][pvfc.fields.demonstration.DemonstrationF
 from __future__ import annotations
 
 import functools
+import math
 import os
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -28,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from pvfc.arguments import finite_number, positive_integer, whole_number
-from pvfc.errors import DimensionError, InvalidParameterError
+from pvfc.errors import DimensionError, InvalidParameterError, NonFiniteError
 
 from .batch import value_and_rate_batch
 from .demonstration_data import Demonstrations, checked_demonstrations
@@ -277,12 +278,12 @@ class DemonstrationField(ContourField):
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(x) ∈ Rᵈ [data units/s]."""
         value: np.ndarray = self.evaluate(self._point(q, "q"))[0][0]
-        return value
+        return self._finite(value, q)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """∂V/∂x (d × d) [1/s], exact."""
         jacobian: np.ndarray = self.evaluate(self._point(q, "q"))[1][0]
-        return jacobian
+        return self._finite(jacobian, q)
 
     def rate(self, q: np.ndarray, v: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V̇ = (∂V/∂x) ẋ [data units/s²], exact."""
@@ -310,7 +311,19 @@ class DemonstrationField(ContourField):
         x = np.asarray(q, dtype=float)
         if x.shape != (self.dimension,):
             raise DimensionError(f"{name} has shape {x.shape}; expected ({self.dimension},)")
+        if not math.isfinite(sum(x.tolist())):
+            raise NonFiniteError(f"{name} = {x.tolist()}; expected {self.dimension} finite numbers")
         return x[None, :]
+
+    def _finite(self, result: np.ndarray, q: ArrayLike) -> np.ndarray:
+        """``result`` of the field at ``q``, if finite: far beyond the demonstrations the regression overflows."""
+        if not np.all(np.isfinite(result)):
+            raise NonFiniteError(
+                f"the field is not finite at x = {np.asarray(q, dtype=float).tolist()}: a point that far from the "
+                f"demonstrations (their box {self.points.min(axis=0).tolist()} to {self.points.max(axis=0).tolist()}) "
+                "overflows the regression; expected a point nearer them"
+            )
+        return result
 
     # ---- the demonstrations, as a contour
     @functools.cached_property

@@ -53,12 +53,17 @@ def test_every_start_in_the_workspace_reaches_the_target_and_never_climbs_v(name
         values = field.lyapunov_value(paths.reshape(-1, 2)).reshape(paths.shape[:2])
         values = np.vstack((V[active][None], values[1:]))
         assert np.all(np.diff(values, axis=0) <= LYAPUNOV_SLACK * values[:-1]), "V rose along a path"
-        lowest, highest = np.minimum(lowest, paths.min(axis=(0, 1))), np.maximum(highest, paths.max(axis=(0, 1)))
+        lowest, highest = (
+            np.minimum(lowest, paths.min(axis=(0, 1))),
+            np.maximum(highest, paths.max(axis=(0, 1))),
+        )
         X[active], V[active] = paths[-1], values[-1]
         active = np.linalg.norm(X - field.target, axis=1) > REACH
         if not active.any():
             break
-    assert not active.any(), f"{int(active.sum())} of 1000 starts farther than {REACH} mm after {ROLLOUT_CHUNKS} s"
+    assert not active.any(), (
+        f"{int(active.sum())} of 1000 starts farther than {REACH} mm after {ROLLOUT_CHUNKS} s"
+    )
     box_low, box_high = workspace_box(field, pad=1.0)  # the data's box, one extent wider on every side
     assert np.all(lowest >= box_low) and np.all(highest <= box_high), (lowest, highest)
 
@@ -104,7 +109,9 @@ def test_the_mixture_mean_is_gmr_s_own_prediction(angle):
 def test_the_compiled_kernel_equals_the_documented_numpy_steps(name, request):
     field = request.getfixturevalue(name)
     low, high = workspace_box(field, pad=1.0)
-    X = np.vstack((np.random.default_rng(6).uniform(low, high, size=(3000, 2)), field.target, field.points[::97]))
+    X = np.vstack(
+        (np.random.default_rng(6).uniform(low, high, size=(3000, 2)), field.target, field.points[::97])
+    )
     for kernel, steps in zip(field.evaluate(X), field.evaluate_steps(X), strict=True):
         np.testing.assert_allclose(kernel, steps, rtol=KERNEL_RTOL, atol=KERNEL_RTOL * np.abs(steps).max())
 
@@ -166,7 +173,11 @@ def test_bad_files_are_refused_by_name(angle, tmp_path):
     for key, value, message in [
         ("format", np.array("something else"), "'format' is"),
         ("priors", None, "'priors' is missing"),
-        ("covariances", np.full_like(arrays["covariances"], np.nan), "'covariances' is not an array of finite"),
+        (
+            "covariances",
+            np.full_like(arrays["covariances"], np.nan),
+            "'covariances' is not an array of finite",
+        ),
         ("quadratic", -np.eye(2), "'quadratic' is not positive definite"),
         ("means", arrays["means"][:, :3], r"'means' has shape"),
         ("least_rate", None, "'least_rate' is missing"),
@@ -227,19 +238,44 @@ def _line(n=50, end=(0.0, 0.0), start=(1.0, 2.0), d=2):
     ("demos", "options", "error", "match"),
     [
         ([_line(), _line(d=3)], {}, DimensionError, r"demos\[1\] has dimension 3, demos\[0\] has 2"),
-        ([_line(), _line(n=1)], {}, InvalidParameterError, r"demos\[1\] has 1 sample\(s\); expected at least 2"),
+        (
+            [_line(), _line(n=1)],
+            {},
+            InvalidParameterError,
+            r"demos\[1\] has 1 sample\(s\); expected at least 2",
+        ),
         (
             [_line(), (_line()[0], np.where(np.arange(100).reshape(50, 2) == 7, np.nan, _line()[1]))],
             {},
             NonFiniteError,
             r"demos\[1\]: x\[3\] is not finite",
         ),
-        ([_line(), (np.r_[0.0, 0.5, 0.5, np.linspace(0.6, 1, 47)], _line()[1])], {}, InvalidParameterError, r"demos\[1\]: t\[2\] = 0.5 s after t\[1\] = 0.5 s"),
-        ([_line(), _line(end=(0.5, 0.0))], {"target_tolerance": 0.1}, InvalidParameterError, r"expected every demonstration to end at one target, within target_tolerance = 0.1"),
-        ([_line(n=5), _line(n=5)], {"components": 6, "stride": 1}, InvalidParameterError, r"components = 6 with 10 samples"),
+        (
+            [_line(), (np.r_[0.0, 0.5, 0.5, np.linspace(0.6, 1, 47)], _line()[1])],
+            {},
+            InvalidParameterError,
+            r"demos\[1\]: t\[2\] = 0.5 s after t\[1\] = 0.5 s",
+        ),
+        (
+            [_line(), _line(end=(0.5, 0.0))],
+            {"target_tolerance": 0.1},
+            InvalidParameterError,
+            r"expected every demonstration to end at one target, within target_tolerance = 0.1",
+        ),
+        (
+            [_line(n=5), _line(n=5)],
+            {"components": 6, "stride": 1},
+            InvalidParameterError,
+            r"components = 6 with 10 samples",
+        ),
         ([_line()], {"lyapunov": "sos"}, InvalidParameterError, r"lyapunov = 'sos'"),
         ([_line()], {"components": 0}, InvalidParameterError, r"components = 0"),
-        ([_line()], {"decrease": 1.5}, InvalidParameterError, r"decrease = 1.5; expected a number in \(0, 4/3\)"),
+        (
+            [_line()],
+            {"decrease": 1.5},
+            InvalidParameterError,
+            r"decrease = 1.5; expected a number in \(0, 4/3\)",
+        ),
         ([_line()], {"least_rate": -0.1}, InvalidParameterError, r"least_rate"),
         ([], {}, InvalidParameterError, r"expected a non-empty sequence of \(t, x\) pairs"),
         ([(np.zeros(3),)], {}, InvalidParameterError, r"demos\[0\] = .*expected a pair \(t, x\)"),
@@ -254,3 +290,16 @@ def test_bad_demonstrations_are_refused_by_name(demos, options, error, match):
 def test_a_point_of_the_wrong_size_is_refused(angle):
     with pytest.raises(DimensionError, match=r"q has shape \(3,\); expected \(2,\)"):
         angle.value(np.zeros(3))
+
+
+def test_a_point_that_is_not_finite_or_too_far_is_named_not_a_silent_nan(angle):
+    with pytest.raises(NonFiniteError, match=r"q = \[nan, 0.0\]; expected 2 finite numbers"):
+        angle.value([np.nan, 0.0])
+    with pytest.raises(NonFiniteError, match=r"q = \[inf, 0.0\]"):
+        angle.value_and_rate([np.inf, 0.0], [0.0, 0.0])
+    far = np.array([1e300, 0.0])
+    assert not np.all(np.isfinite(angle.evaluate(far[None, :])[0]))  # what the regression gives there
+    with pytest.raises(
+        NonFiniteError, match=r"the field is not finite at x = \[1e\+300, 0.0\]: a point that far"
+    ):
+        angle.value(far)
