@@ -245,6 +245,10 @@ class _Loop:
             raise InvalidParameterError(
                 f"observer = {observer!r}; expected a pvfc.realtime.PassivityObserver or None"
             )
+        if state is not None and not controller.state_names:  # it would be dropped without a word
+            raise InvalidParameterError(
+                f"state = {state!r}; {type(controller).__name__} has no controller state: expected None"
+            )
         seconds = finite_number("duration", duration, positive=True, unit="s")
         if seconds > MAX_DURATION:
             raise InvalidParameterError(f"duration = {seconds:g} s; expected at most {MAX_DURATION:g} s")

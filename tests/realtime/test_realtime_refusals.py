@@ -200,3 +200,8 @@ def test_a_tank_stepped_first_at_a_later_time_starts_full():
     tank.reset(None)
     tank.step(np.array(START), np.zeros(2), 1e-3, t=1.0)
     assert tank.tank_level == pytest.approx(tank.tank_level0, abs=1e-12)
+
+
+def test_a_state_for_a_controller_without_one_is_refused():
+    with pytest.raises(InvalidParameterError, match=r"state = 2.5; Step has no controller state: expected None"):
+        run(Step(scara(), 0.0, at=1.0), simulated(), duration=0.1, state=2.5)
