@@ -49,6 +49,7 @@ from .markers import (
 )
 from .meshcat_server import decorate_page
 from .meshes import compact_loader
+from .skeleton import stick_figure
 from .static_page import in_order
 
 __all__ = ["SERVER_START_TIMEOUT", "RobotView", "Viewer", "open_viewers"]
@@ -461,6 +462,8 @@ class RobotView:
         self.name = name
         self.offset = np.asarray(offset, dtype=float)
         self.geometry = robot.visuals.visual_model()
+        if self.geometry.ngeoms == 0:  # a URDF of inertias only (the shipped fr3, rrpc_arm): its skeleton
+            self.geometry = stick_figure(robot.model)
         self._geometry_data = self.geometry.createData()
         self._data = robot.model.createData()
         loader = compact_loader(robot.model, self.geometry)
@@ -503,8 +506,8 @@ class RobotView:
     def extent(self, q: np.ndarray) -> np.ndarray:
         """World points bounding the visuals at each row of q (k × n): their boxes' corners [m].
 
-        A robot without visuals (a URDF of links with inertia only) is bounded by its joints'
-        origins instead, so the camera still frames where it moves.
+        Shapes without a box (none, or none coal can bound) leave the joints' origins, so the
+        camera still frames where the robot moves.
         """
         points = []
         for qk in np.atleast_2d(np.asarray(q, dtype=float)):

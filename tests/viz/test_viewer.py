@@ -438,7 +438,7 @@ def test_a_robot_without_visuals_is_animated_and_framed_by_its_joints(tmp_path):
     import pvfc
 
     robot = pvfc.Robot.from_urdf(Path(__file__).resolve().parents[2] / "robots" / "rrpc_arm.urdf")
-    assert robot.visuals.visual_model().ngeoms == 0
+    assert robot.visuals.visual_model().ngeoms == 0  # the URDF's own: none
     q0 = np.zeros(robot.nv)
     controller = pvfc.PVFC(
         robot, JointCircleField(dimension=robot.nv, joints=(0, 1), radius=0.3), energy=5.0, gamma=1.0
@@ -456,3 +456,9 @@ def test_a_robot_without_visuals_is_animated_and_framed_by_its_joints(tmp_path):
         extent = viewer._extents["robot"]
     assert page.stat().st_size > 10_000 and "set_animation" in page.read_text()
     assert extent.shape[1] == 3 and np.all(np.isfinite(extent)) and np.ptp(extent, axis=0).max() > 0.05
+    # drawn as its skeleton: a ball at each joint, rods between them and to each body's centre of mass
+    drawn = {
+        c["path"].rsplit("/", 1)[-1] for c in scene_commands(page.read_text()) if c["type"] == "set_object"
+    }
+    joints = {f"stick_joint_{j}" for j in range(1, robot.model.njoints)}
+    assert joints <= drawn and any(name.startswith("stick_link_") for name in drawn), sorted(drawn)
