@@ -25,6 +25,8 @@ import dataclasses
 import json
 import logging
 import os
+import signal
+import threading
 import time
 import uuid
 import warnings
@@ -249,13 +251,14 @@ def _rows(
             # its HTTP server moves to a free port when 8787 is taken (another cluster, a parallel
             # test): nothing here uses it, so say nothing of it
             warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
-            cluster = LocalCluster(
-                n_workers=workers or max_workers(),
-                threads_per_worker=1,  # the runs are pure Python and numpy: one per process
-                processes=True,
-                dashboard_address=None,
-                host="127.0.0.1",
-            )
+            with _started_deaf_to_ctrl_c():
+                cluster = LocalCluster(
+                    n_workers=workers or max_workers(),
+                    threads_per_worker=1,  # the runs are pure Python and numpy: one per process
+                    processes=True,
+                    dashboard_address=None,
+                    host="127.0.0.1",
+                )
         client = Client(cluster)
     where = scheduler or "the local cluster"
     quiet = _quiet_dask()
@@ -265,11 +268,14 @@ def _rows(
     try:
         yield from _gather(client, sweep, cases, where, timeout)
     finally:
-        with contextlib.suppress(Exception):
-            client.close(timeout=5)
-        if cluster is not None:
+        with (
+            _started_deaf_to_ctrl_c()
+        ):  # a second Ctrl-C must not cut the close short (Dask's atexit would try again)
             with contextlib.suppress(Exception):
-                cluster.close(timeout=10)
+                client.close(timeout=5)
+            if cluster is not None:
+                with contextlib.suppress(Exception):
+                    cluster.close(timeout=10)
         quiet.close()
 
 
@@ -284,6 +290,29 @@ QUIET_LOGGERS = (
     "distributed.nanny",
     "distributed.worker",
 )
+
+
+@contextlib.contextmanager
+def _started_deaf_to_ctrl_c() -> Iterator[None]:
+    """Worker processes started in the block never see the terminal's Ctrl-C; this process does, after it.
+
+    Also around the cluster's close, which a second Ctrl-C would cut short.
+
+    A Ctrl-C reaches every process of the terminal's foreground group: a worker still importing
+    printed its traceback beside ``pvfc: interrupted``. SIGINT is ignored while the cluster starts
+    (a second or two): an ignored signal stays ignored in the processes started meanwhile (across
+    exec; Python then installs no handler of its own), so the workers are deaf to it and end with
+    the cluster's close. A signal mask would not do: multiprocessing clears it in the child. A
+    Ctrl-C during the start itself is lost; the next one stops the sweep.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def _quiet_worker_logs() -> Any:

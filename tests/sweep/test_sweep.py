@@ -14,7 +14,7 @@ import matplotlib.image
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import pvfc_command
+from conftest import pvfc_command, pvfc_executable
 
 import pvfc
 import pvfc.sweep
@@ -314,3 +314,26 @@ def test_an_oscillating_or_saturated_case_is_marked_and_kept_off_the_colour_scal
     marked = matplotlib.image.imread(sweep_figure(table, config, tmp_path / "marked", "rms_contour_error"))
     plain = matplotlib.image.imread(sweep_figure(serial, config, tmp_path / "plain", "rms_contour_error"))
     assert marked.shape == plain.shape and np.abs(marked - plain).mean() > 1e-3  # hatching, labels
+
+
+def test_ctrl_c_to_the_terminal_stops_a_dask_sweep_in_one_line(tmp_path):
+    """The terminal's Ctrl-C reaches every process of its group: the workers, started deaf to it, print nothing.
+
+    A worker still importing once printed its traceback beside ``pvfc: interrupted``. SIGINT goes to
+    the whole group at 5 s, and again every 5 s while the sweep runs (one during the cluster's start
+    is ignored by design).
+    """
+    config = write(tmp_path, SWEEP.replace('"simulation.duration" = 1.0', '"simulation.duration" = 60.0'))
+    process = subprocess.Popen(
+        [pvfc_executable(), "sweep", str(config), "--workers", "2", "--out", str(tmp_path / "t.csv")],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )  # fmt: skip
+    for wait in (5.0, 5.0, 5.0, 5.0):  # the workers started, importing pvfc or running their first cases
+        time.sleep(wait)
+        if process.poll() is not None:
+            break
+        os.killpg(process.pid, signal.SIGINT)  # a user's Ctrl-C, again while it has not stopped
+    _, stderr = process.communicate(timeout=60)
+    assert process.returncode == 130, stderr
+    assert "Traceback" not in stderr and "KeyboardInterrupt" not in stderr, stderr
+    assert "pvfc: interrupted" in stderr
