@@ -151,6 +151,7 @@ def check_mjcf(root: etree._Element, text: DescriptionText, validation: str) -> 
                         )
                     )
     _check_ranges(name, root)
+    _check_geom_masses(name, root)
     report(name, findings, validation)
     inertia_findings = _inertia_findings(name, root)
     report(name, inertia_findings, validation)
@@ -159,19 +160,57 @@ def check_mjcf(root: etree._Element, text: DescriptionText, validation: str) -> 
 
 
 def _check_ranges(name: str, root: etree._Element) -> None:
-    """URDFError for a slide joint whose range has zero width, or a hinge's other than MuJoCo's unset ``0 0``."""
+    """URDFError for a range with lower > upper, a slide joint's of zero width, or a hinge's other than MuJoCo's unset ``0 0``."""
     for joint in root.iter("joint"):
         values = (joint.get("range") or "").split()
         if len(values) != 2 or joint.get("limited") == "false":
             continue
         lower, upper = float(values[0]), float(values[1])  # finite: checked before
         kind = joint.get("type", "hinge")
+        if lower > upper:  # MuJoCo refuses it; Pinocchio would load an upper limit below the lower
+            raise URDFError(
+                name,
+                _label(joint),
+                f"range = {joint.get('range')!r} has lower > upper; expected lower ≤ upper",
+            )
         if lower == upper and (kind == "slide" or (kind == "hinge" and lower != 0.0)):
             raise URDFError(
                 name,
                 _label(joint),
                 f"range = {joint.get('range')!r} has zero width: the joint cannot move; make it a fixed "
                 "part of its body, or give it lower < upper",
+            )
+
+
+def _check_geom_masses(name: str, root: etree._Element) -> None:
+    """URDFError for a geom whose mass or density is not a finite number ≥ 0, or a mesh that would give its body's inertia.
+
+    A body without ``<inertial>`` takes its inertia from its geoms. Pinocchio's parser does not
+    compute a mesh's as MuJoCo does (a 10 cm cube of 0.1 kg loaded as 1 kg), so such a body must
+    say its own.
+    """
+    for geom in root.iter("geom"):
+        for attribute in ("mass", "density"):
+            values = finite_numbers(name, _label(geom), geom, attribute, 1)
+            if values is not None:
+                (value,) = values
+                if value < 0.0:
+                    raise URDFError(
+                        name, _label(geom), f"{attribute} = {geom.get(attribute)!r}; expected a number ≥ 0"
+                    )
+        body = geom.getparent()
+        if (
+            geom.get("type") == "mesh"
+            and body is not None
+            and body.tag == "body"
+            and body.find("inertial") is None
+            and geom.get("mass") != "0"
+        ):
+            raise URDFError(
+                name,
+                _label(geom),
+                f"is a mesh giving body '{body.get('name', '')}' its inertia (the body has no <inertial>), which "
+                "Pinocchio's parser does not compute as MuJoCo does; expected an <inertial> in the body",
             )
 
 

@@ -72,7 +72,13 @@ _NUMBERS = {
     "calibration": (("rising", 1), ("falling", 1)),
 }
 #: element tag → the attributes urdfdom cannot do without (it drops the visual or the link)
-_REQUIRED = {"box": ("size",), "cylinder": ("radius", "length"), "sphere": ("radius",)}
+_REQUIRED = {
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+    # urdfdom drops the whole <inertial> (the link becomes massless) without any of these
+    "inertia": ("ixx", "ixy", "ixz", "iyy", "iyz", "izz"),
+}
 
 
 @dataclass(frozen=True)
@@ -376,6 +382,10 @@ def _check_numbers(name: str, root: etree._Element) -> None:
         for attribute in _REQUIRED.get(element.tag, ()):
             if element.get(attribute) is None:
                 raise URDFError(name, f"{owner} {path}", f"has no {attribute} attribute; urdfdom needs it")
+        if element.tag == "inertial" and element.find("inertia") is None:
+            raise URDFError(
+                name, f"{owner} {path}", "has no <inertia>; urdfdom needs it (without it the link loads massless)"
+            )
         for attribute, count in _NUMBERS.get(element.tag, ()):
             finite_numbers(name, f"{owner} {path}", element, attribute, count, urdf=True)
 

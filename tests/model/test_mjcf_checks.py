@@ -154,3 +154,33 @@ def test_asset_files_stay_inside_the_folder(tmp_path):
     assert pvfc.Robot.from_mjcf(path).nv == 1  # inside: fine (Pinocchio's model does not read meshes)
     with pytest.raises(URDFError, match="given as text may not name files"):
         pvfc.Robot.from_mjcf(mjcf(tail='<asset><mesh name="m" file="../../x.stl"/></asset>'))
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (
+            mjcf().replace('axis="0 0 1"/>', 'axis="0 0 1" range="2 -2"/>'),
+            r"range = '2 -2' has lower > upper",
+        ),
+        (
+            mjcf('<geom type="sphere" size="0.1" mass="nan"/>'),
+            r"<geom>: mass='nan'; expected a finite number",
+        ),
+        (
+            mjcf('<geom type="sphere" size="0.1" density="-5"/>'),
+            r"<geom>: density = '-5'; expected a number ≥ 0",
+        ),
+        (
+            '<mujoco model="m"><asset><mesh name="m" vertex="0 0 0 1 0 0 0 1 0 0 0 1"/></asset><worldbody>'
+            '<body name="b1"><joint name="j1" type="hinge" axis="0 0 1"/><geom type="mesh" mesh="m" mass="0.1"/>'
+            "</body></worldbody></mujoco>",
+            r"is a mesh giving body 'b1' its inertia \(the body has no <inertial>\)",
+        ),
+    ],
+    ids=["inverted range", "NaN mass", "negative density", "a mesh's inertia"],
+)
+def test_what_would_load_as_another_robot_is_refused(text, match):
+    """Each once loaded silently: an upper limit below the lower, a made-up mass, a mesh body of 1 kg for 0.1."""
+    with pytest.raises(URDFError, match=match):
+        pvfc.Robot.from_mjcf(text)

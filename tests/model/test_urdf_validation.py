@@ -21,6 +21,14 @@ BAD_CASES = {
         SCARA.replace('<cylinder radius="0.08" length="0.30"/>', '<cylinder radius="x" length="0.30"/>'),
         ["link 'base_link'", "<cylinder>", "radius='x'"],
     ),
+    "inertia without its off-diagonal entries": (  # urdfdom dropped the <inertial>: a massless link
+        SCARA.replace(LINK1_INERTIA, '<inertia ixx="0.02" iyy="0.60" izz="0.60"/>'),
+        ["link 'link1'", "<inertial><inertia>", "has no ixy attribute"],
+    ),
+    "inertial without an inertia": (
+        SCARA.replace(LINK1_INERTIA, ""),
+        ["link 'link1'", "<inertial>", "has no <inertia>"],
+    ),
     "box without size": (
         SCARA.replace('<box size="0.40 0.08 0.06"/>', "<box/>"),
         ["<box>", "has no size attribute"],
