@@ -11,6 +11,7 @@ returns a `LoadedModel`: what ``Robot`` checks (bodies, M(q)) and wraps.
 from __future__ import annotations
 
 import math
+import numbers
 import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
@@ -319,10 +320,26 @@ def _with_locked_joints(
     """The model with ``locked_joints`` held at their positions and the ``welded`` joints at ``reference``."""
     if not locked_joints and not welded:
         return LoadedModel(model, **kwargs)
+    if isinstance(locked_joints, str | bytes) or not (
+        isinstance(locked_joints, Mapping) or hasattr(locked_joints, "__iter__") or locked_joints is None
+    ):  # a lone name would be read as its letters
+        raise InvalidParameterError(
+            f"locked_joints = {locked_joints!r}; expected joint names (a list) or a mapping of names to positions"
+        )
     positions = (
         dict(locked_joints) if isinstance(locked_joints, Mapping) else dict.fromkeys(locked_joints or (), 0.0)
     )
     where = kwargs.get("description") or (kwargs["source"].name if kwargs.get("source") else model.name)
+    for joint_name, position in positions.items():
+        if not isinstance(joint_name, str):
+            raise InvalidParameterError(
+                f"locked_joints: {joint_name!r} is not a joint name; expected names (str)"
+            )
+        value: object = position
+        if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(float(value)):
+            raise InvalidParameterError(
+                f"locked_joints[{joint_name!r}] = {position!r}; expected a finite position [rad or m]"
+            )
     q_ref = np.array(reference if reference is not None else pin.neutral(model), dtype=float)
     ids = [int(i) for i in welded]
     for joint_name, position in positions.items():
@@ -331,6 +348,13 @@ def _with_locked_joints(
             raise URDFError(where, f"locked joint '{joint_name}'", f"does not exist; joints are {moving}")
         joint_id = model.getJointId(joint_name)
         joint = model.joints[joint_id]
+        lower = float(model.lowerPositionLimit[joint.idx_q]) if joint.nq == 1 else -math.inf
+        upper = float(model.upperPositionLimit[joint.idx_q]) if joint.nq == 1 else math.inf
+        if lower < upper and not lower - 1e-9 <= position <= upper + 1e-9:  # [0, 0]: limits unset
+            raise InvalidParameterError(
+                f"locked_joints[{joint_name!r}] = {position:g} is outside the joint's limits [{lower:g}, {upper:g}] "
+                f"({where}); expected a position within them"
+            )
         if joint.nq == 2 and joint.nv == 1:
             q_ref[joint.idx_q : joint.idx_q + 2] = (math.cos(position), math.sin(position))
         elif joint.nq == 1:

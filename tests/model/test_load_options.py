@@ -64,9 +64,29 @@ def test_visuals_are_the_robots_meshes_apart_from_its_dynamics():
     robot = pvfc.Robot.from_urdf(ARM, locked_joints=["telescope"])
     assert robot.visuals.mesh_dirs == robot.mesh_dirs
     assert robot.visuals.locked_joint_ids == robot.locked_joint_ids
-    assert robot.visuals.visual_model().ngeoms == 0  # the arm has no <visual>: an empty geometry model, not an error
+    assert (
+        robot.visuals.visual_model().ngeoms == 0
+    )  # the arm has no <visual>: an empty geometry model, not an error
     assert not any(hasattr(robot, name) for name in ("visual_model", "resolve_mesh", "mesh_folders"))
     derived = robot.with_payload(1.0)
     assert derived.visuals.mesh_dirs == robot.visuals.mesh_dirs
     with pytest.raises(pvfc.InvalidParameterError, match="was not built from a URDF"):
         pvfc.Robot.load(MJCFDescription(MJCF)).visuals.visual_model()
+
+
+@pytest.mark.parametrize(
+    ("locked", "match"),
+    [
+        ({"telescope": 5.0}, r"locked_joints\['telescope'\] = 5 is outside the joint's limits \[0, 0.3\]"),
+        ({"telescope": float("nan")}, r"locked_joints\['telescope'\] = nan; expected a finite position"),
+        ("telescope", r"locked_joints = 'telescope'; expected joint names \(a list\) or a mapping"),
+        ([2], r"locked_joints: 2 is not a joint name"),
+    ],
+)
+def test_locked_joints_that_could_not_hold_are_named(locked, match):
+    """Once loaded the arm with its telescope at 5 m of 0.3, split a lone name into letters, or blamed the URDF."""
+    with pytest.raises(pvfc.InvalidParameterError, match=match):
+        pvfc.Robot.from_urdf(ARM, locked_joints=locked)
+    assert (
+        pvfc.Robot.from_urdf(ARM, locked_joints={"telescope": np.float64(0.1)}).nv == 3
+    )  # numpy numbers too
