@@ -6,6 +6,7 @@ of ½VᵀMV over every configuration the robot may be pushed or coast to.
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -16,7 +17,7 @@ from numpy.typing import ArrayLike
 from pvfc.fields import SuspendedCurveField
 from pvfc.fields.field import checked_field
 
-from ..errors import DimensionError, InvalidParameterError
+from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from ..model.robot import Robot
 from ..model.suspended import suspended_robot
 
@@ -62,6 +63,11 @@ def _region(robot: Robot, lower: ArrayLike | None, upper: ArrayLike | None) -> t
     if low.shape != (n,) or high.shape != (n,) or np.any(low > high):
         raise DimensionError(
             f"region lower = {low.tolist()}, upper = {high.tolist()}: expected two ({n},) vectors, lower <= upper"
+        )
+    if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):  # a continuous joint's own ±inf limits
+        raise NonFiniteError(
+            f"region lower = {low.tolist()}, upper = {high.tolist()}: expected a finite box to sample (a continuous "
+            "joint's limits are ±inf: give it a range, e.g. ±π, or leave lower and upper out)"
         )
     return low, high
 
@@ -119,6 +125,10 @@ def suggest_energy(
         )
     checked_field(field, robot.nv, robot.name)
     lower, upper = _region(robot, lower, upper)
+    if isinstance(samples, bool) or not isinstance(samples, numbers.Integral) or samples < 1:
+        raise InvalidParameterError(
+            f"samples = {samples!r}; expected a whole number ≥ 1 of configurations to sample"
+        )
     best_value, best_q = _peak(robot, field, lower, upper, samples, times, rng)
     if not best_value > 0.0:
         raise InvalidParameterError(

@@ -9,6 +9,7 @@ from field_cases import FIELD_CASES
 
 import pvfc
 from pvfc.control.energy import field_energy
+from pvfc.errors import InvalidParameterError, NonFiniteError
 from pvfc.fields import JointCircleField, TwoTaskField
 
 REL = 1e-12  # identities that hold exactly, up to rounding
@@ -374,3 +375,22 @@ def test_a_field_that_returns_nan_is_named_not_reported_as_an_energy_too_low():
     with pytest.raises(pvfc.errors.NonFiniteError, match=r"field JointCircleField returned \[nan"):
         controller.flywheel_velocity_on_field([1e308, 0.0])
     assert controller.flywheel_velocity_on_field([1.0, 0.0]) > 0
+
+
+@pytest.mark.parametrize(
+    ("options", "error", "match"),
+    [
+        (
+            {"lower": [-np.inf, -1.0], "upper": [1.0, 1.0]},
+            NonFiniteError,
+            r"expected a finite box to sample \(a continuous joint's limits are ±inf",
+        ),
+        ({"samples": 0}, InvalidParameterError, r"samples = 0; expected a whole number ≥ 1"),
+    ],
+)
+def test_suggest_energy_names_a_region_it_cannot_sample(options, error, match):
+    """A continuous joint's own limits (±inf) once reached numpy's sampler (a raw OverflowError)."""
+    robot = load_robot("scara")
+    with pytest.raises(error, match=match):
+        pvfc.suggest_energy(robot, JointCircleField(), **options)
+    assert pvfc.suggest_energy(robot, JointCircleField(), samples=np.int64(50)).energy > 0.0
