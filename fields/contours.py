@@ -94,12 +94,15 @@ class CircleContour(CartesianContour):
         normal_gain: float = 2.0,
         plane_gain: float = 2.0,
     ) -> None:
-        if not radius > 0.0 or speed == 0.0:
+        if not (0.0 < radius < math.inf) or speed == 0.0 or not math.isfinite(speed):
             raise InvalidParameterError(
-                f"radius = {radius} m and speed = {speed} rad/s: expected radius > 0, speed != 0"
+                f"radius = {radius} m and speed = {speed} rad/s: expected a finite radius > 0 and a finite speed != 0"
             )
+        centre = np.asarray(center, dtype=float)
+        if centre.shape != (3,) or not np.all(np.isfinite(centre)):
+            raise InvalidParameterError(f"center = {centre.tolist()}; expected 3 finite coordinates [m]")
         n = np.asarray(normal, dtype=float)
-        if not np.linalg.norm(n) > 0.0:
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or not np.linalg.norm(n) > 0.0:
             raise InvalidParameterError(f"normal = {n.tolist()}: expected a non-zero vector")
         n = n / np.linalg.norm(n)
         helper = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])

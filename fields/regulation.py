@@ -7,6 +7,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.errors import InvalidParameterError
+
 from .field import VelocityField
 
 __all__ = ["RegulationField"]
@@ -27,9 +29,21 @@ class RegulationField(VelocityField):
 
     def __init__(self, target: ArrayLike, gain: float = 1.0, max_speed: float | None = 1.0) -> None:
         self.target = np.array(target, dtype=float)
+        if self.target.ndim != 1 or not np.all(np.isfinite(self.target)):
+            raise InvalidParameterError(
+                f"target = {self.target.tolist()}; expected a vector of finite positions"
+            )
         self.dimension = self.target.size
         self.gain = float(gain)
         self.max_speed = None if max_speed is None else float(max_speed)
+        # k ≤ 0 or v_max ≤ 0 would point the field away from q* (or divide by zero)
+        if not (0.0 < self.gain < math.inf) or (
+            self.max_speed is not None and not 0.0 < self.max_speed < math.inf
+        ):
+            raise InvalidParameterError(
+                f"gain = {gain!r}, max_speed = {max_speed!r}; expected a finite gain > 0 and a finite max_speed > 0 "
+                "(or None)"
+            )
 
     def value(self, q: np.ndarray, t: float = 0.0) -> np.ndarray:
         """V(q) = −k e s(e), s = (1 + k²|e|²/v_max²)^(−½)."""

@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
-from pvfc.fields import FunctionField, JointCircleField, RegulationField, TwoTaskField
+import pvfc
+from pvfc.fields import CircleContour, FunctionField, JointCircleField, RegulationField, TwoTaskField
 
 FD_STEP = 1e-5
 FD_RTOL = 1e-7
@@ -114,3 +115,24 @@ def test_regulation_field_is_bounded_and_points_to_the_target(e):
     V = field.value(target + e)
     assert np.linalg.norm(V) <= 1.5 * (1 + 1e-12)
     assert V @ e <= 0
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: CircleContour([0.3, 0.1], 0.05), r"center = \[0.3, 0.1\]; expected 3 finite coordinates"),
+        (lambda: CircleContour([np.nan, 0.0, 0.0], 0.05), r"center = \[nan, 0.0, 0.0\]"),
+        (lambda: CircleContour([0.3, 0.1, 0.2], np.inf), r"expected a finite radius > 0"),
+        (lambda: CircleContour([0.3, 0.1, 0.2], 0.1, speed=np.inf), r"a finite speed != 0"),
+        (
+            lambda: RegulationField([np.nan, 0.0]),
+            r"target = \[nan, 0.0\]; expected a vector of finite positions",
+        ),
+        (lambda: RegulationField([0.0, 0.0], gain=-1.0), r"gain = -1.0, .*expected a finite gain > 0"),
+        (lambda: RegulationField([0.0, 0.0], max_speed=0.0), r"max_speed = 0.0; expected .*max_speed > 0"),
+    ],
+)
+def test_a_field_that_would_point_away_or_give_nan_is_refused_when_made(make, match):
+    """Each was accepted, then failed in a run (a raw broadcast error), gave NaN, or pointed away from q*."""
+    with pytest.raises(pvfc.InvalidParameterError, match=match):
+        make()
