@@ -52,11 +52,7 @@ def check_writable(path: str | os.PathLike[str]) -> Path:
     if target.parent.is_dir():
         _temporary_beside(target).unlink()
         return target
-    existing = next((folder for folder in target.parents if folder.exists()), None)
-    if existing is not None and not existing.is_dir():
-        raise OutputError(
-            f"cannot write {str(target)!r}: {str(existing)!r} is a file; expected a folder to write in"
-        )
+    existing = _nearest_folder(target)
     if existing is not None and not os.access(existing, os.W_OK | os.X_OK):
         raise OutputError(
             f"cannot write {str(target)!r}: no permission to create folders in {str(existing)!r}"
@@ -66,11 +62,7 @@ def check_writable(path: str | os.PathLike[str]) -> Path:
 
 def _temporary_beside(target: Path) -> Path:
     """An empty temporary file beside ``target`` (its folder made), or the `OutputError` that says why not."""
-    existing = next((folder for folder in target.parents if folder.exists()), None)
-    if existing is not None and not existing.is_dir():  # mkdir would say only "File exists"
-        raise OutputError(
-            f"cannot write {str(target)!r}: {str(existing)!r} is a file; expected a folder to write in"
-        )
+    _nearest_folder(target)
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         if target.exists() and not target.is_file():
@@ -86,3 +78,16 @@ def _temporary_beside(target: Path) -> Path:
     except OSError as err:
         raise OutputError(f"cannot write {str(target)!r}: {err.strerror or err}") from None
     return Path(temporary)
+
+
+def _nearest_folder(target: Path) -> Path | None:
+    """The nearest folder above ``target`` that exists (None: none does), or the `OutputError` where it is a file.
+
+    mkdir would say only "File exists" of a file where a folder belongs.
+    """
+    existing = next((folder for folder in target.parents if folder.exists()), None)
+    if existing is not None and not existing.is_dir():
+        raise OutputError(
+            f"cannot write {str(target)!r}: {str(existing)!r} is a file; expected a folder to write in"
+        )
+    return existing

@@ -43,7 +43,7 @@ from ..control.controller import Controller
 from ..errors import BackendError, DimensionError, InvalidParameterError, NonFiniteError, RealtimeError
 from ..files import check_writable
 from ..simulation.loop import MAX_RECORD_BYTES
-from ..simulation.result import SimulationResult
+from ..simulation.result import SimulationResult, npz_path
 from .backend import FRANKA_SUCCESS_RATE, Backend, BackendInfo, Measurement
 from .observer import PassivityObserver
 from .record import FINAL, RUNNING, STOPPING, Record
@@ -160,8 +160,7 @@ def _checked_out(out: object) -> Path:
     """``out`` as the path `SimulationResult.save` writes (``.npz`` appended as numpy does), checked writable."""
     if not isinstance(out, str | os.PathLike):
         raise InvalidParameterError(f"out = {out!r}; expected a path for the record (.npz) or None")
-    path = Path(out)
-    return check_writable(path if path.suffix == ".npz" else path.with_name(path.name + ".npz"))
+    return check_writable(npz_path(out))
 
 
 @contextlib.contextmanager

@@ -129,9 +129,7 @@ class SimulationResult:
         ``extras`` adds further named arrays (e.g. a comparison run's, prefixed by its label). As
         numpy does, ``.npz`` is appended to a name without it; the path written is returned.
         """
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_name(path.name + ".npz")
+        path = npz_path(path)
         meta = {
             **self.meta,
             "state_names": list(self.state_velocity),
@@ -154,6 +152,12 @@ class SimulationResult:
         result = _from_arrays(arrays, meta, meta.pop("state_names", None))
         result.meta.setdefault("extras", sorted(arrays))
         return result
+
+
+def npz_path(path: str | os.PathLike[str]) -> Path:
+    """The file `SimulationResult.save` writes for ``path``: ``.npz`` appended to a name without it, as numpy does."""
+    path = Path(path)
+    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
 def beta(energy: np.ndarray, target_energy: float | None) -> np.ndarray:

@@ -251,7 +251,7 @@ def _rows(
             # its HTTP server moves to a free port when 8787 is taken (another cluster, a parallel
             # test): nothing here uses it, so say nothing of it
             warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
-            with _started_deaf_to_ctrl_c():
+            with _ctrl_c_ignored():
                 cluster = LocalCluster(
                     n_workers=workers or max_workers(),
                     threads_per_worker=1,  # the runs are pure Python and numpy: one per process
@@ -269,7 +269,7 @@ def _rows(
         yield from _gather(client, sweep, cases, where, timeout)
     finally:
         with (
-            _started_deaf_to_ctrl_c()
+            _ctrl_c_ignored()
         ):  # a second Ctrl-C must not cut the close short (Dask's atexit would try again)
             with contextlib.suppress(Exception):
                 client.close(timeout=5)
@@ -293,7 +293,7 @@ QUIET_LOGGERS = (
 
 
 @contextlib.contextmanager
-def _started_deaf_to_ctrl_c() -> Iterator[None]:
+def _ctrl_c_ignored() -> Iterator[None]:
     """Worker processes started in the block never see the terminal's Ctrl-C; this process does, after it.
 
     Also around the cluster's close, which a second Ctrl-C would cut short.

@@ -22,6 +22,16 @@ ROBOT = f'[robot]\nurdf = "{SCARA}"\n'
 SHORT = '[simulation]\nduration = 0.1\nmode = "sampled"\n'
 
 
+def assert_refused(path: Path, words: list[str], error: type[Exception] = InvalidParameterError) -> None:
+    """custom(path) raises ``error``, its message starting with the file and holding every one of ``words``."""
+    with pytest.raises(error) as caught:
+        custom(path, progress=False)
+    message = str(caught.value)
+    assert message.startswith(str(path)), message
+    for word in words:
+        assert word in message, message
+
+
 def _write(tmp_path: Path, text: str, name: str = "bad.toml") -> Path:
     path = tmp_path / name
     path.write_text(text)
@@ -141,12 +151,7 @@ ROBOT_PROBES = [
 @pytest.mark.parametrize(("probe", "text", "words"), ROBOT_PROBES, ids=[p[0] for p in ROBOT_PROBES])
 def test_a_length_the_robot_fixes_is_checked_once_it_is_loaded(tmp_path, probe, text, words):
     path = _write(tmp_path, ROBOT + SHORT + text)
-    with pytest.raises(InvalidParameterError) as caught:
-        custom(path, progress=False)
-    message = str(caught.value)
-    assert message.startswith(str(path)), message
-    for word in words:
-        assert word in message, message
+    assert_refused(path, words, InvalidParameterError)
 
 
 @pytest.mark.parametrize(
@@ -168,12 +173,7 @@ def test_a_length_the_robot_fixes_is_checked_once_it_is_loaded(tmp_path, probe, 
 )
 def test_a_robot_that_cannot_be_loaded_is_reported_with_its_key(tmp_path, robot, words):
     path = _write(tmp_path, f"[robot]\n{robot}\n" + SHORT)
-    with pytest.raises(PVFCError) as caught:
-        custom(path, progress=False)
-    message = str(caught.value)
-    assert message.startswith(str(path)), message
-    for word in words:
-        assert word in message, message
+    assert_refused(path, words, PVFCError)
 
 
 def test_a_fifo_as_the_urdf_is_refused_without_blocking(tmp_path):
@@ -271,12 +271,7 @@ REACH_PROBES = [
 def test_what_the_run_could_never_do_is_refused_naming_the_key(tmp_path, probe, text, words):
     """Once ran on (a telescope at 5 m of 0.3, a push the run never reached) or blamed the energy."""
     path = _write(tmp_path, RRPC + SHORT + text)
-    with pytest.raises(InvalidParameterError) as caught:
-        custom(path, progress=False)
-    message = str(caught.value)
-    assert message.startswith(str(path)), message
-    for word in words:
-        assert word in message, message
+    assert_refused(path, words, InvalidParameterError)
 
 
 def test_a_joint_whose_limits_are_unset_is_unbounded(tmp_path):
