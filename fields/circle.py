@@ -7,6 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from pvfc.arguments import brief, finite_number, whole_number
 from pvfc.errors import InvalidParameterError
 
 from .field import ContourField
@@ -53,32 +54,51 @@ class JointCircleField(ContourField):
         *,
         centre: ArrayLike | None = None,
     ) -> None:
-        if dimension < 2 or len(set(joints)) != 2 or not all(0 <= j < dimension for j in joints):
+        dimension = whole_number("JointCircleField: dimension", dimension, minimum=2)
+        if (
+            not isinstance(joints, tuple | list)
+            or len(joints) != 2
+            or not all(isinstance(j, int | np.integer) and not isinstance(j, bool) for j in joints)
+            or len(set(joints)) != 2
+            or not all(0 <= j < dimension for j in joints)
+        ):
             raise InvalidParameterError(
-                f"joints {joints} must be two distinct coordinates of 0..{dimension - 1}"
+                f"JointCircleField: joints = {brief(joints)}; expected two distinct coordinates of 0..{dimension - 1}"
             )
-        if radius <= 0.0 or speed == 0.0:
-            raise InvalidParameterError(
-                f"radius = {radius} and speed = {speed}: expected radius > 0 and speed != 0"
-            )
-        self.dimension = self._n = int(dimension)
+        self.dimension = self._n = dimension
         self.joints = (int(joints[0]), int(joints[1]))
-        self.center = np.array(center if centre is None else centre, dtype=float)
-        self.radius = float(radius)
-        self.speed = float(speed)
-        self.normal_gain = float(normal_gain)
+        given = center if centre is None else centre
+        try:
+            self.center = np.array(given, dtype=float)
+        except (TypeError, ValueError):
+            self.center = np.array([np.nan])  # refused just below, by the value given
+        if self.center.shape != (2,) or not np.all(np.isfinite(self.center)):
+            raise InvalidParameterError(
+                f"JointCircleField: center = {brief(given)}; expected 2 finite coordinates (q_i, q_j) [rad]"
+            )
+        self.radius = finite_number("JointCircleField: radius", radius, positive=True, unit="rad")
+        self.speed = finite_number("JointCircleField: speed", speed, unit="rad/s")
+        if self.speed == 0.0:
+            raise InvalidParameterError(
+                "JointCircleField: speed = 0; expected a contouring speed != 0 (its sign sets the direction) [rad/s]"
+            )
+        # k < 0 would push the curves off the circle (|x| = 1 repelling): the field would not track it
+        self.normal_gain = finite_number("JointCircleField: normal_gain", normal_gain, nonnegative=True)
         self._sense = math.copysign(1.0, speed)
         self._scale = abs(speed) * self.radius * _SQRT2
         self._others = [k for k in range(dimension) if k not in self.joints]
-        self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
+        try:
+            self.rest = np.zeros(len(self._others)) if rest is None else np.array(rest, dtype=float)
+        except (TypeError, ValueError):
+            self.rest = np.array([np.nan])  # refused just below, by the value given
         if self.rest.ndim == 0:  # one posture for every other coordinate
             self.rest = np.full(len(self._others), float(self.rest))
         if self.rest.shape != (len(self._others),) or not np.all(np.isfinite(self.rest)):
             raise InvalidParameterError(
-                f"rest = {np.asarray(rest).tolist()}; expected {len(self._others)} finite positions, one per "
+                f"JointCircleField: rest = {brief(rest)}; expected {len(self._others)} finite positions, one per "
                 f"coordinate off the circle's joints {self.joints} (coordinates {self._others})"
             )
-        self.rest_gain = float(rest_gain)
+        self.rest_gain = finite_number("JointCircleField: rest_gain", rest_gain, nonnegative=True, unit="1/s")
         # what value_and_rate reads, as center and rest are at construction: floats, one whole vector
         self._center = (float(self.center[0]), float(self.center[1]))
         self._rest_all = np.zeros(self._n)  # the rest posture on every coordinate (the circle's two unused)

@@ -130,6 +130,15 @@ def test_regulation_field_is_bounded_and_points_to_the_target(e):
         ),
         (lambda: RegulationField([0.0, 0.0], gain=-1.0), r"gain = -1.0, .*expected a finite gain > 0"),
         (lambda: RegulationField([0.0, 0.0], max_speed=0.0), r"max_speed = 0.0; expected .*max_speed > 0"),
+        # a JointCircleField's NaN centre gave NaN torques; a 3-entry one was cut to 2 silently;
+        # k < 0 makes the circle repel (the radial term k(1 − |x|²)x points away from it)
+        (lambda: JointCircleField(center=(np.nan, 0.0)), r"center = \(nan, 0.0\); expected 2 finite"),
+        (lambda: JointCircleField(center=(0.0, 0.1, 0.2)), r"center = \(0.0, 0.1, 0.2\); expected 2"),
+        (lambda: JointCircleField(normal_gain=-1.0), r"normal_gain = -1; expected a number >= 0"),
+        (lambda: JointCircleField(radius=np.inf), r"radius = inf; expected a finite number \[rad\]"),
+        (lambda: JointCircleField(speed=0.0), r"speed = 0; expected a contouring speed != 0"),
+        (lambda: JointCircleField(rest_gain=-2.0), r"rest_gain = -2; expected a number >= 0"),
+        (lambda: JointCircleField(dimension=3, rest="up"), r"rest = 'up'; expected 1 finite positions"),
     ],
 )
 def test_a_field_that_would_point_away_or_give_nan_is_refused_when_made(make, match):
