@@ -26,6 +26,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..arguments import brief, finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
 from .inertia_checks import body_findings, check_model_values, check_validation, massless_joints, report
 from .loading import (
@@ -470,11 +471,18 @@ class Robot:
 
         An unmodelled payload: give the result to the plant and keep this robot in the controller.
         """
-        if not (math.isfinite(mass) and mass >= 0.0):
-            raise InvalidParameterError(f"payload mass = {mass!r} kg; expected a finite mass >= 0")
+        mass = finite_number("payload mass", mass, nonnegative=True, unit="kg")
+        try:
+            lever = np.array(offset, dtype=float)
+        except (TypeError, ValueError):
+            lever = np.full(1, np.nan)
+        if lever.shape != (3,) or not np.all(np.isfinite(lever)):
+            raise InvalidParameterError(
+                f"payload offset = {brief(offset)}; expected 3 finite coordinates [m] in the last body's joint frame"
+            )
         model = self.model.copy()
         last = model.njoints - 1
-        point = pin.Inertia(float(mass), np.asarray(offset, dtype=float), np.zeros((3, 3)))
+        point = pin.Inertia(mass, lever, np.zeros((3, 3)))
         model.inertias[last] = model.inertias[last] + point
         return self._derived(model, f"{self.name} (+{mass:g} kg payload)")
 

@@ -5,7 +5,9 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pinocchio as pin
 import pytest
+from conftest import load_robot
 
 import pvfc
 from pvfc.model.loading import LoadOptions, MJCFDescription, PinocchioDescription, URDFDescription
@@ -90,3 +92,37 @@ def test_locked_joints_that_could_not_hold_are_named(locked, match):
     assert (
         pvfc.Robot.from_urdf(ARM, locked_joints={"telescope": np.float64(0.1)}).nv == 3
     )  # numpy numbers too
+
+
+@pytest.mark.parametrize(
+    ("mass", "offset", "match"),
+    [
+        (1.0, (0.1, 0.0), r"payload offset = \(0.1, 0.0\); expected 3 finite coordinates \[m\]"),
+        (1.0, "tip", r"payload offset = 'tip'; expected 3 finite coordinates"),
+        (1.0, (0.0, np.nan, 0.0), r"payload offset = \(0.0, nan, 0.0\); expected 3 finite"),
+        (np.inf, (0.0, 0.0, 0.0), r"payload mass = inf; expected a finite number \[kg\]"),
+        ("1 kg", (0.0, 0.0, 0.0), r"payload mass = '1 kg'; expected a real number \[kg\]"),
+    ],
+)
+def test_a_payload_that_is_not_a_mass_at_a_point_is_refused(mass, offset, match):
+    """A 2-entry offset reached Pinocchio's Inertia as a raw Boost error; a NaN one made M(q) NaN."""
+    with pytest.raises(pvfc.InvalidParameterError, match=match):
+        load_robot("scara").with_payload(mass, offset)
+
+
+def test_a_payload_adds_its_point_mass_to_the_inertia_matrix():
+    """Independent check: m at offset r on the last body adds m J_pᵀJ_p to M(q), J_p the point's Jacobian."""
+    robot = load_robot("scara")
+    mass, offset = 0.7, np.array([0.15, 0.02, 0.0])
+    heavier = robot.with_payload(mass, offset)
+    q = np.array([0.3, -0.8])
+    model, data = robot.model, robot.model.createData()
+    q_pin = robot.to_pinocchio(q)
+    pin.computeJointJacobians(model, data, q_pin)
+    pin.framesForwardKinematics(model, data, q_pin)
+    last = model.njoints - 1
+    J = pin.getJointJacobian(model, data, last, pin.LOCAL)  # the body's twist, in its joint frame
+    J_point = J[:3] - pin.skew(offset) @ J[3:]  # v_p = v + ω × r = v − [r]× ω
+    np.testing.assert_allclose(
+        heavier.mass_matrix(q) - robot.mass_matrix(q), mass * J_point.T @ J_point, atol=1e-12
+    )
