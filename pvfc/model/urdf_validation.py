@@ -458,6 +458,13 @@ def _check_unique(name: str, kind: str, names: list[str]) -> None:
 
 def _check_joint(name: str, joint: Joint) -> None:
     element = f"joint '{joint.name}'"
+    for attribute in ("effort", "velocity"):  # urdfdom refuses a <limit> without either, on any joint
+        if joint.limit is not None and getattr(joint.limit, attribute) is None:
+            raise URDFError(
+                name,
+                f"{element} <limit>",
+                f'has no {attribute} attribute; URDF requires effort="..." and velocity="..." on every <limit>',
+            )
     if joint.type == "fixed":
         return
     axis = np.asarray(joint.axis, dtype=float)

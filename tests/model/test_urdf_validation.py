@@ -122,6 +122,15 @@ BAD_CASES = {
         SCARA.replace('<limit effort="200"', '<limit effort="inf"'),
         ["joint 'joint1' <limit>", "effort='inf'", "a finite number"],
     ),
+    # urdfdom's own words were three lines of its C++ source positions, repeated
+    "limit without effort": (
+        SCARA.replace('<limit effort="200" velocity="30"/>', '<limit velocity="30"/>'),
+        ["joint 'joint1' <limit>", "has no effort attribute", 'effort="..." and velocity="..."'],
+    ),
+    "limit without velocity": (
+        SCARA.replace('<limit effort="50" velocity="40"/>', '<limit effort="50"/>'),
+        ["joint 'joint2' <limit>", "has no velocity attribute"],
+    ),
     "NaN position limit": (
         SCARA.replace('name="joint1" type="continuous"', 'name="joint1" type="revolute"').replace(
             '<limit effort="200"', '<limit lower="nan" upper="1" effort="200"'
