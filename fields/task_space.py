@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
@@ -33,8 +34,10 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from pvfc.errors import InvalidParameterError
+from pvfc.arguments import brief, finite_number
+from pvfc.errors import InvalidParameterError, ReachWarning
 from pvfc.jit import compiled
+from pvfc.model.reach import reach
 
 from .contours import CartesianContour
 from .field import ContourField
@@ -74,28 +77,31 @@ class TaskSpaceField(ContourField):
         posture_gain: float = 1.0,
         posture_speed: float = 0.5,
     ) -> None:
-        if not damping > 0.0:
-            raise InvalidParameterError(
-                f"damping λ = {damping}; expected > 0 (it keeps J⁺ bounded at singularities)"
-            )
+        # λ > 0 keeps J⁺ bounded at singularities
+        self.damping = finite_number("TaskSpaceField: damping λ", damping, positive=True, unit="m/rad")
         self.robot = robot
         self.dimension = robot.nv
         self.frame = frame
         self.frame_id = robot.frame_id(frame)
         self.contour = contour
-        self.orientation = None if orientation is None else np.asarray(orientation, dtype=float)
-        if self.orientation is not None and self.orientation.shape != (3, 3):
-            raise InvalidParameterError(
-                f"orientation has shape {self.orientation.shape}; expected a 3 × 3 rotation"
-            )
-        self.orientation_gain = float(orientation_gain)
-        self.damping = float(damping)
+        _warn_if_out_of_reach(robot, frame, self.frame_id, contour)
+        self.orientation = (
+            None if orientation is None else _rotation("TaskSpaceField: orientation", orientation)
+        )
+        self.orientation_gain = finite_number(
+            "TaskSpaceField: orientation_gain", orientation_gain, nonnegative=True, unit="1/s"
+        )
         if posture is None:
             finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
             posture = np.where(finite, 0.5 * (robot.lower + robot.upper), 0.0)
         self.posture = robot.check_vector(posture, "posture")
-        self.posture_gain = float(posture_gain)
-        self.posture_speed = float(posture_speed)
+        self.posture_gain = finite_number(
+            "TaskSpaceField: posture_gain", posture_gain, nonnegative=True, unit="1/s"
+        )
+        # s divides the pull's argument: 0 would make it NaN
+        self.posture_speed = finite_number(
+            "TaskSpaceField: posture_speed", posture_speed, positive=True, unit="rad/s"
+        )
         self._rows = 3 if self.orientation is None else 6
         self._data = robot.model.createData()  # the field's own workspace: the controller's stays intact
         self._no_rotation = (np.zeros(3), np.zeros((3, 3)))  # log₃, Jlog₃ where the orientation is free
@@ -204,6 +210,53 @@ class TaskSpaceField(ContourField):
             pin.framesForwardKinematics(model, data, self.robot.to_pinocchio(qk))
             out.append(float(np.linalg.norm(pin.log3(self.orientation @ data.oMf[self.frame_id].rotation.T))))
         return np.array(out)
+
+
+#: how far from orthonormal (|RᵀR − I|, |det R − 1|) a held orientation may be: a rotation read
+#: from a file or a pose printed to six digits, not a scaled or skewed matrix
+ROTATION_TOLERANCE = 1e-6
+
+
+def _rotation(name: str, value: ArrayLike) -> np.ndarray:
+    """``value`` as a 3 × 3 rotation matrix, refused by ``name`` unless it is one (to `ROTATION_TOLERANCE`).
+
+    log₃ of a matrix that is not a rotation is not an orientation error: the field would steer
+    the frame to no orientation at all.
+    """
+    try:
+        R = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        R = np.full(1, np.nan)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise InvalidParameterError(
+            f"{name} = {brief(value)}; expected a 3 × 3 rotation matrix of finite numbers"
+        )
+    orthogonality = float(np.abs(R.T @ R - np.eye(3)).max())
+    determinant = float(np.linalg.det(R))
+    if orthogonality > ROTATION_TOLERANCE or abs(determinant - 1.0) > ROTATION_TOLERANCE:
+        raise InvalidParameterError(
+            f"{name} = {R.tolist()} is not a rotation (|RᵀR − I| = {orthogonality:.3g}, det R = {determinant:.6g}); "
+            f"expected an orthonormal matrix with det +1, to {ROTATION_TOLERANCE:g}"
+        )
+    return R
+
+
+def _warn_if_out_of_reach(robot: Robot, frame: str, frame_id: int, contour: CartesianContour) -> None:
+    """A `ReachWarning` where a point of the contour lies beyond the farthest the frame can be ([`reach`][pvfc.model.reach.reach])."""
+    centre, radius = reach(robot.model, frame_id)
+    points = np.asarray(contour.points(), dtype=float)
+    distances = np.linalg.norm(points - centre, axis=1)
+    farthest = int(np.argmax(distances))
+    if distances[farthest] > radius + 1e-9:
+        warnings.warn(
+            ReachWarning(
+                f"TaskSpaceField: the contour's point {np.round(points[farthest], 4).tolist()} is "
+                f"{distances[farthest]:.3f} m from the first moving joint of '{robot.name}' at "
+                f"{np.round(centre, 4).tolist()}, beyond the {radius:.3f} m its links can stretch to '{frame}': "
+                "the frame cannot follow the contour there (move or shrink it)"
+            ),
+            stacklevel=3,
+        )
 
 
 def _is_vector(x: object, n: int) -> bool:

@@ -31,6 +31,7 @@ __all__ = [
     "URDFWarning",
     "ViewerError",
     "CompileCacheWarning",
+    "ReachWarning",
 ]
 
 
@@ -112,6 +113,14 @@ class CompileCacheWarning(PVFCError, UserWarning):
     """The compiled kernels' on-disk cache could not be used where it was looked for.
 
     A read-only install, or a damaged entry; the message says where the kernels are cached or compiled instead.
+    """
+
+
+class ReachWarning(PVFCError, UserWarning):
+    """A task the robot cannot reach: a contour point beyond the longest its arm can stretch.
+
+    Issued with `warnings.warn` when a task-space field is made; the field still works (its damped
+    pseudo-inverse stretches the arm toward the point), but the frame will not follow the contour there.
     """
 
 

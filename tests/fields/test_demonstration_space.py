@@ -102,7 +102,7 @@ def test_the_contour_embeds_the_field_in_a_plane_with_an_exact_jacobian(planar):
 def test_a_task_space_field_takes_the_contour(planar):
     robot = load_robot("scara")  # its tool moves in a horizontal plane: the plane z = the tool's height
     tool = robot.frame_position(np.array([0.5, 0.8]), "tool")
-    contour = DemonstrationContour.in_square(planar, center=(tool[0], tool[1], tool[2]), side=0.3)
+    contour = DemonstrationContour.in_square(planar, center=(tool[0], tool[1], tool[2]), side=0.1)
     field = TaskSpaceField(robot, "tool", contour=contour, posture=np.zeros(2))
     rng = np.random.default_rng(8)
     for _ in range(5):

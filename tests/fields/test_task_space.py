@@ -144,3 +144,32 @@ def test_bad_inputs_name_what_is_wrong():
         field.value(np.zeros(6))
     with pytest.raises(ValueError, match="expected \\(k ≥ 4, 3\\)"):
         ClosedCurveContour(np.zeros((3, 3)))
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        # log₃ of a scaled or reflected matrix is no orientation error: these steered to no pose
+        (dict(orientation=2.0 * np.eye(3)), r"is not a rotation \(\|RᵀR − I\| = 3"),
+        (dict(orientation=np.diag([1.0, 1.0, -1.0])), r"is not a rotation .*det R = -1"),
+        (dict(orientation=np.eye(2)), r"orientation = .*expected a 3 × 3 rotation matrix"),
+        (dict(orientation=np.full((3, 3), np.nan)), r"expected a 3 × 3 rotation matrix of finite numbers"),
+        # s divides the null-space pull's argument: 0 gave NaN torques
+        (dict(posture_speed=0.0), r"posture_speed = 0; expected a number > 0 \[rad/s\]"),
+        (dict(posture_gain=-1.0), r"posture_gain = -1; expected a number >= 0"),
+        (dict(orientation_gain=np.nan), r"orientation_gain = nan; expected a finite number"),
+    ],
+)
+def test_a_held_orientation_must_be_a_rotation_and_the_gains_numbers(options, match):
+    robot = load_robot("panda")
+    with pytest.raises(pvfc.InvalidParameterError, match=match):
+        TaskSpaceField(robot, "panda_hand", CircleContour([0.4, 0.0, 0.4], 0.1), **options)
+
+
+def test_a_rotation_printed_to_six_digits_is_held():
+    """A pose copied from a log (six digits) is a rotation to the tolerance, and is kept as given."""
+    robot = load_robot("panda")
+    rotation = pin.rpy.rpyToMatrix(0.3, -0.2, 1.1)
+    printed = np.round(rotation, 6)
+    field = TaskSpaceField(robot, "panda_hand", CircleContour([0.4, 0.0, 0.4], 0.1), orientation=printed)
+    np.testing.assert_array_equal(field.orientation, printed)
