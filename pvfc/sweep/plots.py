@@ -22,6 +22,9 @@ __all__ = ["CONTROLLERS", "sweep_figure"]
 #: metric prefixes of scenarios that compare controllers (contour-speed, outage)
 CONTROLLERS = ("pvfc", "dccl")
 
+#: a row's columns that say which case it is and how it ended: not metrics
+BOOKKEEPING = frozenset({"key", "seed", "status", "error", "run"})  # run: the invocation that made it
+
 
 def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     """Panel title → column: one per controller when the metric is per controller, else one."""
@@ -32,14 +35,17 @@ def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     }
     if per_controller:
         return per_controller
-    if metric in table:
+    if metric in table and metric not in BOOKKEEPING:
         return {metric: metric}
     metrics = {
         column.split("_", 1)[1] if column.split("_", 1)[0] in CONTROLLERS else column
         for column in table.columns
-        if not column.startswith(SETTING_PREFIX)
+        if not column.startswith(SETTING_PREFIX) and column not in BOOKKEEPING
     }
-    raise InvalidParameterError(f"the sweep has no metric {metric!r}{nearest(metric, metrics)}")
+    raise InvalidParameterError(
+        f"the sweep has no metric {metric!r}{nearest(metric, metrics)}; its table is kept, so plotting "
+        "another metric runs no case again (pvfc sweep FILE --plot FOLDER --metric NAME)"
+    )
 
 
 def _flags(table: pd.DataFrame, column: str, metric: str) -> pd.Series:

@@ -244,6 +244,17 @@ def test_the_plot_of_a_metric_that_does_not_exist(tmp_path):
     config = pvfc.sweep.read_sweep_config(tmp_path / "sweep.toml")
     with pytest.raises(pvfc.InvalidParameterError, match="the sweep has no metric 'speed' \\(did you mean"):
         sweep_figure(table, config, tmp_path / "figs", "speed")
+    # a row's bookkeeping is not a metric: neither plotted nor offered (an 'error' was offered for 'eror')
+    for column in ("status", "error", "key", "seed", "run"):
+        with pytest.raises(
+            pvfc.InvalidParameterError, match="its table is kept, so plotting another"
+        ) as refused:
+            sweep_figure(table, config, tmp_path / "figs", column)
+        offered = re.search(r"\((?:expected one of|did you mean) ([^)]*)\)", str(refused.value))
+        assert offered is not None, refused.value
+        names = {name.strip(" '?") for name in offered.group(1).split(",")}
+        assert "rms_contour_error" in names or "did you mean" in offered.group(0)
+        assert not names & {"status", "error", "key", "seed", "run"}, names
     failed = table.assign(status="failed")
     with pytest.raises(pvfc.InvalidParameterError, match="no case of the sweep succeeded"):
         sweep_figure(failed, config, tmp_path / "figs", "rms_contour_error")
