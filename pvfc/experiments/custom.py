@@ -22,13 +22,30 @@ from ..errors import (
     ResourceNotFoundError,
     URDFError,
 )
+from ..model.loading import (
+    ExampleRobotDescription,
+    LoadOptions,
+    MJCFDescription,
+    URDFDescription,
+    XacroDescription,
+)
 from ..model.robot import Robot
 from ..simulation import ForceWindow, Outage, SimulationResult, format_energy_report, push, simulate
 from ..viz.plotting import run_figures
 from .output import ScenarioOutput, run_scene
-from .scenario_file import ARRAY_TABLES, SIMULATION_DEFAULTS, TABLES, check_scenario, read_scenario_file
+from .scenario_file import (
+    ARRAY_TABLES,
+    ROBOT_SOURCES,
+    SIMULATION_DEFAULTS,
+    TABLES,
+    check_scenario,
+    read_scenario_file,
+)
 
-__all__ = ["custom", "custom_name"]
+__all__ = ["DEFAULT_CONVERGENCE_RATE", "custom", "custom_name"]
+
+#: 2γĒ [1/s] when the file gives neither gamma nor convergence_rate: ē_β decays as e^(−4t) near the field
+DEFAULT_CONVERGENCE_RATE = 4.0
 
 
 def custom(
@@ -44,7 +61,10 @@ def custom(
 
     With only ``urdf``, the field is a joint-space circle of radius 0.5 rad on the first two joints
     around the middle of their range, the other joints held there, with gravity compensation, Ē
-    from [`suggest_energy`][pvfc.suggest_energy] and a small push at t = 2 s. ``visuals`` checks the
+    from [`suggest_energy`][pvfc.suggest_energy], γ from the convergence rate 2γĒ =
+    `DEFAULT_CONVERGENCE_RATE` (Theorem 1: the rate ē_β decays at near the field, whatever the
+    robot's scale), and a small push at t = 2 s. ``urdf`` may name a ``.xacro`` or an MJCF ``.xml``
+    too: its suffix says which. ``visuals`` checks the
     robot's visual meshes before the run (``pvfc run custom --html`` asks it: the animation will load
     them), so a missing mesh is refused by name before the run, not after it.
     """
@@ -95,12 +115,15 @@ def _run_spec(
     visuals: bool = False,
 ) -> ScenarioOutput:
     robot_spec = spec.get("robot", {})
-    if urdf:
-        robot_spec = {key: value for key, value in robot_spec.items() if key != "example_robot_data"}
-        robot_spec["urdf"] = urdf
+    if urdf:  # the flag's description replaces the file's, of whichever kind its suffix says
+        robot_spec = {key: value for key, value in robot_spec.items() if key not in ROBOT_SOURCES}
+        robot_spec[_kind_of(urdf)] = urdf
     robot = _robot_from_spec(robot_spec, config, "--urdf" if urdf else "[robot] urdf")
     if visuals:
-        robot.visuals.check_meshes()  # a missing or confined-out mesh: URDFError naming link and file
+        try:
+            robot.visuals.check_meshes()  # a missing or confined-out mesh: URDFError naming link and file
+        except URDFError as err:
+            raise type(err)(err.source, err.element, _in_file_terms(err.problem)) from None
     _check_lengths(spec, robot)
     middle = _middle(robot)
     field_ = _field_from_spec(spec.get("field", {}), robot, middle)
@@ -114,7 +137,11 @@ def _run_spec(
         robot,
         field_,
         energy=float(energy),
-        gamma=ctrl.get("gamma", 1.0),
+        # γ from the rate ē_β decays at near the field, 2γĒ (Theorem 1): a fixed γ would make a
+        # light arm (Ē of a tenth of a joule) converge over minutes
+        gamma=ctrl.get(
+            "gamma", ctrl.get("convergence_rate", DEFAULT_CONVERGENCE_RATE) / (2.0 * float(energy))
+        ),
         flywheel_inertia=ctrl.get("flywheel_inertia", 1.0),
         speed_gain=ctrl.get("speed_gain", 0.0),
         desired_speed=ctrl.get("desired_speed", 1.0),
@@ -169,7 +196,7 @@ def _energy(energy: Any, robot: Robot, field_: VelocityField, middle: np.ndarray
 def _report(
     result: SimulationResult, robot: Robot, field_: VelocityField, energy: float, flywheel_update: str
 ) -> tuple[dict[str, float], list[str]]:
-    """The run's metrics and summary lines: the energy balance (eq. 23), |β| (eq. 34), the contour error."""
+    """The run's metrics and summary lines: the energy balance (eq. 25), |β| (eq. 34), the contour error."""
     residual = np.abs(result.energy - result.energy[0] - result.external_work - result.control_work)
     metrics = {
         "energy": float(energy),
@@ -190,34 +217,72 @@ def _report(
         tail = result.t > 0.8 * result.t[-1]
         metrics["final_contour_error"] = float(np.abs(result.contour_error[tail]).max())
         summary.append(f"  contour error over the last 20 %: {metrics['final_contour_error']:.3e} rad")
+    if isinstance(field_, RegulationField):
+        metrics["final_target_distance"] = float(np.linalg.norm(result.q[-1] - field_.target))
+        summary.append(
+            f"  distance to the target at the end |q − q*|: {metrics['final_target_distance']:.3e} rad"
+        )
     return metrics, summary
+
+
+#: the loaders' hints in Python's words, and the same in a scenario file's
+_FILE_TERMS = (
+    ("fixed_base=True", "[robot] fixed_base = true in a scenario file (--config)"),
+    ("pass package_dirs=[...]", "set [robot] package_dirs = [...] in a scenario file (--config)"),
+    ("package_dirs=[...]", "[robot] package_dirs"),
+)
+
+
+def _in_file_terms(message: str) -> str:
+    """A loader's message with its keyword hints as the scenario file's keys (the file has no keywords)."""
+    for python, in_file in _FILE_TERMS:
+        message = message.replace(python, in_file)
+    return message
+
+
+def _kind_of(path: str) -> str:
+    """The ``[robot]`` key a description file's suffix says it is: ``xacro``, ``mjcf`` (.xml) or ``urdf``."""
+    suffix = Path(path).suffix.lower()
+    return {".xacro": "xacro", ".xml": "mjcf", ".mjcf": "mjcf"}.get(suffix, "urdf")
 
 
 def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: str) -> Robot:
     """The robot of ``[robot]``; a loading error is re-raised naming the key (``origin``) and its value."""
-    locked = spec.get("locked_joints")
-    if "urdf" in spec:
-        path = Path(spec["urdf"])
+    folder = Path(config).parent if config else Path()
+    options = LoadOptions(
+        locked_joints=spec.get("locked_joints"),
+        package_dirs=None
+        if "package_dirs" not in spec
+        else [str(folder / directory) for directory in spec["package_dirs"]],
+        fixed_base=spec.get("fixed_base", False),
+    )
+    kind = next((key for key in ROBOT_SOURCES if key in spec), None)
+    path = Path()
+    if kind in ("urdf", "xacro", "mjcf"):
+        path = Path(spec[kind])
         if config and not path.is_absolute() and origin != "--urdf":
-            path = Path(config).parent / path
-        where = f"{config}: {origin} = {str(path)!r}" if config and origin != "--urdf" else f"{origin} {path}"
-        load: Callable[[], Robot] = partial(Robot.from_urdf, path, locked_joints=locked)
-    elif "example_robot_data" in spec:
+            path = folder / path
+        key = origin if origin == "--urdf" else f"[robot] {kind}"
+        where = f"{config}: {key} = {str(path)!r}" if config and origin != "--urdf" else f"{origin} {path}"
+        description = {"urdf": URDFDescription, "xacro": XacroDescription, "mjcf": MJCFDescription}[kind]
+        load: Callable[[], Robot] = partial(Robot.load, description(path), options)
+    elif kind == "example_robot_data":
         where = f"{config or 'custom'}: [robot] example_robot_data = {spec['example_robot_data']!r}"
-        load = partial(Robot.from_example_robot_data, spec["example_robot_data"], locked_joints=locked)
+        load = partial(Robot.load, ExampleRobotDescription(spec["example_robot_data"]), options)
     else:
         raise InvalidParameterError(
-            "the scenario needs [robot] urdf = PATH or example_robot_data = NAME (or --urdf PATH)"
+            "the scenario needs [robot] urdf, xacro or mjcf = PATH, or example_robot_data = NAME (or --urdf PATH)"
         )
     try:
         return load()
     except URDFError as err:  # the loader's own message names the file and the element
+        problem = _in_file_terms(err.problem)
         if origin == "--urdf" and err.source == str(path):
-            raise  # it names the file the flag gave; nothing to add
+            raise type(err)(err.source, err.element, problem) from None  # it names the flag's file already
         source = where if err.source == str(path) else f"{where}: {err.source}"  # the path once
-        raise type(err)(source, err.element, err.problem) from None
+        raise type(err)(source, err.element, problem) from None
     except (InvalidParameterError, ResourceNotFoundError, MissingDependencyError) as err:
-        raise type(err)(f"{where}: {err}") from None
+        raise type(err)(f"{where}: {_in_file_terms(str(err))}") from None
     except OSError as err:  # a file the loader could open but not read (a FIFO, a vanished mount)
         raise InvalidParameterError(f"{where}: cannot be read: {err}") from None
 

@@ -148,7 +148,7 @@ CONDITION = Option(
     setting="condition",
 )
 CONFIG = Option("--config", "config", "a TOML scenario file", Path, metavar="FILE.toml")
-URDF = Option("--urdf", "urdf", "a URDF file to drive", metavar="PATH")
+URDF = Option("--urdf", "urdf", "a robot description to drive: a URDF, a .xacro or an MJCF .xml", metavar="PATH")
 
 #: every option, in the order ``pvfc run --help`` lists them
 OPTIONS: tuple[Option, ...] = (

@@ -27,6 +27,7 @@ __all__ = [
     "MAX_CONTROL_RATE",
     "MAX_DURATION",
     "MAX_FILE_BYTES",
+    "ROBOT_SOURCES",
     "MAX_STEPS",
     "REQUIRED",
     "SIMULATION_DEFAULTS",
@@ -45,7 +46,7 @@ __all__ = [
 
 #: table → the keys it may hold
 TABLES: dict[str, tuple[str, ...]] = {
-    "robot": ("urdf", "example_robot_data", "locked_joints"),
+    "robot": ("urdf", "xacro", "mjcf", "example_robot_data", "locked_joints", "package_dirs", "fixed_base"),
     "field": (
         "kind",
         "joints",
@@ -62,6 +63,7 @@ TABLES: dict[str, tuple[str, ...]] = {
     "controller": (
         "energy",
         "gamma",
+        "convergence_rate",
         "speed_gain",
         "desired_speed",
         "flywheel_inertia",
@@ -72,6 +74,8 @@ TABLES: dict[str, tuple[str, ...]] = {
     "force": ("start", "end", "torque"),
     "outage": ("start", "end"),
 }
+#: the keys of ``[robot]`` that say where the robot comes from: one of them
+ROBOT_SOURCES = ("urdf", "xacro", "mjcf", "example_robot_data")
 #: tables written as ``[[name]]``, one entry per window
 ARRAY_TABLES = ("force", "outage")
 #: keys every entry of an array table needs
@@ -223,6 +227,11 @@ def _locked(value: Any) -> None:
     raise _Bad(expected)
 
 
+def _folders(value: Any) -> None:
+    if not isinstance(value, list) or not all(isinstance(folder, str) and folder.strip() for folder in value):
+        raise _Bad("an array of folder paths (strings)")
+
+
 def _time(value: Any) -> None:
     number(0.0, high=MAX_DURATION, unit="s")(value)
 
@@ -230,7 +239,11 @@ def _time(value: Any) -> None:
 #: (table, key) → its check; each raises with what the key takes
 EXPECTED: dict[tuple[str, str], Callable[[Any], None]] = {
     ("robot", "urdf"): text,
+    ("robot", "xacro"): text,
+    ("robot", "mjcf"): text,
     ("robot", "example_robot_data"): text,
+    ("robot", "package_dirs"): _folders,
+    ("robot", "fixed_base"): flag,
     ("robot", "locked_joints"): _locked,
     ("field", "kind"): choice("circle", "regulation"),
     ("field", "joints"): _joint_pair,
@@ -245,6 +258,7 @@ EXPECTED: dict[tuple[str, str], Callable[[Any], None]] = {
     ("field", "max_speed"): number(0.0, above=True, unit="rad/s"),
     ("controller", "energy"): _energy,
     ("controller", "gamma"): number(),
+    ("controller", "convergence_rate"): number(0.0, above=True, unit="1/s"),
     ("controller", "speed_gain"): number(0.0),
     ("controller", "desired_speed"): number(),
     ("controller", "flywheel_inertia"): number(0.0, above=True, unit="kg·m²"),
@@ -368,9 +382,15 @@ def check_scenario(spec: Mapping[str, Any], source: str) -> None:
 def _check_together(spec: Mapping[str, Any], source: str) -> None:
     """The checks that need two keys of a table."""
     robot = spec.get("robot", {})
-    if "urdf" in robot and "example_robot_data" in robot:
+    given = [key for key in ROBOT_SOURCES if key in robot]
+    if len(given) > 1:
         raise InvalidParameterError(
-            f"{source}: [robot] has both urdf and example_robot_data; expected one of them"
+            f"{source}: [robot] has both {given[0]} and {given[1]}; expected one of {', '.join(ROBOT_SOURCES)}"
+        )
+    controller = spec.get("controller", {})
+    if "gamma" in controller and "convergence_rate" in controller:
+        raise InvalidParameterError(
+            f"{source}: [controller] has both gamma and convergence_rate (2γĒ); expected one of them"
         )
     field_ = spec.get("field", {})
     if "center" in field_ and "centre" in field_:

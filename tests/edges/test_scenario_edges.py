@@ -164,6 +164,12 @@ def test_a_length_the_robot_fixes_is_checked_once_it_is_loaded(tmp_path, probe, 
         ('urdf = ""', ["[robot] urdf = ''", "non-empty"]),
         ('urdf = "x.urdf"\nexample_robot_data = "panda"', ["both urdf and example_robot_data"]),
         ("example_robot_data = 3", ["example_robot_data = 3"]),
+        ('mjcf = "a.xml"\nxacro = "a.xacro"', ["both xacro and mjcf", "expected one of urdf, xacro, mjcf"]),
+        (f'urdf = "{SCARA}"\nfixed_base = 1', ["[robot] fixed_base = 1", "true or false"]),
+        (
+            f'urdf = "{SCARA}"\npackage_dirs = "meshes"',
+            ["[robot] package_dirs = 'meshes'", "array of folder"],
+        ),
         (f'urdf = "{SCARA}"\nlocked_joints = "joint1"', ["locked_joints = 'joint1'"]),
         (f'urdf = "{SCARA}"\nlocked_joints = [1.5]', ["locked_joints = [1.5]"]),
         (f'urdf = "{SCARA}"\nlocked_joints = ["joint1", "joint1"]', ["locked_joints", "once"]),
@@ -291,3 +297,45 @@ def test_a_joint_whose_limits_are_unset_is_unbounded(tmp_path):
         tmp_path, f'[robot]\nurdf = "{urdf}"\n' + SHORT + "[initial]\nq = [0.5, -0.4]\n", "free.toml"
     )
     assert custom(path, progress=False).result.q[0].tolist() == [0.5, -0.4]
+
+
+LIGHT_ARM = """<robot name="light_arm"><link name="base"/>
+  <link name="l1"><inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.0005" ixy="0" ixz="0" iyy="0.007" iyz="0" izz="0.007"/></inertial></link>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="5"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/><origin xyz="0.5 0 0"/>
+    <axis xyz="0 1 0"/><limit lower="-2.5" upper="2.5" effort="30" velocity="5"/></joint>
+</robot>"""
+
+
+def test_the_default_gamma_converges_a_light_arm_at_the_default_rate(tmp_path):
+    """2γĒ sets the rate ē_β decays at (Theorem 1): γ = 1 on an arm whose Ē is a tenth of a joule
+    decays at 0.25/s and is still off the circle after 10 s (a new user's arm); the default rate 4/s gets there.
+    """
+    urdf = tmp_path / "light_arm.urdf"
+    urdf.write_text(LIGHT_ARM)
+    fixed = _write(tmp_path, f'[robot]\nurdf = "{urdf}"\n[controller]\ngamma = 1.0\n', "gamma.toml")
+    slow, default = custom(fixed, progress=False), custom(urdf=str(urdf), progress=False)
+    energy = default.metrics["energy"]
+    assert energy < 0.5  # a light arm: γ = 1 is a slow rate 2Ē
+    assert slow.metrics["final_contour_error"] > 1e-3
+    assert default.metrics["final_contour_error"] < 1e-5
+    both = _write(tmp_path, f'[robot]\nurdf = "{urdf}"\n[controller]\ngamma = 1.0\nconvergence_rate = 2.0\n')
+    assert_refused(both, ["[controller] has both gamma and convergence_rate"])
+
+
+def test_a_floating_base_and_package_meshes_are_set_in_the_file_which_the_hints_name(tmp_path):
+    floating = LIGHT_ARM.replace(
+        '<link name="base"/>',
+        '<link name="world"/><link name="base"/><joint name="float" type="floating">'
+        '<parent link="world"/><child link="base"/></joint>',
+    )
+    urdf = tmp_path / "floating.urdf"
+    urdf.write_text(floating)
+    with pytest.raises(URDFError, match=r"\[robot\] fixed_base = true in a scenario file \(--config\)"):
+        custom(urdf=str(urdf), progress=False)
+    path = _write(tmp_path, '[robot]\nurdf = "floating.urdf"\nfixed_base = true\n' + SHORT)
+    assert custom(path, progress=False).result.q.shape[1] == 2
