@@ -10,7 +10,7 @@
    [`simulate_batch`][pvfc.simulation.simulate_batch];
 3. score the field's own kinematic rollout ẋ = V(x) and the closed loop's path against each
    demonstration (`pvfc.experiments.lasa_metrics`, in the data's millimetres), with the
-   energy balance k̄(t) − k̄(0) − ∫τ_eᵀq̇ (eq. 23) and the flywheel's share of k̄;
+   energy balance k̄(t) − k̄(0) − ∫τ_eᵀq̇ (eq. 25) and the flywheel's share of k̄;
 4. push PVFC and two clocks 30 % of the way along the first demonstration(s): a computed-torque
    tracker of the demonstration replayed in time (`pvfc.control.ComputedTorque`) and
    DCCL ([`DCCL`][pvfc.DCCL]) on the same field, i.e. tracking the field's own rollout from that

@@ -218,7 +218,7 @@ def rollout_scores(case: LasaCase, times: np.ndarray, points: np.ndarray, index:
 
 
 class EnergyFigures(NamedTuple):
-    """A PVFC run's energy balance (eq. 23) and the flywheel's share, relative to the largest k̄.
+    """A PVFC run's energy balance (eq. 25) and the flywheel's share, relative to the largest k̄.
 
     Attributes:
         balance: max over the run of |k̄ − k̄(0) − ∫τ_eᵀq̇ − W_c| / max k̄, W_c the controller's

@@ -96,7 +96,7 @@ def _energy(extras: dict[str, np.ndarray], folder: Path, stem: str, flywheel_ine
         top.plot(t, energy[0] + external, color=colour, ls=":", label=f"k̄(0) + ∫τ_eᵀq̇, {label}")
         flywheel = extras[f"{prefix}flywheel_velocity"]
         bottom.plot(t, 0.5 * flywheel_inertia * flywheel**2 / energy, color=colour, label=label)
-    top.set(ylabel="energy [J]", title="energy balance (eq. 23): k̄ changes only by the push's work")
+    top.set(ylabel="energy [J]", title="energy balance (eq. 25): k̄ changes only by the push's work")
     bottom.set(xlabel="t [s]", ylabel="flywheel's share ½M_Fẋ_F²/k̄", ylim=(0, 1.05))
     top.legend(fontsize=8)
     bottom.legend(fontsize=8)

@@ -191,7 +191,7 @@ def _summary(case: LasaCase, setting: LasaSetting, metrics: dict[str, float], pu
         _score_row("field's own rollout", metrics, "rollout", count),
         _score_row("PVFC closed loop", metrics, "closed", count),
         f"  closed-loop DTW / rollout DTW = {metrics['dtw_ratio']:.3f}",
-        f"  energy balance (eq. 23): max |k̄ − k̄(0) − ∫τ_eᵀq̇ − W_g| ≤ {metrics['energy_balance_relative']:.2e} of k̄ "
+        f"  energy balance (eq. 25): max |k̄ − k̄(0) − ∫τ_eᵀq̇ − W_g| ≤ {metrics['energy_balance_relative']:.2e} of k̄ "
         f"(every run); the flywheel holds ≥ {100 * metrics['flywheel_share_min']:.1f} % of k̄",
     ]
     if rig.task_space:
