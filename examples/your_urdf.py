@@ -18,7 +18,12 @@ parser.add_argument("--urdf", default=pvfc.robots.urdf_path("rrpc_arm"), help="y
 parser.add_argument("--duration", type=float, default=10.0, help="simulated seconds")
 args = parser.parse_args()
 
-robot = pvfc.Robot.from_urdf(args.urdf)  # checked as the dynamics sees it: a refusal names the element
+try:
+    robot = pvfc.Robot.from_urdf(args.urdf)  # checked as the dynamics sees it: a refusal names the element
+except pvfc.PVFCError as error:
+    parser.exit(2, f"{parser.prog}: error: {error}\n")
+if robot.nv < 2:
+    parser.exit(2, f"{parser.prog}: error: {args.urdf}: {robot.nv} joint; this example draws a circle in two\n")
 finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
 center = np.zeros(robot.nv)
 center[finite] = 0.5 * (robot.lower[finite] + robot.upper[finite])  # mid-range [rad], 0 where unlimited
@@ -27,8 +32,13 @@ field = JointCircleField(
     robot.nv, joints=(0, 1), center=center[:2], radius=0.5, speed=1.0, normal_gain=2.0, rest=center[2:]
 )
 low, high = center - 1.0, center + 1.0  # the region the run stays in [rad]
-energy = pvfc.suggest_energy(robot, field, low, high).energy  # Ē above ½VᵀMV there (eq. 10)
-controller = pvfc.PVFC(robot, field, energy=energy, gamma=1.0, gravity_compensation=True)
+energy = pvfc.suggest_energy(robot, field, low, high).energy  # Ē above ½VᵀMV there (eq. 11)
+# γ from the rate ē_β decays at near the field, 2γĒ [1/s] (Theorem 1): γ itself would not carry over
+# from one robot's scale to another's (γ = 1 on an arm with Ē = 0.1 J converges at 0.2/s)
+convergence_rate = 4.0
+controller = pvfc.PVFC(
+    robot, field, energy=energy, gamma=convergence_rate / (2.0 * energy), gravity_compensation=True
+)
 
 q0 = center.copy()
 q0[0] += 0.5  # on the circle
