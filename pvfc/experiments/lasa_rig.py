@@ -22,6 +22,7 @@ free robot the acceleration a along n, and, with n across the motion, does no wo
 
 from __future__ import annotations
 
+import difflib
 import functools
 import math
 from dataclasses import dataclass
@@ -36,7 +37,6 @@ from pvfc.fields.demonstration_contour import DemonstrationContour
 from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .lasa_data import lasa_demonstrations, lasa_names
-from .scenario_file import nearest
 
 __all__ = [
     "JOINT_BOX",
@@ -64,8 +64,16 @@ def shape_demonstrations(shape: str) -> tuple[tuple[np.ndarray, np.ndarray], ...
     """
     names = lasa_names()
     if not isinstance(shape, str) or shape not in names:
-        raise InvalidParameterError(f"lasa: shape = {shape!r}{nearest(str(shape), names)}")
+        raise InvalidParameterError(f"lasa: shape = {shape!r}{_nearest_shape(str(shape), names)}")
     return tuple(lasa_demonstrations(shape))
+
+
+def _nearest_shape(shape: str, names: tuple[str, ...]) -> str:
+    """`` (did you mean 'GShape'?); the shapes: …``: matched without case (the set writes GShape and Sshape), and the list."""
+    by_case = {name.lower(): name for name in names}
+    close = difflib.get_close_matches(shape.lower(), list(by_case), n=1, cutoff=0.6)
+    guess = f" (did you mean {by_case[close[0]]!r}?)" if close else ""
+    return f"{guess}; the shapes: {', '.join(names)}"
 
 
 # ---------------------------------------------------------------------------- the placement

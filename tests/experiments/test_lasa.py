@@ -156,6 +156,17 @@ def test_the_command_line_refuses_an_unknown_shape_by_name():
     assert "shape = 'Angel' (did you mean 'Angle'?)" in result.stderr
 
 
+def test_a_shape_in_the_wrong_case_is_matched_and_every_shape_listed():
+    """The set writes GShape beside Sshape: 'Gshape' was answered 'did you mean Zshape?', without the list."""
+    from pvfc.experiments.lasa_data import lasa_names
+
+    with pytest.raises(
+        InvalidParameterError, match=r"shape = 'Gshape' \(did you mean 'GShape'\?\); the shapes: "
+    ) as refused:
+        shape_demonstrations("Gshape")
+    assert all(name in str(refused.value) for name in lasa_names())
+
+
 def test_the_sweeps_settings_are_checked_by_name_before_any_case_runs():
     from pvfc.experiments.sweepable import sweepable
 
