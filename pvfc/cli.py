@@ -86,6 +86,7 @@ def _stop_if_interrupted() -> None:
 def _main(argv: list[str] | None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(_named_scenario(argv))
+    _refuse_unknown_options(parser, argv)
     args = parser.parse_args(argv)
     if args.command == "sweep":
         return _guarded(lambda: _sweep(args))
@@ -96,6 +97,37 @@ def _main(argv: list[str] | None) -> int:
     scenario = REGISTRY[args.scenario]
     values = _scenario_values(parser, args, scenario)
     return _guarded(lambda: _run(args, scenario, values))
+
+
+def _refuse_unknown_options(parser: argparse.ArgumentParser, argv: list[str]) -> None:
+    """Refuse a mistyped ``--flag`` by name, with the nearest known one, before argparse reads the line.
+
+    argparse would take the flag's value for the scenario (``pvfc run --durration 3``: "unknown
+    scenario '3'"), or list it among "unrecognized arguments" with no suggestion.
+    """
+    known = _option_strings(parser)
+    command = next((token for token in argv if not token.startswith("-")), None)
+    listed = f"pvfc {command} --help" if command else "pvfc --help"
+    for token in argv:
+        if token == "--":
+            return
+        name = token.split("=", 1)[0]
+        if name.startswith("--") and name not in known:
+            close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
+            hint = f" (did you mean {close[0]}?)" if close else f" ({listed} lists them)"
+            print(f"pvfc: error: unknown option {name}{hint}", file=sys.stderr)  # one line, as every refusal
+            raise SystemExit(2)
+
+
+def _option_strings(parser: argparse.ArgumentParser) -> set[str]:
+    """Every ``--flag`` of ``parser`` and of its commands, however deep (argparse keeps them in its actions)."""
+    names: set[str] = set()
+    for action in parser._actions:  # noqa: SLF001 - argparse has no public list of a parser's actions
+        names.update(option for option in action.option_strings if option.startswith("--"))
+        if isinstance(action, argparse._SubParsersAction):  # noqa: SLF001
+            for command in action.choices.values():
+                names |= _option_strings(command)
+    return names
 
 
 def build_parser(scenario: str | None = None) -> argparse.ArgumentParser:

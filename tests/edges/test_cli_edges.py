@@ -55,6 +55,21 @@ def test_bad_run_options(tmp_path, options, words):
 
 
 @pytest.mark.parametrize(
+    ("line", "words"),
+    [
+        # argparse took the value for the scenario: "unknown scenario '3'"
+        (["run", "--durration", "3"], ["unknown option --durration (did you mean --duration?)"]),
+        (["run", "two-task", "--durration=3"], ["unknown option --durration (did you mean --duration?)"]),
+        (["sweep", "s.toml", "--wrokers", "2"], ["unknown option --wrokers (did you mean --workers?)"]),
+        (["hardware", "franka", "--adress", "1"], ["unknown option --adress (did you mean --address?)"]),
+        (["run", "--xyzzy"], ["unknown option --xyzzy (pvfc run --help lists them)"]),
+    ],
+)
+def test_a_mistyped_flag_is_named_with_the_nearest_one(tmp_path, line, words):
+    assert_one_line_error(pvfc_command(*line, cwd=tmp_path), *words)
+
+
+@pytest.mark.parametrize(
     ("edit", "words"),
     [
         (("gamma = 0.5", "gama = -5"), ["[controller]", "unknown key 'gama'", "did you mean 'gamma'"]),
