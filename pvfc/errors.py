@@ -12,6 +12,7 @@ from collections.abc import Sequence
 import numpy as np
 
 __all__ = [
+    "DescriptionNotFoundError",
     "DimensionError",
     "EnergyTooLowError",
     "IntegrationError",
@@ -89,6 +90,13 @@ class UnsafeDescriptionError(URDFError):
 
 class ResourceNotFoundError(PVFCError, FileNotFoundError):
     """A named file, robot or scenario that does not exist."""
+
+
+class DescriptionNotFoundError(URDFError, ResourceNotFoundError):
+    """A robot description file that does not exist: a `URDFError` naming it, and a ``FileNotFoundError``.
+
+    So ``except FileNotFoundError`` takes it as it takes a missing scenario file.
+    """
 
 
 class OutputError(PVFCError, OSError):

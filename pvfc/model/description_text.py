@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from lxml import etree
 
-from ..errors import URDFError
+from ..errors import DescriptionNotFoundError, URDFError
 
 __all__ = [
     "MAX_BODIES",
@@ -136,7 +136,7 @@ def read_bytes(path: str, name: str, kind: str = "URDF") -> bytes:
         _check_regular(os.stat(path), name, kind)
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_BINARY", 0))
     except FileNotFoundError:
-        raise URDFError(
+        raise DescriptionNotFoundError(
             name, "file", f"does not exist (expected a path to a {kind} file or the {kind} XML text)"
         ) from None
     except OSError as err:

@@ -327,6 +327,15 @@ def test_unreadable_inputs_get_a_urdf_error(tmp_path):
         pvfc.Robot.from_urdf(path)
 
 
+@pytest.mark.parametrize("load", [pvfc.Robot.from_urdf, pvfc.Robot.from_mjcf])
+def test_a_description_that_does_not_exist_is_a_file_not_found_error_too(tmp_path, load):
+    """The error tree says each error is also the matching built-in: a missing file is a FileNotFoundError."""
+    missing = tmp_path / "nope.urdf"
+    with pytest.raises(FileNotFoundError, match=r"nope.urdf: file: does not exist") as caught:
+        load(missing)
+    assert isinstance(caught.value, pvfc.URDFError) and caught.value.source == str(missing)
+
+
 def test_bytes_are_read_like_a_file():
     robot = pvfc.Robot.from_urdf(SCARA.encode("utf-16"))
     assert robot.source.name == "<URDF string>" and robot.nv == 2
