@@ -41,12 +41,20 @@ from numpy.typing import ArrayLike
 from pvfc.fields import Trajectory
 
 from ..arguments import finite_number
-from ..errors import DimensionError, InvalidParameterError, NonFiniteError
+from ..errors import DimensionError, IntegrationError, InvalidParameterError, NonFiniteError
 from ..model.robot import Robot
 from .controller import ControlAction, Controller
 from .law import check_time
 from .static import real_array
-from .tank import PAYMENT_SHARE, TANK_FLOOR, TANK_UPDATES, TankLedger, checked_tank, smooth_fall, tank_state
+from .tank import (
+    PAYMENT_SHARE,
+    TANK_FLOOR,
+    TANK_UPDATES,
+    TankLedger,
+    checked_tank,
+    smooth_fall,
+    tank_state,
+)
 from .task_map import TaskMap, TaskPoint
 
 __all__ = ["EnergyTankImpedance", "diagonal_gain"]
@@ -162,7 +170,14 @@ class EnergyTankImpedance(Controller):
         return self._joint_torque(point, force, self.robot.check_vector(q, "q"))
 
     def action(self, q: np.ndarray, v: np.ndarray, state: np.ndarray, t: float = 0.0) -> ControlAction:
-        """τ and the storage coordinate's torque (dH/dt)/x_t, dH/dt = −ẋᵀF − (1 − α(s))ẋᵀDẋ, s = H − V."""
+        """τ and the storage coordinate's torque (dH/dt)/x_t, dH/dt = −ẋᵀF − (1 − α(s))ẋᵀDẋ, s = H − V.
+
+        Passive while the storage H = ½x_t² lasts. The tank's rule that keeps it (refuse the
+        stiffness change, relax the spring: the sampled loop's) needs the stiffness as a state, which
+        the continuous law does not have; at an empty storage still paid from, x_t runs through 0 and
+        ½x_t² would grow again, the controller making energy. So a state with x_t < 0 is refused:
+        `IntegrationError` naming t, and the sampled loop's rule to use instead.
+        """
         point, error, reference_velocity = self.point(q, v, t)
         K = self.stiffness(t)
         force = self.force(point, error, reference_velocity, K)
@@ -170,6 +185,13 @@ class EnergyTankImpedance(Controller):
         level = 0.5 * x_t * x_t - self.spring_energy(error, K)
         x_dot = point.x_dot
         power = -float(x_dot @ force) - (1.0 - self.fill_gate(level)) * float(x_dot @ (self.damping * x_dot))
+        if x_t < 0.0:  # through 0: H was empty and still paid from (a sampled record's x_t = √(2H) never is)
+            raise IntegrationError(
+                f"EnergyTankImpedance: the storage H = s + ½ẽᵀKẽ ran empty at t = {t:.6g} s while the force "
+                f"still drew from it (dH/dt = {power:.3g} W); in continuous time nothing can hold the tank's rule (it "
+                "refuses the stiffness change and relaxes the spring on a fixed-rate loop): run it sampled "
+                "(mode='sampled'), or give it a larger tank"
+            )
         torque = self._joint_torque(point, force, q)
         return ControlAction(torque, np.array([power / max(x_t, TANK_FLOOR)]))
 

@@ -9,9 +9,9 @@ import pytest
 
 import pvfc
 from pvfc.control.energy_tank import EnergyTankImpedance
-from pvfc.errors import InvalidParameterError, NonFiniteError
+from pvfc.errors import IntegrationError, InvalidParameterError, NonFiniteError
 from pvfc.fields import CircleTrajectory, FunctionTrajectory
-from pvfc.simulation import ForceWindow, push, simulate
+from pvfc.simulation import ForceWindow, JointFriction, PinocchioPlant, push, simulate
 
 TORQUE_TOL = 1e-12  # N·m: the same arithmetic, reordered
 RATE_TOL = 1e-6  # W: a central difference of V over h = 1e-6
@@ -102,6 +102,28 @@ def test_passivity_under_pushes_and_a_swinging_stiffness(mode):
         created += controller.ledger.dissipated
         assert abs(controller.ledger.created) <= PASSIVITY_TOL * (controller.ledger.drawn + 1.0)
     assert abs(created) <= PASSIVITY_TOL * (np.abs(result.energy).max() + abs(result.external_work[-1]) + 1.0)
+
+
+def test_an_empty_storage_in_continuous_time_ends_the_run_instead_of_making_energy():
+    """A new user's run: a 0.1 J tank, a reference at 2 rad/s against 5 N·m·s/rad of plant friction.
+
+    In continuous time x_t ran through 0 and H = ½x_t² grew to 1.5e17 J; now the run stops where
+    H empties, naming t and the sampled loop, whose tank rule relaxes the spring and stays passive.
+    """
+    robot = pvfc.robots.scara()
+    plant = PinocchioPlant(robot, friction=JointFriction(coulomb=(0.0, 0.0), viscous=(5.0, 5.0)))
+    controller = EnergyTankImpedance(
+        robot, CircleTrajectory(speed=2.0), stiffness=400.0, damping=40.0, tank_capacity=0.2, tank=0.1
+    )
+    q0, v0 = [1.0, 0.0], [0.0, 2.0]
+    run = {"flywheel_velocity": controller.start_state(q0), "plant": plant, "progress": False}
+    with pytest.raises(IntegrationError, match=r"ran empty at t = 0\.0\d+ s .*run it sampled"):
+        simulate(controller, q0, v0, 3.0, mode="adaptive", **run)
+    sampled = simulate(controller, q0, v0, 3.0, mode="sampled", **run)
+    assert sampled.state_velocity["tank"].min() >= 0.0
+    # the control work Σ τᵀΔq + ΔH: what the controller gave the robot beyond what it holds, never > 0
+    assert sampled.control_work.max() <= PASSIVITY_TOL * (np.abs(sampled.energy).max() + 1.0)
+    assert abs(controller.ledger.created) <= PASSIVITY_TOL * (controller.ledger.drawn + 1.0)
 
 
 def test_explicit_euler_tank_creates_energy_where_the_consistent_one_does_not():
