@@ -68,6 +68,11 @@ class MotionPush(ForceWindow):
         """Raise if this push does not fit a robot with n joints."""
         if not math.isfinite(self.magnitude):
             raise InvalidParameterError(f"MotionPush magnitude = {self.magnitude}: expected a finite value")
+        if self.magnitude < 0.0:  # a brake −|a| q̇/|q̇| flips at rest every step: a sliding mode, not a push
+            raise InvalidParameterError(
+                f"MotionPush magnitude = {self.magnitude:g}; expected >= 0 (it pushes along the motion); "
+                "a brake against it switches sign at rest: use plant friction (JointFriction) or a ForceWindow"
+            )
         if self.robot is not None and self.robot.nv != n:
             raise InvalidParameterError(
                 f"MotionPush weighs by robot '{self.robot.name}' ({self.robot.nv} joints); the robot has {n}"

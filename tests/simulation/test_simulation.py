@@ -219,6 +219,8 @@ def test_bad_simulation_arguments():
         (lambda: ForceWindow(0.0, 1.0, (1.0,)), "has 1 torques"),
         (lambda: ForceWindow(0.0, 1.0, (float("nan"), 0.0)), "expected finite values"),
         (lambda: ForceWindow(1.0, 0.5, (1.0, 0.0)), "must be after start"),
+        # a brake −|a|q̇/|q̇| flips at rest: it stalled the adaptive integrator and fed the sampled loop
+        (lambda: pvfc.simulation.MotionPush(0.0, 1.0, magnitude=-3.0), r"magnitude = -3; expected >= 0"),
     ],
 )
 def test_bad_force_windows_are_refused_with_what_is_wrong(window, message):
