@@ -23,7 +23,9 @@ drive: returned with b_k ≤ 1); a sign against the normal one is always paid in
 then clamped to s_max (the overflow is dissipated) and kept ≥ 0: a shortfall is booked as a debt,
 repaid from the next income, as PVFC's flywheel does when it starts on credit. The controller
 scales its drive down before the hold whenever the drive's work predicted from q̇_k would exceed
-`PAYMENT_SHARE` of what the tank holds, so the debt stays at rounding in practice.
+`PAYMENT_SHARE` of what the tank holds, so the drive's debt stays at rounding. The damping's is
+not predictable from q̇_k: where the velocity reverses within a period, the held −Dq̇_k does positive
+work, and an empty tank can only book it as a debt (the ledger's ``created``).
 
 The ledger ([`TankLedger`][pvfc.control.tank.TankLedger]) splits what the controller made of the energy it handled:
 ``coupling`` = Σ τ_ctrlᵀΔq + Δs, its net effect on k̄ (≤ 0: the dissipation), ``dissipated``
