@@ -77,8 +77,12 @@ def positive_integer(name: str, value: object, *, maximum: int | None = None) ->
 
 
 def brief(value: object) -> str:
-    """``repr(value)`` on one line and at most 80 characters: a message stays readable whatever was passed."""
-    text = " ".join(repr(value).split())
+    """``repr(value)`` on one line and at most 80 characters: a message stays readable whatever was passed.
+
+    A numpy array is shown as its list (``[nan, 0.0]``, not ``array([nan, 0.])``), as the user wrote it.
+    """
+    shown = value.tolist() if isinstance(value, np.ndarray) else value
+    text = " ".join(repr(shown).split())
     return text if len(text) <= 80 else text[:77] + "..."
 
 
