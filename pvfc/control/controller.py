@@ -112,6 +112,18 @@ class Controller(abc.ABC):
         """Where the state's positions start when a run starts at q (∈ Rᵖ; empty when p = 0)."""
         return _EMPTY
 
+    def start_state(self, q: np.ndarray) -> np.ndarray:
+        """The state (∈ Rᵖ⁺ᵐ) a run from q starts with when none is given.
+
+        The positions where
+        [`initial_state_positions`][pvfc.control.controller.Controller.initial_state_positions] says, the
+        velocities at rest (PVFC's flywheel); a tank controller's is its ``tank`` level.
+        """
+        return np.concatenate([self.initial_state_positions(q), np.zeros(len(self.state_names))])
+
+    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:  # noqa: B027 - a hook
+        """Refuse, by name, a start state (∈ Rᵖ⁺ᵐ) at q that the controller cannot hold (a tank above its capacity)."""
+
     # ---------------------------------------------------------------- fixed rate
     @abc.abstractmethod
     def reset(self, state: np.ndarray | None = None) -> None:

@@ -216,6 +216,19 @@ class EnergyTankImpedance(Controller):
         )
         return tank_state(self.tank_level0 + self.spring_energy(error, self.stiffness(t)))
 
+    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:
+        """Refuse a start state at q whose tank s = ½x_t² − ½ẽᵀK(0)ẽ is not within [0, tank_capacity]."""
+        storage = 0.5 * float(state[0]) ** 2
+        _, error, _ = self.point(q, np.zeros(self.robot.nv), 0.0)
+        level = storage - self.spring_energy(error, self.stiffness(0.0))
+        tolerance = 1e-12 * max(1.0, storage)
+        if not -tolerance <= level <= self.tank_capacity + tolerance:
+            raise InvalidParameterError(
+                f"EnergyTankImpedance: start state [x_t] = {state.tolist()} at q = {q.tolist()} leaves the tank "
+                f"s = H − ½ẽᵀKẽ = {level:g} J; expected 0 ≤ s ≤ tank_capacity = {self.tank_capacity:g} J "
+                "(start_state(q) gives the tank's level at q)"
+            )
+
     def _joint_torque(self, point: TaskPoint, force: np.ndarray, q: np.ndarray) -> np.ndarray:
         torque = TaskMap.torque(point, force)
         if self._gravity_works:  # g ≡ 0 on a level arm: not computed

@@ -206,6 +206,15 @@ class PassiveDS(Controller):
         """[`initial_state`][pvfc.control.passive_ds.PassiveDS.initial_state], whatever q (the tank's level does not depend on it)."""
         return self.initial_state
 
+    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:
+        """Refuse a start state whose tank ½x_t² is above ``tank_capacity`` (it ran with 50 J in a 1 J tank)."""
+        level = 0.5 * float(state[0]) ** 2
+        if level > self.tank_capacity * (1.0 + 1e-12):
+            raise InvalidParameterError(
+                f"PassiveDS: start state [x_t] = {state.tolist()} stores ½x_t² = {level:g} J; expected at most "
+                f"tank_capacity = {self.tank_capacity:g} J (start_state() gives the tank's level)"
+            )
+
     # ------------------------------------------------------------------ the law (pure)
     def gates(self, z: float, level: float) -> tuple[float, float, float]:
         """(α(s), β_R(z, s), β_s(z, s)) as published (module docstring); z after the dead band."""

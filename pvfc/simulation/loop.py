@@ -73,7 +73,7 @@ def simulate(
     v0: ArrayLike,
     duration: float,
     *,
-    flywheel_velocity: float | ArrayLike = 0.0,
+    flywheel_velocity: float | ArrayLike | None = None,
     plant: Plant | None = None,
     forces: Sequence[ForceWindow] = (),
     outages: Sequence[Outage] = (),
@@ -99,7 +99,9 @@ def simulate(
             number: the flywheel's, the other coordinates at rest. A state with positions starts
             them where
             [`Controller.initial_state_positions`][pvfc.control.controller.Controller.initial_state_positions]
-            says.
+            says. None (the default): the controller's own start,
+            [`Controller.start_state`][pvfc.control.controller.Controller.start_state] (PVFC's flywheel at
+            rest; a tank controller's tank at its ``tank`` level, which a 0 here would empty).
         plant: the robot driven (default: a [`PinocchioPlant`][pvfc.simulation.PinocchioPlant] of the
             controller's own model, frictionless, unlimited).
         forces: external force windows (and pushes).
@@ -177,7 +179,7 @@ def _checked(
     q0: ArrayLike,
     v0: ArrayLike,
     duration: float,
-    flywheel_velocity: float | ArrayLike,
+    flywheel_velocity: float | ArrayLike | None,
     forces: Sequence[ForceWindow],
     mode: str,
     control_rate: float,
@@ -194,9 +196,16 @@ def _checked(
         )
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
-    state0 = np.concatenate(
-        [controller.initial_state_positions(q0), _initial_state(flywheel_velocity, controller.state_names)]
-    )
+    if flywheel_velocity is None:  # the controller's own start: PVFC's flywheel at rest, a tank at its level
+        state0 = np.asarray(controller.start_state(q0), dtype=float).reshape(-1)
+    else:
+        state0 = np.concatenate(
+            [
+                controller.initial_state_positions(q0),
+                _initial_state(flywheel_velocity, controller.state_names),
+            ]
+        )
+    controller.check_state(q0, state0)
     duration = finite_number("duration", duration, positive=True, unit="s")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     if mode not in MODES:

@@ -152,3 +152,38 @@ def test_a_measurement_refilled_in_place_is_a_fresh_one(name):
     np.testing.assert_array_equal(runs[True][1], runs[False][1])
     assert runs[True][2] == runs[False][2]
     assert any(value != 0.0 for value in runs[False][2].values())  # the ledger booked the motion
+
+
+@pytest.mark.parametrize("name", ["PVFC", "SuspendedPVFC", "PassiveDS", "EnergyTankImpedance"])
+def test_a_run_given_no_start_state_starts_where_the_controller_says(name):
+    """simulate's default is the controller's start_state: a tank at its tank= level (a 0 emptied it).
+
+    The state is p positions then one velocity per state name; the run records those velocities.
+    """
+    controller = stateful_controllers()[name]
+    q0 = np.array([1.1, 0.2])
+    start = controller.start_state(q0)
+    p = len(controller.state_position_names)
+    assert start.shape == (p + len(controller.state_names),)
+    run = simulate(controller, q0, np.zeros(2), 0.01, mode="sampled", output_rate=1000.0, progress=False)
+    recorded = np.array([run.state_velocity[name][0] for name in controller.state_names])
+    np.testing.assert_allclose(recorded, start[p:], rtol=1e-12)
+    if name in ("PassiveDS", "EnergyTankImpedance"):
+        assert start[0] > 0.0  # half full by default, not empty
+        fresh = stateful_controllers()[name]
+        fresh.reset(None)
+        fresh.settle(q0)  # the fixed-rate loop's own default start at q0: the same state
+        np.testing.assert_allclose(fresh.state, start, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["PassiveDS", "EnergyTankImpedance"])
+def test_a_start_state_beyond_the_tank_is_refused_in_both_modes(name):
+    """flywheel_velocity=[10] put 50 J in a 10 J tank in an adaptive run (the sampled reset refused it)."""
+    controller = stateful_controllers()[name]
+    for mode in ("adaptive", "sampled"):
+        with pytest.raises(
+            pvfc.InvalidParameterError, match=r"start state \[x_t\] = \[10.0\].*tank_capacity = 10 J"
+        ):
+            simulate(
+                controller, [1.0, 0.0], [0.0, 0.0], 0.1, flywheel_velocity=[10.0], mode=mode, progress=False
+            )
