@@ -98,8 +98,14 @@ def drawn_by(module: str, function: str) -> Callable[..., list[Path]]:
 
 
 def prefixed(label: str, result: SimulationResult) -> dict[str, np.ndarray]:
-    """A run's arrays named ``{label}_{name}``, for a scenario's extras (e.g. ``dccl_w1_q``)."""
-    return {f"{label}_{name}": values for name, values in result.arrays().items()}
+    """A run's arrays named ``{label}_{name}``, for a scenario's extras (e.g. ``dccl_w1_q``), and its meta.
+
+    The meta (``{label}_meta``, JSON: its energy report, its state's names) is what
+    [`load_runs`][pvfc.simulation.result.load_runs] gives the run back with.
+    """
+    arrays = {f"{label}_{name}": values for name, values in result.arrays().items()}
+    arrays[f"{label}_meta"] = np.array(result.meta_text())
+    return arrays
 
 
 def comparison_scene(

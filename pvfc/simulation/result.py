@@ -130,20 +130,25 @@ class SimulationResult:
         numpy does, ``.npz`` is appended to a name without it; the path written is returned.
         """
         path = npz_path(path)
-        meta = {
-            **self.meta,
-            "state_names": list(self.state_velocity),
-            "state_position_names": list(self.state_position),
-        }
         payload: dict[str, Any] = {
             **self.arrays(),
             **(extras or {}),
-            "meta": json.dumps(meta),
+            "meta": self.meta_text(),
             "units": json.dumps(UNITS),
         }
         with atomic_path(path) as temporary:  # a killed save leaves the old file, not half a zip
             np.savez(temporary, **payload)
         return path
+
+    def meta_text(self) -> str:
+        """``meta`` as the JSON a file holds it in, with the names of the state's arrays (which `load` reads by)."""
+        return json.dumps(
+            {
+                **self.meta,
+                "state_names": list(self.state_velocity),
+                "state_position_names": list(self.state_position),
+            }
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> SimulationResult:
@@ -253,7 +258,10 @@ def load_runs(path: str | Path) -> dict[str, SimulationResult]:
     for label in labels:
         prefix = f"{label}_"
         own = {name[len(prefix) :]: arrays.pop(name) for name in list(arrays) if name.startswith(prefix)}
-        runs[label] = _from_arrays(own, {"run": label}, None)
+        # its meta (energy report, state names) where the file holds it; older files: the run's label only
+        own_meta = json.loads(str(own.pop("meta"))) if "meta" in own else {}
+        state_names = own_meta.pop("state_names", None)
+        runs[label] = _from_arrays(own, {**own_meta, "run": label}, state_names)
     main = _from_arrays(arrays, meta, meta.pop("state_names", None))
     name = str(meta.get("run") or meta.get("scenario") or "main")
     if name not in runs:  # contour-speed's main run is also saved under its label

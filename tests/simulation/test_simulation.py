@@ -252,3 +252,25 @@ def test_speed_regulation_converges_at_the_rate_eq_46_predicts(delta):
     )
     predicted = omega - (omega - beta0) * np.exp(-delta * result.t)
     np.testing.assert_allclose(result.beta, predicted, atol=1e-7)
+
+
+def test_a_comparison_run_comes_back_with_its_state_and_its_meta(tmp_path):
+    """A run saved beside the main one (prefixed) loads with its tank's arrays and its energy report.
+
+    They were lost: only a state named "flywheel" was found, and the run's meta was its label alone.
+    """
+    from pvfc.control import PassiveDS
+    from pvfc.experiments.output import prefixed
+    from pvfc.simulation import load_runs
+
+    robot = load_robot("scara")
+    main = simulate(pvfc.PVFC(robot, JointCircleField(), energy=5.0), [1.0, 0.0], [0.0, 0.0], 0.05,
+                    mode="sampled", progress=False)  # fmt: skip
+    tank = simulate(PassiveDS(robot, JointCircleField()), [1.0, 0.0], [0.0, 0.0], 0.05, mode="sampled",
+                    progress=False)  # fmt: skip
+    path = main.save(tmp_path / "runs.npz", extras=prefixed("passive_ds", tank))
+    loaded = load_runs(path)["passive_ds"]
+    assert list(loaded.state_velocity) == ["tank"]
+    np.testing.assert_array_equal(loaded.state_velocity["tank"], tank.state_velocity["tank"])
+    assert loaded.meta["energy_report"] == tank.meta["energy_report"]
+    assert loaded.meta["run"] == "passive_ds"
