@@ -121,8 +121,11 @@ class Controller(abc.ABC):
         """
         return np.concatenate([self.initial_state_positions(q), np.zeros(len(self.state_names))])
 
-    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:  # noqa: B027 - a hook
-        """Refuse, by name, a start state (∈ Rᵖ⁺ᵐ) at q that the controller cannot hold (a tank above its capacity)."""
+    def check_state(self, q: np.ndarray, state: np.ndarray, name: str = "state") -> None:  # noqa: B027 - a hook
+        """Refuse a start state (∈ Rᵖ⁺ᵐ) at q that the controller cannot hold (a tank above its capacity).
+
+        ``name`` is what the message calls the state (the argument it came from).
+        """
 
     # ---------------------------------------------------------------- fixed rate
     @abc.abstractmethod

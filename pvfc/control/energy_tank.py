@@ -52,6 +52,7 @@ from .tank import (
     TANK_UPDATES,
     TankLedger,
     checked_tank,
+    checked_tank_state,
     smooth_fall,
     tank_state,
 )
@@ -216,16 +217,16 @@ class EnergyTankImpedance(Controller):
         )
         return tank_state(self.tank_level0 + self.spring_energy(error, self.stiffness(t)))
 
-    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:
-        """Refuse a start state at q whose tank s = ½x_t² − ½ẽᵀK(0)ẽ is not within [0, tank_capacity]."""
-        storage = 0.5 * float(state[0]) ** 2
-        _, error, _ = self.point(q, np.zeros(self.robot.nv), 0.0)
-        level = storage - self.spring_energy(error, self.stiffness(0.0))
+    def check_state(self, q: np.ndarray, state: np.ndarray, name: str = "state") -> None:
+        """Refuse a start state at q that is not [x_t], x_t ≥ 0, whose tank s = ½x_t² − ½ẽᵀK(0)ẽ is off [0, s_max]."""
+        storage = checked_tank_state(state, name)
+        spring = 0.5 * float(self.start_state(q)[0]) ** 2 - self.tank_level0  # ½ẽᵀK(0)ẽ at q
+        level = storage - spring
         tolerance = 1e-12 * max(1.0, storage)
         if not -tolerance <= level <= self.tank_capacity + tolerance:
             raise InvalidParameterError(
-                f"EnergyTankImpedance: start state [x_t] = {state.tolist()} at q = {q.tolist()} leaves the tank "
-                f"s = H − ½ẽᵀKẽ = {level:g} J; expected 0 ≤ s ≤ tank_capacity = {self.tank_capacity:g} J "
+                f"{name} = {np.asarray(state).tolist()} at q = {q.tolist()} leaves EnergyTankImpedance's tank "
+                f"s = ½x_t² − ½ẽᵀKẽ = {level:g} J; expected 0 ≤ s ≤ tank_capacity = {self.tank_capacity:g} J "
                 "(start_state(q) gives the tank's level at q)"
             )
 
@@ -265,12 +266,7 @@ class EnergyTankImpedance(Controller):
         """Start afresh: H = ½x_t² for ``state`` = [x_t], or s = ``tank`` at the first sample (None)."""
         self._storage = math.nan  # H, known at the first sample when state is None
         if state is not None:
-            entries = np.asarray(state, dtype=float).reshape(-1)
-            if entries.size != 1 or not math.isfinite(float(entries[0])):
-                raise InvalidParameterError(
-                    f"EnergyTankImpedance.reset: state = {state!r}; expected [x_t], one finite number"
-                )
-            self._storage = 0.5 * float(entries[0]) ** 2
+            self._storage = checked_tank_state(state, "EnergyTankImpedance.reset: state")
         self._level = self.tank_level0
         self._K = self.stiffness(0.0)
         self._started = False

@@ -65,7 +65,16 @@ from ..errors import InvalidParameterError
 from ..model.robot import Robot
 from .controller import ControlAction, Controller
 from .law import check_time
-from .tank import TANK_FLOOR, SampledTank, TankLedger, checked_tank, smooth_fall, smooth_rise, tank_state
+from .tank import (
+    TANK_FLOOR,
+    SampledTank,
+    TankLedger,
+    checked_tank,
+    checked_tank_state,
+    smooth_fall,
+    smooth_rise,
+    tank_state,
+)
 from .task_map import TaskMap, TaskPoint
 
 __all__ = ["MIN_FIELD_SPEED", "PassiveDS", "damping_basis"]
@@ -206,14 +215,19 @@ class PassiveDS(Controller):
         """[`initial_state`][pvfc.control.passive_ds.PassiveDS.initial_state], whatever q (the tank's level does not depend on it)."""
         return self.initial_state
 
-    def check_state(self, q: np.ndarray, state: np.ndarray) -> None:
-        """Refuse a start state whose tank ½x_t² is above ``tank_capacity`` (it ran with 50 J in a 1 J tank)."""
-        level = 0.5 * float(state[0]) ** 2
+    def check_state(self, q: np.ndarray, state: np.ndarray, name: str = "state") -> None:
+        """Refuse a start state that is not [x_t], x_t ≥ 0, with ½x_t² at most ``tank_capacity``."""
+        self._checked_level(state, name)
+
+    def _checked_level(self, state: object, name: str) -> float:
+        """The tank level ½x_t² of ``state`` = [x_t], refused by ``name`` unless within the tank (it ran 50 J in a 1 J one)."""
+        level = checked_tank_state(state, name)
         if level > self.tank_capacity * (1.0 + 1e-12):
             raise InvalidParameterError(
-                f"PassiveDS: start state [x_t] = {state.tolist()} stores ½x_t² = {level:g} J; expected at most "
-                f"tank_capacity = {self.tank_capacity:g} J (start_state() gives the tank's level)"
+                f"{name} = {np.asarray(state).tolist()} stores ½x_t² = {level:g} J in PassiveDS's tank; expected at "
+                f"most tank_capacity = {self.tank_capacity:g} J (start_state() gives the tank's level)"
             )
+        return min(level, self.tank_capacity)
 
     # ------------------------------------------------------------------ the law (pure)
     def gates(self, z: float, level: float) -> tuple[float, float, float]:
@@ -308,20 +322,7 @@ class PassiveDS(Controller):
 
     def reset(self, state: np.ndarray | None = None) -> None:
         """Start a fixed-rate run with the tank at ½x_t² for ``state`` = [x_t] (None: ``tank``)."""
-        level = self.tank_level0
-        if state is not None:
-            entries = np.asarray(state, dtype=float).reshape(-1)
-            if entries.size != 1 or not math.isfinite(float(entries[0])):
-                raise InvalidParameterError(
-                    f"PassiveDS.reset: state = {state!r}; expected [x_t], one finite number"
-                )
-            level = 0.5 * float(entries[0]) ** 2
-            if level > self.tank_capacity * (1.0 + 1e-12):
-                raise InvalidParameterError(
-                    f"PassiveDS.reset: state = {state!r} stores ½x_t² = {level:g} J; expected at most "
-                    f"tank_capacity = {self.tank_capacity:g} J"
-                )
-            level = min(level, self.tank_capacity)
+        level = self.tank_level0 if state is None else self._checked_level(state, "PassiveDS.reset: state")
         self.tank.reset(level)
         self._basis = self._start_basis.copy()
         self._held = None

@@ -53,6 +53,7 @@ __all__ = [
     "TANK_UPDATES",
     "SampledTank",
     "TankLedger",
+    "checked_tank_state",
     "smooth_fall",
     "smooth_rise",
     "tank_velocity",
@@ -84,6 +85,20 @@ def smooth_fall(value: float, high: float, low: float) -> float:
     if value < high:
         return 1.0
     return 0.5 + 0.5 * math.sin(math.pi * (value - low) / (low - high) - 0.5 * math.pi)
+
+
+def checked_tank_state(state: object, name: str) -> float:
+    """The storage ½x_t² [J] of a tank state [x_t], refused by ``name`` unless it is one finite x_t ≥ 0.
+
+    x_t = √(2H) is never negative: a negative one squares to the same storage in a sampled reset
+    but runs the other way in continuous time (its ½x_t² grows as ẋ_t = Ḣ/x_t drives it down).
+    """
+    entries = np.asarray(state, dtype=float).reshape(-1)
+    if entries.size != 1 or not math.isfinite(float(entries[0])) or float(entries[0]) < 0.0:
+        raise InvalidParameterError(
+            f"{name} = {np.asarray(state).tolist()!r}; expected [x_t], one finite x_t = √(2H) ≥ 0"
+        )
+    return 0.5 * float(entries[0]) ** 2
 
 
 def tank_velocity(level: float) -> float:

@@ -274,21 +274,15 @@ def run_wall(
 
 
 def state_start(controller: Controller, q0: np.ndarray, v0: np.ndarray) -> float | np.ndarray:
-    """The controller state's start for a run from (q₀, q̇₀) (``simulate``'s ``flywheel_velocity``).
+    """The controller state's velocities at the start of a run from (q₀, q̇₀) (``simulate``'s ``flywheel_velocity``).
 
     A PVFC-like flywheel (a state named ``"flywheel"`` and an ``energy`` Ē) holds what the robot
-    does not, k̄(0) = Ē; otherwise the controller's own ``start_state(q₀)``
-    ([`EnergyTankImpedance`][pvfc.control.energy_tank.EnergyTankImpedance]'s: its tank and spring)
-    or ``initial_state`` ([`PassiveDS`][pvfc.control.passive_ds.PassiveDS]'s: its tank's level);
-    else 0.
+    does not, k̄(0) = Ē; any other controller starts where its own
+    [`start_state`][pvfc.control.controller.Controller.start_state] says (a tank at its level).
     """
     if "flywheel" in controller.state_names and controller.energy is not None:
         return _flywheel_velocity(controller, q0, v0)
-    start = getattr(controller, "start_state", None)
-    if callable(start):
-        return np.asarray(start(q0), dtype=float)
-    own = getattr(controller, "initial_state", None)
-    return np.asarray(own, dtype=float) if own is not None else 0.0
+    return controller.start_state(q0)[len(controller.state_position_names) :]
 
 
 def _flywheel_velocity(controller: Controller, q0: np.ndarray, v0: np.ndarray) -> float:
@@ -428,5 +422,3 @@ def wall_scenario(*, duration: float = WALL_DURATION, progress: bool | None = No
         plot=lambda folder: wall_figures(runs, folder),
         extras=extras,
     )
-
-

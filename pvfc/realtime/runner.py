@@ -388,9 +388,11 @@ class _Loop:
         controller says for q ([`initial_state_positions`][pvfc.control.controller.Controller.initial_state_positions]:
         the curve point nearest the robot), as `simulate` does; its velocities stay the default's.
         """
-        if self.initial_state is not None:
-            return np.atleast_1d(np.asarray(self.initial_state, dtype=float))
         controller = self.controller
+        if self.initial_state is not None:
+            given = np.atleast_1d(np.asarray(self.initial_state, dtype=float))
+            controller.check_state(q, given, "state")  # as simulate checks it: a tank beyond its capacity
+            return given
         positions = len(controller.state_position_names)
         if not positions:
             return None

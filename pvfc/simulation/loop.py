@@ -196,8 +196,15 @@ def _checked(
         )
     q0 = robot.check_vector(q0, "q0")
     v0 = robot.check_vector(v0, "v0")
+    size = len(controller.state_position_names) + len(controller.state_names)
     if flywheel_velocity is None:  # the controller's own start: PVFC's flywheel at rest, a tank at its level
         state0 = np.asarray(controller.start_state(q0), dtype=float).reshape(-1)
+        if state0.shape != (size,):
+            raise DimensionError(
+                f"{type(controller).__name__}.start_state(q0) gave {state0.size} numbers; expected {size} "
+                f"(positions {controller.state_position_names}, velocities {controller.state_names})"
+            )
+        controller.check_state(q0, state0, f"{type(controller).__name__}.start_state(q0)")
     else:
         state0 = np.concatenate(
             [
@@ -205,7 +212,7 @@ def _checked(
                 _initial_state(flywheel_velocity, controller.state_names),
             ]
         )
-    controller.check_state(q0, state0)
+        controller.check_state(q0, state0, f"flywheel_velocity (the state {controller.state_names})")
     duration = finite_number("duration", duration, positive=True, unit="s")
     output_rate = finite_number("output_rate", output_rate, positive=True, unit="Hz")
     if mode not in MODES:

@@ -178,12 +178,23 @@ def test_a_run_given_no_start_state_starts_where_the_controller_says(name):
 
 @pytest.mark.parametrize("name", ["PassiveDS", "EnergyTankImpedance"])
 def test_a_start_state_beyond_the_tank_is_refused_in_both_modes(name):
-    """flywheel_velocity=[10] put 50 J in a 10 J tank in an adaptive run (the sampled reset refused it)."""
+    """flywheel_velocity=[10] put 50 J in a 10 J tank in an adaptive run (the sampled reset refused it);
+    a negative x_t squared to a storage in a reset but ran away in continuous time (H to 4e11 J)."""
     controller = stateful_controllers()[name]
     for mode in ("adaptive", "sampled"):
-        with pytest.raises(
-            pvfc.InvalidParameterError, match=r"start state \[x_t\] = \[10.0\].*tank_capacity = 10 J"
+        for velocity, match in (
+            ([10.0], r"= \[10.0\].*tank_capacity = 10 J"),
+            ([-1.0], r"= \[-1.0\]; expected \[x_t\], one finite x_t = √\(2H\) ≥ 0"),
         ):
-            simulate(
-                controller, [1.0, 0.0], [0.0, 0.0], 0.1, flywheel_velocity=[10.0], mode=mode, progress=False
-            )
+            with pytest.raises(
+                pvfc.InvalidParameterError, match=r"flywheel_velocity \(the state \('tank',\)\) " + match
+            ):
+                simulate(
+                    controller,
+                    [1.0, 0.0],
+                    [0.0, 0.0],
+                    0.1,
+                    flywheel_velocity=velocity,
+                    mode=mode,
+                    progress=False,
+                )
