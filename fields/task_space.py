@@ -243,8 +243,11 @@ def _rotation(name: str, value: ArrayLike) -> np.ndarray:
 
 def _warn_if_out_of_reach(robot: Robot, frame: str, frame_id: int, contour: CartesianContour) -> None:
     """A `ReachWarning` where a point of the contour lies beyond the farthest the frame can be ([`reach`][pvfc.model.reach.reach])."""
+    try:
+        points = np.asarray(contour.points(), dtype=float)
+    except NotImplementedError:  # a contour of your own need not be drawable: nothing to check it by
+        return
     centre, radius = reach(robot.model, frame_id)
-    points = np.asarray(contour.points(), dtype=float)
     distances = np.linalg.norm(points - centre, axis=1)
     farthest = int(np.argmax(distances))
     if distances[farthest] > radius + 1e-9:

@@ -44,3 +44,25 @@ def test_a_contour_out_of_reach_is_warned_of_and_one_within_is_not():
         pvfc.errors.ReachWarning, match=r"is 1.501 m from the first moving joint of 'panda'.*0.986 m"
     ):
         TaskSpaceField(robot, "panda_hand", CircleContour([1.4, 0.0, 0.4], 0.1))
+
+
+def test_a_contour_of_your_own_without_points_is_not_checked_and_still_works():
+    """points() is for drawing: a contour that leaves it out made TaskSpaceField raise a bare NotImplementedError."""
+    from pvfc.fields import CartesianContour
+
+    class Line(CartesianContour):
+        def velocity_and_jacobian(self, x):
+            return np.array([0.1, 0.0, -(x[2] - 0.4)]), np.diag([0.0, 0.0, -1.0])
+
+        def error(self, x):
+            return abs(float(x[2]) - 0.4)
+
+        def speed_along(self, x, x_dot):
+            return float(x_dot[0])
+
+    robot = load_robot("panda")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        field = TaskSpaceField(robot, "panda_hand", Line())
+    q = np.array([0.0, 0.4, 0.0, -1.5, 0.0, 1.5, 0.7])
+    assert np.all(np.isfinite(field.value(q)))
