@@ -112,7 +112,8 @@ def _refuse_unknown_options(parser: argparse.ArgumentParser, argv: list[str]) ->
         if token == "--":
             return
         name = token.split("=", 1)[0]
-        if name.startswith("--") and name not in known:
+        # a prefix of a flag is argparse's abbreviation (--dur for --duration): argparse resolves it
+        if name.startswith("--") and not any(option.startswith(name) for option in known):
             close = difflib.get_close_matches(name, sorted(known), n=1, cutoff=0.6)
             hint = f" (did you mean {close[0]}?)" if close else f" ({listed} lists them)"
             print(f"pvfc: error: unknown option {name}{hint}", file=sys.stderr)  # one line, as every refusal

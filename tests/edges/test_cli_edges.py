@@ -69,6 +69,17 @@ def test_a_mistyped_flag_is_named_with_the_nearest_one(tmp_path, line, words):
     assert_one_line_error(pvfc_command(*line, cwd=tmp_path), *words)
 
 
+def test_an_abbreviated_flag_is_still_argparses():
+    """--dur is --duration, as argparse has always read it (a script's abbreviations keep working)."""
+    from pvfc.cli import _refuse_unknown_options, build_parser
+
+    parser = build_parser("two-task")
+    line = ["run", "two-task", "--dur", "0.1", "--no-prog"]
+    _refuse_unknown_options(parser, line)  # not refused
+    arguments = parser.parse_args(line)
+    assert arguments.duration == 0.1 and arguments.no_progress
+
+
 @pytest.mark.parametrize(
     ("edit", "words"),
     [
