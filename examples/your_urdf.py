@@ -10,6 +10,7 @@ import argparse
 import numpy as np
 
 import pvfc
+from pvfc.control import gamma_for_rate
 from pvfc.fields import JointCircleField
 from pvfc.simulation import push, simulate
 
@@ -23,7 +24,9 @@ try:
 except pvfc.PVFCError as error:
     parser.exit(2, f"{parser.prog}: error: {error}\n")
 if robot.nv < 2:
-    parser.exit(2, f"{parser.prog}: error: {args.urdf}: {robot.nv} joint; this example draws a circle in two\n")
+    parser.exit(
+        2, f"{parser.prog}: error: {args.urdf}: {robot.nv} joint; this example draws a circle in two\n"
+    )
 finite = np.isfinite(robot.lower) & np.isfinite(robot.upper)
 center = np.zeros(robot.nv)
 center[finite] = 0.5 * (robot.lower[finite] + robot.upper[finite])  # mid-range [rad], 0 where unlimited
@@ -33,12 +36,10 @@ field = JointCircleField(
 )
 low, high = center - 1.0, center + 1.0  # the region the run stays in [rad]
 energy = pvfc.suggest_energy(robot, field, low, high).energy  # Ē above ½VᵀMV there (eq. 11)
-# γ from the rate ē_β decays at near the field, 2γĒ [1/s] (Theorem 1): γ itself would not carry over
-# from one robot's scale to another's (γ = 1 on an arm with Ē = 0.1 J converges at 0.2/s)
-convergence_rate = 4.0
-controller = pvfc.PVFC(
-    robot, field, energy=energy, gamma=convergence_rate / (2.0 * energy), gravity_compensation=True
-)
+# γ from the rate ē_β decays at near the field, 2γβĒ [1/s] at β = 1 (Theorem 1): γ itself would not
+# carry over from one robot's scale to another's (γ = 1 on an arm with Ē = 0.12 J converges at 0.25/s)
+gamma = gamma_for_rate(4.0, energy)
+controller = pvfc.PVFC(robot, field, energy=energy, gamma=gamma, gravity_compensation=True)
 
 q0 = center.copy()
 q0[0] += 0.5  # on the circle

@@ -2,7 +2,7 @@
 
 from .controller import ControlAction, Controller
 from .dccl import DCCL
-from .energy import EnergySuggestion, field_energy, suggest_energy
+from .energy import EnergySuggestion, field_energy, gamma_for_rate, suggest_energy
 from .energy_tank import EnergyTankImpedance
 from .fixed_rate import EnergyLedger, FixedRateFlywheel
 from .friction import FrictionCompensation
@@ -43,6 +43,7 @@ __all__ = [
     "TorqueParts",
     "TorqueTerms",
     "field_energy",
+    "gamma_for_rate",
     "suggest_energy",
     "suspended_robot",
 ]

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike
 from pvfc.fields import SuspendedCurveField
 from pvfc.fields.field import checked_field
 
+from ..arguments import finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError
 from ..model.robot import Robot
 from ..model.suspended import suspended_robot
@@ -24,7 +25,19 @@ from ..model.suspended import suspended_robot
 if TYPE_CHECKING:
     from pvfc.fields import VelocityField
 
-__all__ = ["EnergySuggestion", "field_energy", "suggest_energy"]
+__all__ = ["EnergySuggestion", "field_energy", "gamma_for_rate", "suggest_energy"]
+
+
+def gamma_for_rate(rate: float, energy: float) -> float:
+    """γ = rate / (2Ē): the gain of eq. (18) whose loop decays ē_β at ``rate`` [1/s] near the field.
+
+    Theorem 1's rate is 2γβĒ, so this is the rate at β = 1 (k̄ = Ē: the energy on the field, no
+    push); a fixed γ would not carry over from one robot to another (γ = 1 is 0.25/s on an arm
+    with Ē = 0.12 J, 44/s on a Panda with 22 J). ``rate`` and ``energy`` are finite and > 0.
+    """
+    rate = finite_number("convergence rate 2γĒ", rate, positive=True, unit="1/s")
+    energy = finite_number("energy Ē", energy, positive=True, unit="J")
+    return rate / (2.0 * energy)
 
 
 def field_energy(robot: Robot, field: VelocityField, q: ArrayLike, t: float = 0.0) -> float:

@@ -13,7 +13,7 @@ import numpy as np
 
 from pvfc.fields import JointCircleField, RegulationField, VelocityField
 
-from ..control import PVFC, suggest_energy
+from ..control import PVFC, gamma_for_rate, suggest_energy
 from ..errors import (
     DimensionError,
     InvalidParameterError,
@@ -44,7 +44,7 @@ from .scenario_file import (
 
 __all__ = ["DEFAULT_CONVERGENCE_RATE", "custom", "custom_name"]
 
-#: 2γĒ [1/s] when the file gives neither gamma nor convergence_rate: ē_β decays as e^(−4t) near the field
+#: 2γĒ [1/s] when the file gives neither gamma nor convergence_rate: ē_β decays as e^(−4βt) near the field
 DEFAULT_CONVERGENCE_RATE = 4.0
 
 
@@ -137,10 +137,10 @@ def _run_spec(
         robot,
         field_,
         energy=float(energy),
-        # γ from the rate ē_β decays at near the field, 2γĒ (Theorem 1): a fixed γ would make a
-        # light arm (Ē of a tenth of a joule) converge over minutes
+        # γ from the rate ē_β decays at near the field, 2γβĒ at β = 1 (Theorem 1): a fixed γ would
+        # make a light arm (Ē of a tenth of a joule) converge over minutes, a Panda's in 20 ms
         gamma=ctrl.get(
-            "gamma", ctrl.get("convergence_rate", DEFAULT_CONVERGENCE_RATE) / (2.0 * float(energy))
+            "gamma", gamma_for_rate(ctrl.get("convergence_rate", DEFAULT_CONVERGENCE_RATE), float(energy))
         ),
         flywheel_inertia=ctrl.get("flywheel_inertia", 1.0),
         speed_gain=ctrl.get("speed_gain", 0.0),
@@ -241,9 +241,22 @@ def _in_file_terms(message: str) -> str:
 
 
 def _kind_of(path: str) -> str:
-    """The ``[robot]`` key a description file's suffix says it is: ``xacro``, ``mjcf`` (.xml) or ``urdf``."""
-    suffix = Path(path).suffix.lower()
-    return {".xacro": "xacro", ".xml": "mjcf", ".mjcf": "mjcf"}.get(suffix, "urdf")
+    """The ``[robot]`` key a description file is read as: ``xacro`` (.xacro), else its root element's.
+
+    ``<mujoco>`` is MJCF, ``<robot>`` a URDF, whatever the suffix (a URDF is often saved as .xml);
+    a file that cannot be read is left to the URDF loader, which says why.
+    """
+    if Path(path).suffix.lower() == ".xacro":
+        return "xacro"
+    if not Path(path).is_file():  # a FIFO would block the peek: the loader refuses it, by name
+        return "urdf"
+    try:
+        with open(path, "rb") as stream:  # the root is in the first lines (after a declaration, comments)
+            head = stream.read(1 << 16)
+    except OSError:
+        return "urdf"
+    mujoco, robot = head.find(b"<mujoco"), head.find(b"<robot")
+    return "mjcf" if mujoco >= 0 and (robot < 0 or mujoco < robot) else "urdf"
 
 
 def _robot_from_spec(spec: dict[str, Any], config: str | Path | None, origin: str) -> Robot:

@@ -13,7 +13,7 @@ import numpy as np
 
 from pvfc.fields import DemonstrationField, VelocityField
 
-from ..control import DCCL, PVFC, ComputedTorque, SampledTrajectory, suggest_energy
+from ..control import DCCL, PVFC, ComputedTorque, SampledTrajectory, gamma_for_rate, suggest_energy
 from ..errors import InvalidParameterError
 from ..simulation import ForceWindow, SimulationResult, simulate, simulate_batch
 from .lasa_metrics import Reproduction, score
@@ -132,7 +132,7 @@ class LasaCase:
             self.rig.robot,
             self.field,
             energy=self.energy,
-            gamma=setting.convergence_rate / (2.0 * self.energy),
+            gamma=gamma_for_rate(setting.convergence_rate, self.energy),
             flywheel_inertia=setting.flywheel_inertia,
         )
 

@@ -339,3 +339,20 @@ def test_a_floating_base_and_package_meshes_are_set_in_the_file_which_the_hints_
         custom(urdf=str(urdf), progress=False)
     path = _write(tmp_path, '[robot]\nurdf = "floating.urdf"\nfixed_base = true\n' + SHORT)
     assert custom(path, progress=False).result.q.shape[1] == 2
+
+
+def test_the_flag_reads_a_description_by_its_root_element(tmp_path):
+    """A URDF saved as .xml is a URDF (it was read as MJCF by its suffix); an MJCF is read as one."""
+    urdf = tmp_path / "light_arm.xml"
+    urdf.write_text(LIGHT_ARM)
+    assert custom(urdf=str(urdf), duration=0.05, mode="sampled", progress=False).result.q.shape[1] == 2
+    mjcf = tmp_path / "slider.xml"
+    mjcf.write_text(
+        '<mujoco model="slider"><worldbody><body name="b"><joint name="j" type="hinge" axis="0 0 1"/>'
+        '<inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>'
+        '<body name="c" pos="0.3 0 0"><joint name="k" type="hinge" axis="0 0 1"/>'
+        '<inertial pos="0.1 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body></body></worldbody></mujoco>'
+    )
+    assert (
+        custom(urdf=str(mjcf), duration=0.05, mode="sampled", progress=False).result.meta["robot"] == "slider"
+    )
