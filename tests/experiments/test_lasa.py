@@ -42,7 +42,7 @@ def test_every_closed_loop_reaches_the_target(line):
 
 
 def test_every_run_keeps_the_energy_balance(line):
-    """Eq. (23): k̄ changes only by the external work, in the closed loops and the pushed PVFC run."""
+    """Eq. (25): k̄ changes only by the external work, in the closed loops and the pushed PVFC run."""
     assert line.metrics["energy_balance_relative"] <= BALANCE_TOL
     assert line.metrics["pvfc_pushed_energy_balance_relative"] <= BALANCE_TOL
     # the robot starts at rest: the flywheel holds all of k̄ = Ē then, and never less than some of it
