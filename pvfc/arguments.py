@@ -79,9 +79,15 @@ def positive_integer(name: str, value: object, *, maximum: int | None = None) ->
 def brief(value: object) -> str:
     """``repr(value)`` on one line and at most 80 characters: a message stays readable whatever was passed.
 
-    A numpy array is shown as its list (``[nan, 0.0]``, not ``array([nan, 0.])``), as the user wrote it.
+    A numpy array is shown as its list (``[nan, 0.0]``, not ``array([nan, 0.])``), as the user wrote it
+    (its first 20 entries only: a message needs no more), a numpy scalar as its number.
     """
-    shown = value.tolist() if isinstance(value, np.ndarray) else value
+    if isinstance(value, np.ndarray):
+        shown: object = value.ravel()[:20].tolist() if value.size > 20 else value.tolist()
+    elif isinstance(value, np.generic):
+        shown = value.item()
+    else:
+        shown = value
     text = " ".join(repr(shown).split())
     return text if len(text) <= 80 else text[:77] + "..."
 

@@ -253,7 +253,8 @@ def test_the_plot_of_a_metric_that_does_not_exist(tmp_path):
         offered = re.search(r"\((?:expected one of|did you mean) ([^)]*)\)", str(refused.value))
         assert offered is not None, refused.value
         names = {name.strip(" '?") for name in offered.group(1).split(",")}
-        assert "rms_contour_error" in names or "did you mean" in offered.group(0)
+        if "expected one of" in offered.group(0):  # the list: the metrics are offered
+            assert "rms_contour_error" in names
         assert not names & {"status", "error", "key", "seed", "run"}, names
     failed = table.assign(status="failed")
     with pytest.raises(pvfc.InvalidParameterError, match="no case of the sweep succeeded"):
