@@ -182,6 +182,10 @@ class EnergyTankImpedance(Controller):
         point, error, reference_velocity = self.point(q, v, t)
         K = self.stiffness(t)
         force = self.force(point, error, reference_velocity, K)
+        if np.shape(state) != (1,):  # a longer state's other entries were ignored
+            raise DimensionError(
+                f"EnergyTankImpedance.action: state has shape {np.shape(state)}; expected (1,), [x_t]"
+            )
         x_t = float(state[0])
         level = 0.5 * x_t * x_t - self.spring_energy(error, K)
         x_dot = point.x_dot
@@ -276,12 +280,22 @@ class EnergyTankImpedance(Controller):
         )
         self._last_state_torque = np.zeros(1)
         self._ledger = TankLedger()
+        self._last_sample: tuple[float, float] | None = None  # (t, dt) of the last step
+        self._limited = False  # this sample's stiffness change refused (or the spring relaxed)
 
     def step(self, q: ArrayLike, v: ArrayLike, dt: float, t: float = 0.0) -> np.ndarray:
         """The torque to hold for dt [N·m]: settles the last one, then F with the stiffness the tank allows."""
         dt = finite_number("dt", dt, positive=True, unit="s")
         q = self.robot.check_vector(q, "q")
         v = self.robot.check_vector(v, "v")
+        if self._last_sample is not None and t < self._last_sample[0] + 0.5 * self._last_sample[1]:
+            # x_d(t) and K(t) are read at each sample's time: a clock left at 0 drove the tank negative
+            raise InvalidParameterError(
+                f"EnergyTankImpedance.step: t = {t:g} s is not after the last sample's t = "
+                f"{self._last_sample[0]:g} s (dt = {self._last_sample[1]:g} s); expected each sample's own time, "
+                "step(q, v, dt, t)"
+            )
+        self._last_sample = (float(t), dt)
         self._settle_held(q)  # not settle(): a first step sets H up at its own t, below
         point, error, reference_velocity = self.point(q, v, t)
         if not self._started:  # the first sample: K(t), and H from s₀ unless the state gave it
@@ -294,9 +308,12 @@ class EnergyTankImpedance(Controller):
         feedforward = self.damping * reference_velocity  # Dẋ_d: the tank pays its work in full
         predicted = float(point.x_dot @ feedforward) * dt
         allowance = PAYMENT_SHARE * max(self._level, 0.0)
-        if self.tank_update == "energy-consistent" and predicted > allowance:  # cannot pay Dẋ_d: scaled down
+        scaled = self.tank_update == "energy-consistent" and predicted > allowance
+        if scaled:  # cannot pay Dẋ_d: scaled down
             force -= (1.0 - allowance / predicted) * feedforward
+        if scaled or self._limited:  # a sample the tank limited, counted once however it did
             self._ledger.scaled_samples += 1
+        self._limited = False
         impedance = TaskMap.torque(point, force)
         gravity = self.robot.gravity(q) if self._gravity_works else np.zeros(self.robot.nv)
         damping = TaskMap.torque(point, -(self.damping * point.x_dot))
@@ -351,13 +368,11 @@ class EnergyTankImpedance(Controller):
         error = np.asarray(self.reference.position(t)) - self.space.point(q, np.zeros(self.robot.nv)).x
         wanted = self.stiffness(t)
         held_spring = self.spring_energy(error, self._K)
-        if storage - self.spring_energy(error, wanted) >= 0.0:
+        self._limited = storage - self.spring_energy(error, wanted) < 0.0
+        if not self._limited:
             self._K = wanted
         elif storage < held_spring:  # the change refused, and even the held spring would overdraw: relax it
             self._K = self._K * (storage / held_spring)
-            ledger.scaled_samples += 1
-        else:
-            ledger.scaled_samples += 1  # the change refused
         level = storage - self.spring_energy(error, self._K)
         if level > self.tank_capacity:  # the overflow is dissipated
             lost += level - self.tank_capacity

@@ -61,7 +61,7 @@ from pvfc.fields import CartesianContour, ContourField, TaskSpaceField, Velocity
 from pvfc.fields.field import checked_field
 
 from ..arguments import finite_number
-from ..errors import InvalidParameterError
+from ..errors import DimensionError, InvalidParameterError
 from ..model.robot import Robot
 from .controller import ControlAction, Controller
 from .law import check_time
@@ -284,6 +284,8 @@ class PassiveDS(Controller):
         controller's current one (only [`step`][pvfc.control.passive_ds.PassiveDS.step] advances it); with λ2 on every direction but
         f's, D does not depend on it where ‖f‖ > 10⁻⁶.
         """
+        if np.shape(state) != (1,):  # a longer state's other entries were ignored
+            raise DimensionError(f"PassiveDS.action: state has shape {np.shape(state)}; expected (1,), [x_t]")
         x_t = float(state[0])
         parts = self.parts(q, v, 0.5 * x_t * x_t, t)
         torque = parts.gravity + parts.damping_torque + parts.drive_torque

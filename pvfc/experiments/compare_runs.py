@@ -221,7 +221,7 @@ FIGURES = {
     "energy_created": ("largest energy put in beyond the controller's own storage", "J"),
     "energy_created_relative": ("energy_created / the largest k̄ of the run", "1"),
     "energy_regulation": (
-        "of which speed regulation put in, on purpose (PVFC's energy report; else NaN)",
+        "of which speed regulation put in, on purpose (the energy report's: 0 for a tank, NaN without a report)",
         "J",
     ),
     "peak_torque": ("largest |τᵢ| applied", "N·m"),

@@ -198,3 +198,11 @@ def test_a_start_state_beyond_the_tank_is_refused_in_both_modes(name):
                     mode=mode,
                     progress=False,
                 )
+
+
+@pytest.mark.parametrize("name", ["PassiveDS", "EnergyTankImpedance"])
+def test_a_tank_controllers_action_takes_its_one_coordinate_only(name):
+    """A two-entry state was read for its first entry, the second ignored."""
+    controller = stateful_controllers()[name]
+    with pytest.raises(pvfc.DimensionError, match=r"action: state has shape \(2,\); expected \(1,\)"):
+        controller.action(np.array([1.0, 0.0]), np.zeros(2), np.array([1.0, 2.0]), 0.0)

@@ -240,3 +240,23 @@ def test_task_space_tracker_is_passive_at_1_khz():
     )  # fmt: skip
     created = result.energy[-1] - result.energy[0] - result.external_work[-1] + controller.ledger.dissipated
     assert abs(created) <= PASSIVITY_TOL * (controller.ledger.drawn + controller.ledger.stored + 1.0)
+
+
+def test_a_clock_that_does_not_advance_is_refused_and_a_limited_sample_counted_once():
+    """Driven without t (t = 0 every sample) the tank went to −6e-6 J; and scaled_samples counted a
+    sample twice when the tank both refused the stiffness change and scaled the drag (5973 of 3000)."""
+    robot = pvfc.robots.scara()
+    controller = EnergyTankImpedance(
+        robot, CircleTrajectory(speed=2.0), stiffness=_varying, damping=20.0, tank_capacity=0.05, tank=0.0
+    )
+    q, v = np.array([1.0, 0.0]), np.array([0.0, 0.0])
+    controller.reset(None)
+    controller.step(q, v, 1e-3)
+    with pytest.raises(InvalidParameterError, match=r"t = 0 s is not after the last sample's t = 0 s"):
+        controller.step(q, v, 1e-3)
+    run = simulate(
+        controller, q, v, 1.0, flywheel_velocity=controller.start_state(q), mode="sampled", progress=False
+    )
+    ledger = controller.ledger
+    assert 0 < ledger.scaled_samples <= ledger.samples  # an empty tank limits samples, each once
+    assert run.state_velocity["tank"].min() >= 0.0
