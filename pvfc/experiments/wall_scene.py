@@ -189,6 +189,8 @@ class WallPlant(MuJoCoPlant):
     remove_at: float | None = None
     _log: list[tuple[Any, ...]] = field(default_factory=list, init=False, repr=False, compare=False)
     _clock: list[float] = field(default_factory=lambda: [0.0], init=False, repr=False, compare=False)
+    # Σ qfrc_constraintᵀΔq since reset: the contacts' work on the robot (scene_work)
+    _contact_work: list[float] = field(default_factory=lambda: [0.0], init=False, repr=False, compare=False)
     _wall_geom: int = field(default=-1, init=False, repr=False, compare=False)
     _tip_geom: int = field(default=-1, init=False, repr=False, compare=False)
 
@@ -223,6 +225,7 @@ class WallPlant(MuJoCoPlant):
         self.model.geom_conaffinity[self._wall_geom] = 1
         self._log.clear()
         self._clock[0] = 0.0
+        self._contact_work[0] = 0.0
 
     @property
     def wall_on(self) -> bool:
@@ -242,6 +245,8 @@ class WallPlant(MuJoCoPlant):
             wall_on = self.wall_on
             q_next, v_next, work, _ = super().step(q, v, tau, h, 1)
             friction_work += work
+            # the constraint force of the step just taken (semi-implicit Euler holds it over the step)
+            self._contact_work[0] += float(self.data.qfrc_constraint[: q.size] @ (q_next - q))
             force, penetration = self._contact()
             plate, plate_velocity = (
                 (float(self.data.qpos[-1]), float(self.data.qvel[-1]))
@@ -254,6 +259,10 @@ class WallPlant(MuJoCoPlant):
             q, v = q_next, v_next
             self._clock[0] = t + h
         return PlantStep(q, v, friction_work)
+
+    def scene_work(self) -> float:
+        """The wall's work on the robot since `reset`, Σ qfrc_constraintᵀΔq over the substeps [J] (≤ 0 on contact)."""
+        return self._contact_work[0]
 
     def _contact(self) -> tuple[float, float]:
         """The normal force [N] and the penetration [m] of the tip–wall contact of the last substep."""

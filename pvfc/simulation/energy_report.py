@@ -10,7 +10,8 @@ For a run of [`pvfc.simulation.simulate`][pvfc.simulation.simulate] in sampled m
 - the plant's actuators: clipping the torque (when the plant saturates below the controller's limit)
   and, on a [`HardwarePlant`][pvfc.simulation.HardwarePlant], what delay, lag, quantization, ripple and the
   sensors did — the energy the controller's ledger, on measured positions, cannot see;
-- the environment (external forces) and the plant's friction;
+- the environment (external forces, and the contacts of the plant's own scene:
+  [`Plant.scene_work`][pvfc.simulation.plant.Plant.scene_work]) and the plant's friction;
 - discretization: what the plant integrator (RK4 at the given substeps) adds, the remainder.
 
 A tank controller's report ([`TankLedger`][pvfc.control.tank.TankLedger]: `PassiveDS`,
@@ -62,7 +63,7 @@ REPORT_LINES = {
     "friction_compensation": "friction compensation (44) (on purpose)",
     "gravity_compensation": "gravity compensation vs the plant's potential",
     "plant_clipping": "plant actuators (clipping; delay, lag, quantization…)",
-    "environment": "environment (external forces)",
+    "environment": "environment (external forces, the plant's contacts)",
     "plant_friction": "plant friction",
     "discretization": "discretization (plant integration)",
     "kinetic_energy_change": "= change of k̄",
@@ -175,7 +176,8 @@ def run_energy_report(
     return energy_report(
         ledger,
         energy_change=float(result.energy[-1] - result.energy[0]),
-        external_work=float(result.external_work[-1]),
+        # the force windows' work, and the plant's own scene's (a MuJoCo wall's contacts)
+        external_work=float(result.external_work[-1]) + (plant.scene_work() if plant is not None else 0.0),
         friction_work=float(result.friction_work[-1]),
         control_work=float(result.control_work[-1]),
         potential_change=float(potential_change),

@@ -625,6 +625,10 @@ class HardwarePlant(Plant):
         """The wrapped plant's kinetic energy [J]."""
         return self.plant.kinetic_energy(q, v) if self.plant is not None else 0.0
 
+    def scene_work(self) -> float:
+        """The wrapped plant's scene's work on the robot since `reset` [J]."""
+        return self.plant.scene_work() if self.plant is not None else 0.0
+
     def potential_energy(self, q: np.ndarray) -> float:
         """The wrapped plant's potential energy [J]."""
         return self.plant.potential_energy(q) if self.plant is not None else 0.0

@@ -151,6 +151,14 @@ class Plant(abc.ABC):
         """What the controller measures of the true (q, q̇) at a sample; exact by default."""
         return q, v
 
+    def scene_work(self) -> float:
+        """The work the plant's own scene (contacts: a wall in its MuJoCo scene) did on the robot since `reset` [J].
+
+        The environment inside the plant, which no force window carries: the energy report books it
+        with the environment's work. 0 for a plant without a scene.
+        """
+        return 0.0
+
     def effect_work(self) -> dict[str, float]:
         """The energy each hardware effect put in beyond what the controller paid for, since `reset` [J].
 

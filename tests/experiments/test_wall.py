@@ -344,3 +344,23 @@ def test_the_walls_energy_is_what_the_robot_and_controller_gave_up(runs, name):
     assert compliance < 0.1
     assert np.all(wall_energy <= given_up + compliance)
     assert wall_energy.max() > 0.02  # the wall did take energy
+
+
+@pytest.mark.parametrize("wall", ["rigid", "soft"])
+def test_the_energy_report_books_the_walls_work_as_the_environments(runs, robot, wall):
+    """The contacts are inside the MuJoCo plant: their work was the report's "discretization".
+
+    Independent check: Σ (Jᵀf)ᵀΔq over the recorded substeps, f = −F x̂ the contact force on the tip
+    (as test_contact_force_is_what_moved_the_robot reads it), is the report's environment less the
+    force windows' work; what remains for the integrator is a small part of k̄'s change.
+    """
+    run = runs[(wall, "pvfc")]
+    record, report = run.contacts, run.result.meta["energy_report"]
+    contact = 0.0
+    for k in np.flatnonzero(record.force > 0.0):
+        J = robot.frame_jacobian(record.q[k], "tool")
+        contact += float((J.T @ np.array([-record.force[k], 0.0, 0.0])) @ (record.q_next[k] - record.q[k]))
+    scene = report["environment"] - run.result.external_work[-1]
+    np.testing.assert_allclose(scene, contact, rtol=1e-6, atol=1e-9)
+    assert scene < 0.0  # the wall took energy
+    assert abs(report["discretization"]) < abs(scene)
