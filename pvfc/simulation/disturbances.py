@@ -16,7 +16,15 @@ __all__ = ["ForceWindow", "MotionPush", "Outage", "push"]
 
 @dataclass(frozen=True)
 class ForceWindow:
-    """A constant external joint torque τ_e on ``start ≤ t < end`` [s, N·m]."""
+    """A constant external joint torque τ_e on ``start ≤ t < end`` [s, N·m].
+
+    A subclass may make τ_e depend on the state (``torque_at(q, v)``, as `MotionPush` does). The
+    adaptive mode evaluates it at every step of its integrator; the sampled mode once per period
+    piece (at the piece's middle time, the state at its start) and holds it over the piece, as it
+    holds the controller's torque. An environment that stores energy (a spring, a wall) is then
+    sampled, not integrated, and can do net work on the robot: put it in the plant (a MuJoCo
+    scene's contacts, `pvfc.experiments.wall_scene.WallPlant`) instead.
+    """
 
     start: float
     end: float
