@@ -170,7 +170,8 @@ def test_two_custom_runs_write_two_files(tmp_path):
 
 def test_ctrl_c_exits_130_without_a_traceback(tmp_path):
     process = subprocess.Popen(
-        [pvfc_executable(), "run", "contour-speed", "--no-plot", "--no-progress"],
+        # 120 s simulated: a run that is still going at 4 s on any machine (the default's 12 s took 4.7 s)
+        [pvfc_executable(), "run", "contour-speed", "--duration", "120", "--no-plot", "--no-progress"],
         cwd=tmp_path,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
