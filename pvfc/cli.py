@@ -435,9 +435,14 @@ def _sweep(args: argparse.Namespace) -> int:
         retry_failed=args.retry_failed,
         case_time_limit=args.case_time_limit,
     )
+    # the file's own cases: a table shared with other sweeps keeps their rows, which are not this one's
+    keys = {case.key for case in config.cases(args.max_cases)}
+    others = int((~table["key"].isin(keys)).sum()) if len(table) else 0
+    table = table[table["key"].isin(keys)] if len(table) else table
     failed = table[table["status"] != "ok"] if len(table) else table
     print(
         f"sweep {config.scenario}: {len(table)} cases ({len(failed)} failed) in {time.perf_counter() - started:.1f} s"
+        + (f"; the table also keeps {others} rows of other sweeps" if others else "")
     )
     for _, row in failed.iterrows():
         print(f"  failed {row['key']}: {row['error']}")

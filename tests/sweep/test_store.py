@@ -306,3 +306,26 @@ def test_the_cli_flags_raise_the_case_cap_and_rerun_failed_cases(tmp_path):
     table = pvfc.sweep.read_table(out).set_index("key")
     rerun = table["run"] != first.loc[table.index]
     assert set(table.loc[rerun, "status"]) == {"failed"} and rerun.sum() == 2
+
+
+def test_the_command_reports_and_plots_its_own_cases_of_a_shared_table(tmp_path):
+    """Two sweep files into one table: the second's summary, exit status and figure are its own.
+
+    Its summary said 4 cases for a 2-case file, and its heatmap averaged the other file's runs in.
+    """
+    out = tmp_path / "t.csv"
+    assert (
+        pvfc_command(
+            "sweep", str(write(tmp_path)), "--out", str(out), "--workers", "0", "--no-progress"
+        ).returncode
+        == 0
+    )
+    other = SWEEP.replace('"plant.kind" = "exact"', '"plant.kind" = "exact"\n"controller.gamma" = 2.0')
+    result = pvfc_command(
+        "sweep", str(write(tmp_path, other, "other.toml")), "--out", str(out), "--workers", "0", "--no-progress",
+        "--plot", str(tmp_path / "figs"), env={**os.environ, "MPLBACKEND": "Agg"},
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "sweep contour-speed: 2 cases (0 failed)" in result.stdout
+    assert "the table also keeps 2 rows of other sweeps" in result.stdout
+    assert len(pvfc.sweep.read_table(out)) == 4  # both files' rows are kept
