@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -197,7 +198,11 @@ def _summary(
             if math.isfinite(metrics["task1_velocity_error"])
             else "  "
         )
-        + f"q̇2/|β| + V2 at the end: {metrics['task2_velocity_error']:.2e}",
+        + (
+            f"q̇2/|β| + V2 at the end: {metrics['task2_velocity_error']:.2e}"
+            if math.isfinite(metrics["task2_velocity_error"])
+            else "(Task 2 starts at γ's switch)"
+        ),
         f"  energy k̄: {result.energy[0]:.6f} J → {result.energy[-1]:.6f} J; external work {result.external_work[-1]:.6f} J",
         f"  energy balance residual max |k̄ − k̄(0) − ∫τ_eᵀq̇| = {metrics['balance_residual']:.3e} J "
         f"({metrics['balance_residual_relative']:.2e} relative)",
@@ -220,6 +225,9 @@ def two_task_metrics(
     def over_pi(angle: float) -> float:
         return float(np.remainder(angle, 2 * math.pi) / math.pi)
 
+    def reached(time: float, reading: Callable[[], float]) -> float:  # NaN for an instant past the run's end
+        return reading() if t[-1] >= time else math.nan
+
     normalized = v[:, 1] / result.beta
     V2 = field_.link2_speed(q[:, 1])
     task1 = (t > force_start - 3.0) & (t < force_start)
@@ -231,11 +239,14 @@ def two_task_metrics(
         return float(np.abs(values).max()) if values.size else math.nan
 
     return {
-        "link1_before_force_over_pi": over_pi(q[at(force_start), 0]),
-        "link1_before_switch_over_pi": over_pi(q[at(switch), 0]),
+        # a short run's readings at the force and the switch are NaN: the clamped index read its end
+        "link1_before_force_over_pi": reached(force_start, lambda: over_pi(q[at(force_start), 0])),
+        "link1_before_switch_over_pi": reached(switch, lambda: over_pi(q[at(switch), 0])),
         "link1_end_over_pi": over_pi(q[-1, 0]),
         "task1_velocity_error": largest(normalized[task1] - V2[task1]),
-        "task2_velocity_error": largest(normalized[task2] + V2[task2]),
+        "task2_velocity_error": reached(
+            np.nextafter(switch, math.inf), lambda: largest(normalized[task2] + V2[task2])
+        ),  # after the switch only: Task 2 is γ's other sign
         "energy_drift_before_force": largest(result.energy[before] - result.energy[0]),
         "energy_drift_after_force": largest(result.energy[after] - result.energy[after][:1]),
         "energy_jump": float(result.energy[after][0] - result.energy[before][-1])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import subprocess
@@ -216,6 +217,11 @@ def test_a_short_two_task_run_says_what_it_did_not_reach():
     text = "\n".join(output.summary)
     assert "nan" not in text
     assert "the run ends at 1 s" in text and "before the force" not in text
+    # a sweep's table reads the metrics: the force's, the switch's and Task 2's readings are NaN, not
+    # the run's last sample read as if it were there (they were 1.5 π and a Task-2 error of 3)
+    for name in ("link1_before_force_over_pi", "link1_before_switch_over_pi", "task2_velocity_error"):
+        assert math.isnan(output.metrics[name]), name
+    assert math.isfinite(output.metrics["link1_end_over_pi"])
 
 
 def test_an_interrupt_a_library_swallowed_still_stops_the_command(monkeypatch, tmp_path, capsys):
