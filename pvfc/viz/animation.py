@@ -13,7 +13,9 @@ import meshcat.transformations as tf
 import numpy as np
 from meshcat.animation import Animation
 
-from ..errors import InvalidParameterError
+from ..arguments import finite_number
+from ..errors import DimensionError, InvalidParameterError, NonFiniteError
+from ..model.robot import Robot
 from ..simulation.result import SimulationResult
 
 __all__ = [
@@ -36,14 +38,35 @@ POSES = 60  # poses of a run the framing bounds
 Placements = Callable[[np.ndarray], list[tuple[str, np.ndarray]]]
 
 
-def check_result(result: object, where: str) -> SimulationResult:
-    """``result`` itself when it is a `SimulationResult`, else an error naming ``where``."""
+def check_result(result: object, where: str, robot: Robot | None = None) -> SimulationResult:
+    """``result`` itself when it is a `SimulationResult` of ``robot``'s joints, finite, else an error naming ``where``.
+
+    A run of another robot reached Pinocchio (a raw IndexError or a kinematics error) and a
+    diverged one meshcat (its NaN poses: "Eigenvalues did not converge").
+    """
     if not isinstance(result, SimulationResult):
         raise InvalidParameterError(
             f"{where}: got a {type(result).__name__}; expected a SimulationResult "
             "(from pvfc.simulation.simulate, or SimulationResult.load)"
         )
+    q = np.asarray(result.q)
+    if robot is not None and (q.ndim != 2 or q.shape[1] != robot.nv):
+        raise DimensionError(
+            f"{where}: the run's q has shape {q.shape}; expected (T, {robot.nv}) for robot '{robot.name}' "
+            "(a run of another robot?)"
+        )
+    bad = np.flatnonzero(~np.all(np.isfinite(q.reshape(len(q), -1)), axis=1))
+    if bad.size:
+        raise NonFiniteError(
+            f"{where}: the run's q is not finite from t = {float(result.t[bad[0]]):g} s (sample {bad[0]} of "
+            f"{len(q)}); expected a run that did not diverge"
+        )
     return result
+
+
+def checked_rate(name: str, value: object) -> float:
+    """A frame rate or playback speed: a finite number > 0, refused by ``name`` (0 divided, < 0 drew nothing)."""
+    return finite_number(name, value, positive=True)
 
 
 def has_flywheel(result: SimulationResult) -> bool:

@@ -56,7 +56,7 @@ def animate_run(
     Raises:
         InvalidParameterError: ``result`` is not a SimulationResult.
     """
-    result = check_result(result, f"animate_run {name!r}")
+    result = check_result(result, f"animate_run {name!r}", robot)
     ink = paint(color, colour, PATH_COLOUR)
     viewer = viewer or Viewer()
     view = viewer.add_robot(robot, name, label=False)
@@ -115,7 +115,9 @@ def compare_runs(
             integer, a marker names no run, or ``contour`` lacks what the viewer draws (it names
             the members missing).
     """
-    checked = {name: check_result(result, f"compare_runs {name!r}") for name, result in runs.items()}
+    checked = {name: check_result(result, f"compare_runs {name!r}", robot) for name, result in runs.items()}
+    if not checked:  # "columns = 0" named an argument the caller never gave
+        raise InvalidParameterError("compare_runs: runs = {}; expected at least one {name: SimulationResult}")
     offsets = _table_offsets(len(checked), spacing, len(checked) if columns is None else columns)
     unknown = sorted(set(markers or {}) - set(checked))
     if unknown:

@@ -31,6 +31,7 @@ from meshcat.animation import Animation
 from meshcat.visualizer import ViewerWindow, srcdoc_escape
 from numpy.typing import ArrayLike
 
+from ..arguments import brief, finite_number
 from ..errors import InvalidParameterError, ViewerError
 from ..files import atomic_path
 from ..model.robot import Robot
@@ -122,7 +123,12 @@ class Viewer:
     _started = False  # the server process exists (so close() has one to end)
 
     def __init__(self, *, fps: int = 30, auto_frame: bool = True):
-        self.fps = int(fps)
+        rate = keys.checked_rate("Viewer: fps", fps)
+        if rate != int(rate):
+            raise InvalidParameterError(
+                f"Viewer: fps = {fps!r}; expected a whole number of frames per second"
+            )
+        self.fps = int(rate)
         self.auto_frame = bool(auto_frame)
         self.camera: CameraView | None = None
         self.server = _start_server()
@@ -310,9 +316,10 @@ class Viewer:
         Raises:
             InvalidParameterError: a run is not a SimulationResult, or a flywheel names no run.
         """
+        speed = keys.checked_rate("animate: speed", speed)
         by_name: dict[str, SimulationResult] = {}
         for view, result in runs.items():
-            by_name.setdefault(view.name, keys.check_result(result, f"animate {view.name!r}"))
+            by_name.setdefault(view.name, keys.check_result(result, f"animate {view.name!r}", view.robot))
         for node, name in (flywheels or {}).items():  # checked before any key is written
             if node not in self._flywheel_at or name not in by_name:
                 raise InvalidParameterError(
@@ -357,12 +364,22 @@ class Viewer:
         later automatic framings; ``Viewer(auto_frame=False)`` leaves the camera to these calls alone.
         """
         framing = self._framing
-        if points is not None:
-            framing.points = np.asarray(points, dtype=float).reshape(-1, 3)
-        if azimuth is not None:
-            framing.azimuth = float(azimuth)
-        if elevation is not None:
-            framing.elevation = float(elevation)
+        # checked before any is kept: a refused call must not break the later automatic framings
+        chosen_points = None if points is None else _points("frame: points", points)
+        chosen_azimuth = None if azimuth is None else finite_number("frame: azimuth", azimuth, unit="deg")
+        chosen_elevation = (
+            None if elevation is None else finite_number("frame: elevation", elevation, unit="deg")
+        )
+        if chosen_elevation is not None and abs(chosen_elevation) > 90.0:
+            raise InvalidParameterError(
+                f"frame: elevation = {chosen_elevation:g} deg; expected −90 to 90 deg"
+            )
+        if chosen_points is not None:
+            framing.points = chosen_points
+        if chosen_azimuth is not None:
+            framing.azimuth = chosen_azimuth
+        if chosen_elevation is not None:
+            framing.elevation = chosen_elevation
         chosen = framing.points
         billboards: list[tuple[np.ndarray, float, float]] = []
         if chosen is None:
@@ -542,3 +559,16 @@ class RobotView:
 def _close_all() -> None:
     for viewer in list(_OPEN):
         viewer.close()
+
+
+def _points(name: str, points: ArrayLike) -> np.ndarray:
+    """``points`` as a (k × 3) array of finite world points [m], k ≥ 1, refused by ``name`` otherwise."""
+    try:
+        array = np.asarray(points, dtype=float)
+    except (TypeError, ValueError):
+        array = np.full((1, 1), np.nan)
+    if array.size == 0 or array.shape[-1:] != (3,) or array.ndim > 2 or not np.all(np.isfinite(array)):
+        raise InvalidParameterError(
+            f"{name} = {brief(points)}; expected k × 3 finite world points [m], k ≥ 1"
+        )
+    return array.reshape(-1, 3)

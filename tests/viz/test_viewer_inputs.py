@@ -139,3 +139,59 @@ def test_a_drawn_curve_is_drawn_as_its_own_points_beside_each_arm():
         np.testing.assert_allclose(drawn, circle.points() + offset, atol=1e-6)  # float32 in the page
     objects = {c["path"] for c in commands if c["type"] == "set_object"}
     assert "/meshcat/flywheels/PVFC/disc" in objects and "/meshcat/flywheels/DCCL/disc" not in objects
+
+
+def test_a_run_of_another_robot_or_a_diverged_one_is_refused_by_name():
+    """They reached Pinocchio (a raw IndexError) and meshcat ("Eigenvalues did not converge")."""
+    robot = load_robot("scara")
+    with pytest.raises(
+        InvalidParameterError, match=r"animate_run 'arm': the run's q has shape \(11, 4\); expected \(T, 2\)"
+    ):
+        animate_run(robot, still_run(nv=4), name="arm")
+    diverged = still_run()
+    diverged.q[6:] = np.nan
+    with pytest.raises(
+        InvalidParameterError, match=r"compare_runs 'PVFC': the run's q is not finite from t = 0.6 s"
+    ):
+        compare_runs(robot, {"PVFC": diverged})
+    with pytest.raises(InvalidParameterError, match=r"compare_runs: runs = \{\}; expected at least one"):
+        compare_runs(robot, {})
+    assert open_viewers() == []
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: Viewer(fps=0), r"Viewer: fps = 0; expected a number > 0"),  # it divided by zero
+        (lambda: Viewer(fps=-5), r"Viewer: fps = -5; expected a number > 0"),  # it drew no frame
+        (lambda: Viewer(fps=29.5), r"fps = 29.5; expected a whole number"),
+    ],
+)
+def test_a_frame_rate_that_draws_nothing_is_refused(make, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        make()
+
+
+def test_a_refused_framing_or_speed_leaves_the_viewer_as_it_was():
+    """A refused frame() kept its bad points, and every later automatic framing failed with them."""
+    robot = load_robot("scara")
+    with Viewer() as viewer:
+        view = viewer.add_robot(robot, "arm", label=False)
+        for call, match in (
+            (
+                lambda: viewer.frame([[math.nan, 0.0, 0.0]]),
+                r"frame: points = \[\[nan, 0.0, 0.0\]\]; expected k × 3",
+            ),
+            (lambda: viewer.frame([[1.0, 2.0]]), r"frame: points = \[\[1.0, 2.0\]\]"),
+            (lambda: viewer.frame(elevation=math.inf), r"frame: elevation = inf; expected a finite number"),
+            (lambda: viewer.frame(elevation=120.0), r"frame: elevation = 120 deg; expected −90 to 90"),
+            (lambda: viewer.frame(azimuth=math.nan), r"frame: azimuth = nan"),
+            (
+                lambda: viewer.animate({view: still_run()}, speed=0.0),
+                r"animate: speed = 0; expected a number > 0",
+            ),
+        ):
+            with pytest.raises(InvalidParameterError, match=match):
+                call()
+        assert viewer.animate({view: still_run()}) > 0  # the viewer still frames and animates
+        assert np.all(np.isfinite(viewer.frame().position))
