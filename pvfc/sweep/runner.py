@@ -283,6 +283,7 @@ def _rows(
 #: (in one line, and a failed row for the case); "distributed.worker" and "distributed.nanny" also
 #: log a heartbeat that outlived the scheduler while a cluster closes, a traceback after a good sweep
 QUIET_LOGGERS = (
+    "distributed.scheduler",  # "Removing worker ... lose already computed task(s)": the row says it
     "distributed.client",
     "distributed.core",
     "distributed.comm",
