@@ -170,7 +170,9 @@ def _add_run(commands: Any, chosen: str | None) -> None:
         "--plot", type=Path, help=f"folder for the PNG figures (default {DEFAULT_FOLDER}/SCENARIO/)"
     )
     run.add_argument("--no-plot", action="store_true", help="skip the figures")
-    run.add_argument("--html", type=Path, help="write the meshcat animation as a standalone HTML page")
+    run.add_argument(
+        "--html", help="write the meshcat animation as a standalone HTML page (a folder gets SCENARIO.html)"
+    )
     for option in OPTIONS:
         takers = [name for name, entry in REGISTRY.items() if option in entry.options]
         if chosen is not None and chosen not in takers:
@@ -465,7 +467,7 @@ def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -
     name = scenario.output_name(values)
     out = _npz_path(args.out, name)
     figures = _folder_path(args.plot, DEFAULT_FOLDER / name, "--plot")
-    html = None if args.html is None else _file_path(args.html, ".html", "--html")
+    html = None if args.html is None else _output_path(args.html, name, ".html", "--html")
     started = time.perf_counter()
     output = scenario.run(values, progress=False if args.no_progress else None, visuals=html is not None)
     elapsed = time.perf_counter() - started
@@ -486,18 +488,21 @@ def _run(args: argparse.Namespace, scenario: Scenario, values: dict[str, Any]) -
 
 
 def _npz_path(given: str | None, name: str) -> Path:
-    """Where the arrays go, checked writable now: the run's files come at its end.
+    """Where the arrays go, checked writable now: the run's files come at its end (`_output_path`)."""
+    return check_writable(
+        DEFAULT_FOLDER / f"{name}.npz" if given is None else _output_path(given, name, ".npz", "--out")
+    )
 
-    A folder (one that exists, or a name ending in /) gets ``NAME.npz`` inside it, a name without a
-    suffix gets ``.npz``.
+
+def _output_path(given: str, name: str, suffix: str, option: str) -> Path:
+    """``given`` as a file with ``suffix``, for ``option``.
+
+    A folder (one that exists, or a name ending in /) gets ``NAME`` + suffix inside it; a name
+    without a suffix gets it.
     """
-    if given is None:
-        path = DEFAULT_FOLDER / f"{name}.npz"
-    elif given.endswith(("/", os.sep)) or Path(given).is_dir():
-        path = Path(given) / f"{name}.npz"
-    else:
-        path = _file_path(Path(given), ".npz", "--out")
-    return check_writable(path)
+    if given.endswith(("/", os.sep)) or Path(given).is_dir():
+        return Path(given) / f"{name}{suffix}"
+    return _file_path(Path(given), suffix, option)
 
 
 def _file_path(given: Path, suffix: str, option: str) -> Path:

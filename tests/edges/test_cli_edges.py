@@ -153,6 +153,13 @@ def test_output_paths_mean_what_a_user_expects(tmp_path):
     )
     assert result.returncode == 0, result.stderr
     assert (tmp_path / "results" / "two-task.npz").is_file() and not (tmp_path / "results.npz").exists()
+    # --html takes a folder as --out does (its refusal of 'x.htm' said "or a folder", and refused one)
+    result = pvfc_command(
+        "run", "two-task", "--duration", "0.1", "--out", "results/", "--html", "pages/", "--no-plot",
+        "--no-progress", cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "pages" / "two-task.html").stat().st_size > 1000
 
 
 def test_two_custom_runs_write_two_files(tmp_path):
