@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -48,6 +49,31 @@ def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     )
 
 
+def _ordered(values: pd.Series) -> pd.Series:
+    """A setting's values as ordered categories: numbers by value, then per-joint lists (as their text).
+
+    A table two sweeps wrote may hold one per-joint setting both as a number and as a list; on disk
+    the column then reads as text, "10.0" sorting before "2.0", and numbers mixed with text do not sort.
+    """
+    import pandas as pd  # here: matplotlib and pandas are imported by the figure only
+
+    def key(value: object) -> tuple[int, float, str]:
+        text = str(value)
+        try:
+            number = float(json.loads(text)) if isinstance(value, str) else float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            return (1, 0.0, text)
+        return (0, number, "")
+
+    def shown(value: object) -> object:
+        order = key(value)
+        return order[1] if order[0] == 0 else order[2]
+
+    labels = values.map(shown)
+    categories = sorted(set(labels), key=lambda label: key(label))
+    return pd.Series(pd.Categorical(labels, categories=categories, ordered=True), index=values.index)
+
+
 def _flags(table: pd.DataFrame, column: str, metric: str) -> pd.Series:
     """Per case: "osc." where the controller oscillated, "sat." where it sat at its torque limit, else "".
 
@@ -92,6 +118,7 @@ def sweep_figure(
     panels = _panels(ok, metric)
     fig, grid = subplots(1, len(panels), figsize=(5.2 * len(panels), 4.2), squeeze=False)
     columns = [SETTING_PREFIX + name for name in axes]
+    ok = ok.assign(**{column: _ordered(ok[column]) for column in columns})
     values = [ok[column] for column in panels.values()]
     if all(v.isna().all() for v in values):
         raise InvalidParameterError(f"the sweep's cases have no value of {metric!r} to plot")
@@ -104,19 +131,22 @@ def sweep_figure(
         flagged = ok.assign(_flag=flags[column], _flagged=flags[column] != "")
         marked += int(flagged["_flagged"].sum())
         if len(axes) == 1:
-            line = flagged.groupby(columns[0])[column].mean()
+            line = flagged.groupby(columns[0], observed=True)[column].mean()
             ax.plot(line.index, line.values, "o-")
-            bad = flagged.groupby(columns[0])["_flagged"].any()
+            bad = flagged.groupby(columns[0], observed=True)["_flagged"].any()
             ax.plot(line.index[bad.values], line.values[bad.values], "o", mfc="none", mec="r", ms=11)
             ax.set(xlabel=axes[0], ylabel=metric, title=title)
             ax.grid(alpha=0.3)
             continue
-        pivot = ok.pivot_table(index=columns[1], columns=columns[0], values=column, aggfunc="mean")
+        pivot = ok.pivot_table(
+            index=columns[1], columns=columns[0], values=column, aggfunc="mean", observed=True
+        )
         labels = flagged.pivot_table(
             index=columns[1],
             columns=columns[0],
             values="_flag",
             aggfunc=lambda f: " ".join(sorted(set(f) - {""})),
+            observed=True,
         ).reindex(index=pivot.index, columns=pivot.columns)
         image = ax.imshow(pivot.values, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
         ax.set_xticks(

@@ -329,3 +329,18 @@ def test_the_command_reports_and_plots_its_own_cases_of_a_shared_table(tmp_path)
     assert "sweep contour-speed: 2 cases (0 failed)" in result.stdout
     assert "the table also keeps 2 rows of other sweeps" in result.stdout
     assert len(pvfc.sweep.read_table(out)) == 4  # both files' rows are kept
+
+
+def test_a_setting_written_as_a_number_and_as_a_list_plots_in_numeric_order(tmp_path):
+    """One table, two sweeps: plant.coulomb as numbers and as a per-joint list. On disk the column
+    reads as text ("10.0" before "2.0"), and numbers mixed with text did not sort: the axis is
+    the numbers in order, then the lists."""
+    from matplotlib import pyplot as plt
+
+    from pvfc.sweep.plots import _ordered
+
+    mixed = pd.Series(["10.0", "0.0", 2.0, "[1.0, 0.5]", "2.0"])
+    ordered = _ordered(mixed)
+    assert list(ordered.cat.categories) == [0.0, 2.0, 10.0, "[1.0, 0.5]"]
+    assert ordered.tolist() == [10.0, 0.0, 2.0, "[1.0, 0.5]", 2.0]
+    plt.close("all")
