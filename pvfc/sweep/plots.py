@@ -49,6 +49,11 @@ def _panels(table: pd.DataFrame, metric: str) -> dict[str, str]:
     )
 
 
+def _tick_labels(values: object) -> list[str]:
+    """A heatmap axis's labels: numbers as %g, per-joint lists as their text."""
+    return [f"{x:g}" if isinstance(x, float) else str(x) for x in values]  # type: ignore[attr-defined]
+
+
 def _ordered(values: pd.Series) -> pd.Series:
     """A setting's values as ordered categories: numbers by value, then per-joint lists (as their text).
 
@@ -149,12 +154,8 @@ def sweep_figure(
             observed=True,
         ).reindex(index=pivot.index, columns=pivot.columns)
         image = ax.imshow(pivot.values, origin="lower", aspect="auto", cmap="viridis", vmin=low, vmax=high)
-        ax.set_xticks(
-            range(pivot.shape[1]), [f"{x:g}" if isinstance(x, float) else str(x) for x in pivot.columns]
-        )
-        ax.set_yticks(
-            range(pivot.shape[0]), [f"{y:g}" if isinstance(y, float) else str(y) for y in pivot.index]
-        )
+        ax.set_xticks(range(pivot.shape[1]), _tick_labels(pivot.columns))
+        ax.set_yticks(range(pivot.shape[0]), _tick_labels(pivot.index))
         for (i, j), value in np.ndenumerate(pivot.values):
             label = labels.iat[i, j] if isinstance(labels.iat[i, j], str) else ""
             ax.text(
