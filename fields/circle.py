@@ -7,7 +7,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
-from pvfc.arguments import brief, finite_number, whole_number
+from pvfc.arguments import brief, finite_array, finite_number, whole_number
 from pvfc.errors import InvalidParameterError
 
 from .field import ContourField
@@ -67,15 +67,12 @@ class JointCircleField(ContourField):
             )
         self.dimension = self._n = dimension
         self.joints = (int(joints[0]), int(joints[1]))
-        given = center if centre is None else centre
-        try:
-            self.center = np.array(given, dtype=float)
-        except (TypeError, ValueError):
-            self.center = np.array([np.nan])  # refused just below, by the value given
-        if self.center.shape != (2,) or not np.all(np.isfinite(self.center)):
-            raise InvalidParameterError(
-                f"JointCircleField: center = {brief(given)}; expected 2 finite coordinates (q_i, q_j) [rad]"
-            )
+        self.center = finite_array(
+            "JointCircleField: center",
+            center if centre is None else centre,
+            (2,),
+            "2 finite coordinates (q_i, q_j) [rad]",
+        )
         self.radius = finite_number("JointCircleField: radius", radius, positive=True, unit="rad")
         self.speed = finite_number("JointCircleField: speed", speed, unit="rad/s")
         if self.speed == 0.0:

@@ -34,7 +34,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from pvfc.arguments import brief, finite_number
+from pvfc.arguments import finite_array, finite_number
 from pvfc.errors import InvalidParameterError, ReachWarning
 from pvfc.jit import compiled
 from pvfc.model.reach import reach
@@ -223,14 +223,7 @@ def _rotation(name: str, value: ArrayLike) -> np.ndarray:
     log₃ of a matrix that is not a rotation is not an orientation error: the field would steer
     the frame to no orientation at all.
     """
-    try:
-        R = np.array(value, dtype=float)
-    except (TypeError, ValueError):
-        R = np.full(1, np.nan)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise InvalidParameterError(
-            f"{name} = {brief(value)}; expected a 3 × 3 rotation matrix of finite numbers"
-        )
+    R = finite_array(name, value, (3, 3), "a 3 × 3 rotation matrix of finite numbers")
     orthogonality = float(np.abs(R.T @ R - np.eye(3)).max())
     determinant = float(np.linalg.det(R))
     if orthogonality > ROTATION_TOLERANCE or abs(determinant - 1.0) > ROTATION_TOLERANCE:

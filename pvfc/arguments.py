@@ -50,6 +50,20 @@ def finite_number(
     return number
 
 
+def finite_array(name: str, value: object, shape: tuple[int, ...], expected: str) -> np.ndarray:
+    """``value`` as a float array of ``shape``, every entry finite; else refused by ``name``, saying ``expected``.
+
+    A value numpy cannot read as numbers (a string, ragged lists) is refused the same way.
+    """
+    try:
+        array: np.ndarray | None = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != shape or not np.all(np.isfinite(array)):
+        raise InvalidParameterError(f"{name} = {brief(value)}; expected {expected}")
+    return array
+
+
 def whole_number(name: str, value: object, *, minimum: int = 0, maximum: int | None = None) -> int:
     """``value`` as a Python int in [minimum, maximum], refused otherwise, by name.
 

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..arguments import brief, finite_number
+from ..arguments import finite_array, finite_number
 from ..errors import DimensionError, InvalidParameterError, NonFiniteError, URDFError
 from .inertia_checks import body_findings, check_model_values, check_validation, massless_joints, report
 from .loading import (
@@ -472,14 +472,9 @@ class Robot:
         An unmodelled payload: give the result to the plant and keep this robot in the controller.
         """
         mass = finite_number("payload mass", mass, nonnegative=True, unit="kg")
-        try:
-            lever = np.array(offset, dtype=float)
-        except (TypeError, ValueError):
-            lever = np.full(1, np.nan)
-        if lever.shape != (3,) or not np.all(np.isfinite(lever)):
-            raise InvalidParameterError(
-                f"payload offset = {brief(offset)}; expected 3 finite coordinates [m] in the last body's joint frame"
-            )
+        lever = finite_array(
+            "payload offset", offset, (3,), "3 finite coordinates [m] in the last body's joint frame"
+        )
         model = self.model.copy()
         last = model.njoints - 1
         point = pin.Inertia(mass, lever, np.zeros((3, 3)))
